@@ -1,0 +1,38 @@
+# Cleave: the two set-up commands are `make run` (serve) and `make test` (every check).
+# Both create the virtualenv and install the pinned dependencies (constraints.txt) first.
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.cleave-installed
+
+.PHONY: setup run test lint typecheck unit bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt pip
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[service,dev]'
+	touch $(STAMP)
+
+run: setup
+	$(BIN)/cleave serve
+
+lint: setup
+	$(BIN)/ruff format --check .
+	$(BIN)/ruff check .
+
+typecheck: setup
+	$(BIN)/mypy
+
+unit: setup
+	$(BIN)/pytest -n 2 -q
+
+test: lint typecheck unit
+
+bench: setup
+	$(BIN)/cleave bench patterns
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,342 @@
+"""Exact Voronoi cells of a point set, clipped to a convex polytope."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from cleave_geometry import _voronoi_kernel as _k
+from cleave_geometry.errors import GeometryError
+from cleave_geometry.polytope import ConvexPolytope
+
+FloatArray = NDArray[np.float64]
+
+#: How many nearest sites each cell is first clipped against; cells that are not
+#: closed off by then fall back to every site in distance order.
+DEFAULT_NEIGHBOURS = 48
+
+_Part = tuple[NDArray[np.int64], tuple[NDArray[Any], ...]]
+
+#: Version of the cell algorithm; part of every pattern's identity.
+ALGORITHM_VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class VoronoiCells:
+    """Flat arrays describing every cell (cell ``i`` uses rows ``off[i]:off[i+1]``).
+
+    * ``vertices`` (V, 3), per cell ``cell_vertex_offsets``;
+    * faces per cell ``cell_face_offsets``; each face's vertices are
+      ``face_vertices[face_vertex_offsets[f]:face_vertex_offsets[f+1]]``, indices local
+      to the cell's vertex block, counter-clockwise seen from outside;
+    * ``face_neighbors[f]``: the site across the face, or ``-1 - k`` for region plane k;
+    * ``face_normals``/``face_offsets``: the exact plane of the face (unit outward normal n,
+      n·x = offset); ``face_areas``; per cell ``volumes`` and ``centroids``.
+    """
+
+    sites: FloatArray
+    cell_vertex_offsets: NDArray[np.int64]
+    vertices: FloatArray
+    cell_face_offsets: NDArray[np.int64]
+    face_vertex_offsets: NDArray[np.int64]
+    face_vertices: NDArray[np.int32]
+    face_neighbors: NDArray[np.int32]
+    face_normals: FloatArray
+    face_offsets: FloatArray
+    face_areas: FloatArray
+    volumes: FloatArray
+    centroids: FloatArray
+
+    @property
+    def count(self) -> int:
+        """Number of cells."""
+        return int(self.sites.shape[0])
+
+    def transformed(self, matrix: FloatArray) -> VoronoiCells:
+        """The image of every cell under the linear map ``x -> matrix @ x`` (det > 0)."""
+        m = np.asarray(matrix, dtype=np.float64)
+        det = float(np.linalg.det(m))
+        if not det > 0:
+            raise GeometryError("cells can only be mapped by an orientation-preserving matrix")
+        normals = self.face_normals @ np.linalg.inv(m)  # rows: (M^-T n)^T
+        scale = np.linalg.norm(normals, axis=1)
+        verts = self.vertices @ m.T
+        return VoronoiCells(
+            sites=self.sites @ m.T,
+            cell_vertex_offsets=self.cell_vertex_offsets,
+            vertices=verts,
+            cell_face_offsets=self.cell_face_offsets,
+            face_vertex_offsets=self.face_vertex_offsets,
+            face_vertices=self.face_vertices,
+            face_neighbors=self.face_neighbors,
+            face_normals=normals / scale[:, None],
+            face_offsets=self.face_offsets / scale,
+            face_areas=face_areas(
+                verts,
+                self.cell_vertex_offsets,
+                self.cell_face_offsets,
+                self.face_vertex_offsets,
+                self.face_vertices,
+            ),
+            volumes=self.volumes * det,
+            centroids=self.centroids @ m.T,
+        )
+
+
+def face_areas(
+    vertices: FloatArray,
+    cell_vertex_offsets: NDArray[np.int64],
+    cell_face_offsets: NDArray[np.int64],
+    face_vertex_offsets: NDArray[np.int64],
+    face_vertices: NDArray[np.int32],
+) -> FloatArray:
+    """Area of every polygon face (Newell's method), vectorised over all faces."""
+    n_faces = len(face_vertex_offsets) - 1
+    lengths = np.diff(face_vertex_offsets)
+    face_cell = np.repeat(np.arange(len(cell_face_offsets) - 1), np.diff(cell_face_offsets))
+    base = np.repeat(cell_vertex_offsets[face_cell], lengths)
+    cur = face_vertices.astype(np.int64) + base
+    # The next vertex around each face: shift by one inside each face's run.
+    pos = np.arange(len(cur)) - np.repeat(face_vertex_offsets[:-1], lengths)
+    nxt_pos = np.where(
+        pos + 1 < np.repeat(lengths, lengths),
+        np.arange(len(cur)) + 1,
+        np.repeat(face_vertex_offsets[:-1], lengths),
+    )
+    a = vertices[cur]
+    b = vertices[cur[nxt_pos]]
+    terms = np.cross(a, b)
+    owner = np.repeat(np.arange(n_faces), lengths)
+    total = np.zeros((n_faces, 3))
+    np.add.at(total, owner, terms)
+    return np.asarray(0.5 * np.linalg.norm(total, axis=1))
+
+
+def voronoi_cells(
+    sites: FloatArray,
+    region: ConvexPolytope,
+    neighbours: int = DEFAULT_NEIGHBOURS,
+    threads: int | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> VoronoiCells:
+    """Voronoi cells of ``sites`` (n, 3) inside ``region``; deterministic for the same input.
+
+    Every site must lie strictly inside the region and no two sites may coincide.
+    ``threads`` (default: the machine's cores) only changes speed, never the result;
+    ``progress`` is called with the fraction done.
+    """
+    if threads is None:
+        threads = os.cpu_count() or 1
+    pts = np.ascontiguousarray(sites, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] == 0:
+        raise GeometryError("sites must be a non-empty array of shape (n, 3)")
+    if not np.all(np.isfinite(pts)):
+        raise GeometryError("sites must be finite")
+    scale = max(region.bounding_radius(), 1e-300)
+    eps = 1e-12 * scale
+    inside = np.all(pts @ region.normals.T < region.offsets - eps, axis=1)
+    if not np.all(inside):
+        bad = int(np.flatnonzero(~inside)[0])
+        raise GeometryError(f"site {bad} {pts[bad].tolist()} is not strictly inside the region")
+    n = pts.shape[0]
+    tree = cKDTree(pts)
+    if n > 1:
+        pairs = tree.query_pairs(1e-9 * scale, output_type="ndarray")
+        if len(pairs):
+            a, b = sorted(int(x) for x in pairs[0])
+            raise GeometryError(f"sites {a} and {b} coincide (closer than {1e-9 * scale:g})")
+    rv, rfs, rfl, rfv, rlab = _region_buffers(region)
+
+    done = [0]
+    report = progress or (lambda _f: None)
+
+    def one(
+        chunk: tuple[int, int, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], bool],
+    ) -> _Part:
+        lo, hi, ids, off, idx, exhaustive = chunk
+        sub_off = off[lo : hi + 1] - off[lo]
+        sub_idx = idx[off[lo] : off[hi]]
+        res = _k.voronoi_cells_kernel(
+            pts, ids[lo:hi], sub_off, sub_idx, exhaustive, rv, rfs, rfl, rfv, rlab, eps
+        )
+        return ids[lo:hi], res
+
+    def run(
+        ids: NDArray[np.int64], off: NDArray[np.int64], idx: NDArray[np.int64], exhaustive: bool
+    ) -> list[_Part]:
+        chunks = [(lo, hi, ids, off, idx, exhaustive) for lo, hi in _chunks(len(ids))]
+        out: list[_Part] = []
+        with ThreadPoolExecutor(max(1, min(threads, len(chunks)))) as pool:
+            for part in pool.map(one, chunks):
+                out.append(part)
+                done[0] += len(part[0])
+                report(min(1.0, done[0] / (1.25 * n)))
+        return out
+
+    k = min(neighbours, n - 1)
+    all_ids = np.arange(n, dtype=np.int64)
+    if k > 0:
+        _, knn = tree.query(pts, k=k + 1)
+        # query() lists each point itself first: coincident sites were ruled out above.
+        nbr_idx = np.ascontiguousarray(knn[:, 1:], dtype=np.int64).ravel()
+    else:
+        nbr_idx = np.zeros(0, dtype=np.int64)
+    parts = run(all_ids, np.arange(n + 1, dtype=np.int64) * k, nbr_idx, False)
+    retry = np.concatenate([ids[res[0] == _k.INCOMPLETE] for ids, res in parts])
+    if len(retry):
+        rmax = np.concatenate([res[1][res[0] == _k.INCOMPLETE] for _, res in parts])
+        off2, idx2 = _ball_lists(tree, pts, retry, 2.0 * rmax * (1.0 + 1e-6) + 8.0 * eps)
+        parts += run(retry, off2, idx2, True)
+    order, merged = _merge(parts)
+    report(1.0)
+    (
+        status,
+        cell_voff,
+        verts,
+        cell_foff,
+        face_voff,
+        face_verts,
+        face_labels,
+        face_areas,
+        volumes,
+        centroids,
+    ) = _gather(order, merged, n)
+    bad_cells = np.flatnonzero(status != _k.OK)
+    if len(bad_cells):
+        i = int(bad_cells[0])
+        reason = {
+            _k.ERR_EMPTY: "is empty",
+            _k.ERR_OVERFLOW: "exceeds the kernel's size limits",
+            _k.ERR_TOPOLOGY: "hit a degenerate configuration",
+        }[int(status[i])]
+        raise GeometryError(f"Voronoi cell {i} {reason}; check the sites for near-duplicates")
+
+    labels = face_labels.astype(np.int32)
+    owner = np.repeat(np.arange(n), np.diff(cell_foff))
+    normals = np.empty((len(labels), 3))
+    offsets = np.empty(len(labels))
+    interior = labels >= 0
+    other = labels[interior]
+    this = owner[interior]
+    diff = pts[other] - pts[this]
+    nrm = diff / np.linalg.norm(diff, axis=1)[:, None]
+    normals[interior] = nrm
+    offsets[interior] = np.einsum("ij,ij->i", nrm, 0.5 * (pts[this] + pts[other]))
+    plane = -1 - labels[~interior]
+    normals[~interior] = region.normals[plane]
+    offsets[~interior] = region.offsets[plane]
+    return VoronoiCells(
+        sites=pts,
+        cell_vertex_offsets=cell_voff,
+        vertices=verts,
+        cell_face_offsets=cell_foff,
+        face_vertex_offsets=face_voff,
+        face_vertices=face_verts.astype(np.int32),
+        face_neighbors=labels,
+        face_normals=normals,
+        face_offsets=offsets,
+        face_areas=face_areas,
+        volumes=volumes,
+        centroids=centroids,
+    )
+
+
+def _chunks(count: int, size: int = 1024) -> list[tuple[int, int]]:
+    """Split ``range(count)`` into contiguous chunks of about ``size`` cells."""
+    parts = max(1, -(-count // size))
+    bounds = np.linspace(0, count, parts + 1).astype(int)
+    return [(int(bounds[p]), int(bounds[p + 1])) for p in range(parts)]
+
+
+def _ball_lists(
+    tree: cKDTree, pts: FloatArray, ids: NDArray[np.int64], radii: FloatArray
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every other site within ``radii`` of each ``ids`` site, nearest first (ties by index)."""
+    lists = tree.query_ball_point(pts[ids], radii)
+    lengths = np.array([len(x) for x in lists], dtype=np.int64)
+    owner = np.repeat(ids, lengths)
+    idx = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists])
+    dist = np.einsum("ij,ij->i", pts[idx] - pts[owner], pts[idx] - pts[owner])
+    row = np.repeat(np.arange(len(ids)), lengths)
+    order = np.lexsort((idx, dist, row))
+    idx, row = idx[order], row[order]
+    keep = idx != owner[order]
+    idx, row = idx[keep], row[keep]
+    off = np.zeros(len(ids) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(row, minlength=len(ids)), out=off[1:])
+    return off, idx
+
+
+def _merge(parts: list[_Part]) -> tuple[NDArray[np.int64], dict[str, NDArray[Any]]]:
+    """Concatenate kernel results; per-cell counts replace offsets."""
+    ids = np.concatenate([p[0] for p in parts])
+    res = [p[1] for p in parts]
+    merged = {
+        "status": np.concatenate([r[0] for r in res]),
+        "nverts": np.concatenate([np.diff(r[2]) for r in res]),
+        "verts": np.concatenate([r[3] for r in res]),
+        "nfaces": np.concatenate([np.diff(r[4]) for r in res]),
+        "flen": np.concatenate([np.diff(r[5]) for r in res]),
+        "fverts": np.concatenate([r[6] for r in res]),
+        "labels": np.concatenate([r[7] for r in res]),
+        "areas": np.concatenate([r[8] for r in res]),
+        "volumes": np.concatenate([r[10] for r in res]),
+        "centroids": np.concatenate([r[11] for r in res]),
+    }
+    return ids, merged
+
+
+def _block_rows(counts: NDArray[np.int64], take: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Row indices that lay out the blocks ``take`` (block sizes ``counts``) in that order."""
+    starts = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=starts[1:])
+    sizes = counts[take]
+    total = int(sizes.sum())
+    new_starts = np.zeros(len(take), dtype=np.int64)
+    np.cumsum(sizes[:-1], out=new_starts[1:])
+    return np.repeat(starts[take] - new_starts, sizes) + np.arange(total, dtype=np.int64)
+
+
+def _gather(ids: NDArray[np.int64], m: dict[str, NDArray[Any]], n: int) -> tuple[NDArray[Any], ...]:
+    """Put merged per-cell blocks in cell order 0..n-1 (a cell computed twice keeps its OK run)."""
+    # Later parts (retries) override earlier ones: take, per cell, its last occurrence.
+    last = np.full(n, -1, dtype=np.int64)
+    last[ids] = np.arange(len(ids), dtype=np.int64)
+    vrows = _block_rows(m["nverts"], last)
+    frows = _block_rows(m["nfaces"], last)
+    fvrows = _block_rows(m["flen"], frows)
+    cell_voff = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(m["nverts"][last], out=cell_voff[1:])
+    cell_foff = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(m["nfaces"][last], out=cell_foff[1:])
+    face_voff = np.zeros(len(frows) + 1, dtype=np.int64)
+    np.cumsum(m["flen"][frows], out=face_voff[1:])
+    return (
+        m["status"][last],
+        cell_voff,
+        m["verts"][vrows],
+        cell_foff,
+        face_voff,
+        m["fverts"][fvrows],
+        m["labels"][frows],
+        m["areas"][frows],
+        m["volumes"][last],
+        m["centroids"][last],
+    )
+
+
+def _region_buffers(
+    region: ConvexPolytope,
+) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    lengths = np.array([len(f) for f in region.faces], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    fvert = np.concatenate(region.faces).astype(np.int64)
+    labels = -1 - np.arange(len(region.faces), dtype=np.int64)
+    return np.ascontiguousarray(region.vertices), starts, lengths, fvert, labels
