@@ -1,0 +1,73 @@
+"""The prepared-mesh data model shared by mesh preparation (producer) and the fracture
+engine (consumer). Arrays are read-only numpy arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class SurfaceMesh:
+    """A closed, consistently outward-wound 2-manifold triangle mesh with render attributes.
+
+    * ``positions`` (V, 3) float64 — welded by position (UV/normal seams merged), so the
+      topology is closed;
+    * ``triangles`` (T, 3) int32 — indices into ``positions``;
+    * ``corner_uvs`` (T, 3, 2) float32 or ``None`` — UV per triangle corner (seams kept);
+    * ``corner_normals`` (T, 3, 3) float32 — unit normal per triangle corner;
+    * ``materials`` (T,) int32 — material (submesh) index per triangle, into
+      ``material_names``;
+    * ``generated`` (T,) bool — True for triangles that repair added to close the mesh
+      (hole fills, caps): not part of the visible surface, the engine treats them as
+      interior.
+    """
+
+    positions: FloatArray
+    triangles: NDArray[np.int32]
+    corner_uvs: NDArray[np.float32] | None
+    corner_normals: NDArray[np.float32]
+    materials: NDArray[np.int32]
+    generated: NDArray[np.bool_]
+    material_names: tuple[str, ...] = ("default",)
+
+    @property
+    def triangle_count(self) -> int:
+        """Number of triangles."""
+        return int(self.triangles.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexPiece:
+    """One convex piece of the decomposition: hull vertices and outward triangles."""
+
+    vertices: FloatArray
+    triangles: NDArray[np.int32]
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedMesh:
+    """A mesh prepared once, offline, for fracture requests.
+
+    ``id`` is a content hash of the source bytes, the preparation parameters and the
+    artifact format version. ``diagnosis`` is the JSON report of ``cleave mesh info``;
+    ``repairs`` lists what preparation changed, in words; ``decomposition`` reports
+    ``pieces``, ``coverage``, ``excess`` and ``seconds`` for ``hulls``.
+    """
+
+    id: str
+    surface: SurfaceMesh
+    volume: float
+    bounds: FloatArray  # (2, 3): min, max
+    hulls: tuple[ConvexPiece, ...]
+    diagnosis: dict[str, Any] = field(default_factory=dict)
+    repairs: tuple[str, ...] = ()
+    decomposition: dict[str, Any] = field(default_factory=dict)
+    params: dict[str, Any] = field(default_factory=dict)
+    source: dict[str, Any] = field(default_factory=dict)
