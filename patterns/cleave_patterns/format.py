@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from cleave_geometry import VoronoiCells
 from numpy.typing import NDArray
 
+from cleave_geometry import VoronoiCells
 from cleave_patterns.errors import PatternError, PatternFormatError
 from cleave_patterns.pattern import Pattern, PatternSpec, bond_graph
 

@@ -7,9 +7,9 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
-from cleave_geometry import GeometryError, VoronoiCells, voronoi_cells
 from numpy.typing import NDArray
 
+from cleave_geometry import GeometryError, VoronoiCells, voronoi_cells
 from cleave_patterns import sites as _sites
 from cleave_patterns.errors import PatternError
 from cleave_patterns.params import KINDS, check_cells, check_seed, normalize_params

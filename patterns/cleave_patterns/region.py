@@ -23,9 +23,9 @@ from functools import cache
 from typing import Any, Literal
 
 import numpy as np
-from cleave_geometry import ConvexPolytope, cube, geodesic_sphere
 from numpy.typing import NDArray
 
+from cleave_geometry import ConvexPolytope, cube, geodesic_sphere
 from cleave_patterns.errors import PatternError
 
 RegionKind = Literal["cube", "sphere"]

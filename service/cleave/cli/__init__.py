@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import click
-from cleave_patterns.cli import pattern
 
 from cleave.cli._base import CleaveGroup
+from cleave.cli.bench import bench
+from cleave_patterns.cli import pattern
 
 
 @click.group(cls=CleaveGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -15,6 +16,7 @@ def cli() -> None:
 
 
 cli.add_command(pattern)
+cli.add_command(bench)
 
 
 def main() -> None:

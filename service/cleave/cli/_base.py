@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import click
+
 from cleave_geometry.errors import CleaveError
 
 
