@@ -1,0 +1,89 @@
+"""The service's one settings object, filled from flags or ``CLEAVE_*`` variables."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+ENV_PREFIX = "CLEAVE_"
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything the service can be configured with.
+
+    Each field can be set from the environment as ``CLEAVE_<FIELD>`` (upper case), e.g.
+    ``CLEAVE_PORT=9000`` or ``CLEAVE_API_KEY=secret``; ``cleave serve`` flags override
+    the environment.
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    #: Directory of the local store (or a store URL).
+    store: str = "var/store"
+    #: When set, every write (POST, PUT, DELETE) needs ``Authorization: Bearer <key>``
+    #: or ``X-API-Key: <key>``.
+    api_key: str | None = None
+    #: Largest accepted request body (mesh and pattern uploads, JSON), counted on the
+    #: bytes received, so a chunked upload without ``Content-Length`` is limited too.
+    max_body_bytes: int = 64 * 1024 * 1024
+    #: Largest mesh accepted for preparation, in triangles.
+    max_triangles: int = 1_000_000
+    #: Largest pattern the service generates on request, in cells.
+    max_pattern_cells: int = 5_000
+    #: Worker threads for CPU-heavy work (0: one per core).
+    workers: int = 0
+    #: CPU-heavy requests allowed to wait for a worker; beyond it the answer is 503.
+    queue_size: int = 16
+    #: Seconds a client is told to wait (``Retry-After``) when the service is overloaded.
+    retry_after: int = 2
+    #: Keep this many finished jobs for ``GET /v1/jobs/{id}``.
+    job_history: int = 1000
+    #: Warm the engine (compile kernels, load patterns) before accepting requests.
+    warm: bool = True
+    #: Seed the store with the built-in patterns and the sample mesh at start-up.
+    seed: bool = True
+
+    @property
+    def worker_count(self) -> int:
+        """Worker threads actually used."""
+        return self.workers if self.workers > 0 else max(1, os.cpu_count() or 1)
+
+    @property
+    def store_path(self) -> Path:
+        """The local store directory."""
+        return Path(self.store.removeprefix("file://"))
+
+    @classmethod
+    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
+        """Defaults, then ``CLEAVE_*`` variables, then ``overrides`` (``None`` ignored)."""
+        env = os.environ if environ is None else environ
+        values: dict[str, Any] = {}
+        for f in fields(cls):
+            raw = env.get(ENV_PREFIX + f.name.upper())
+            if raw is not None:
+                values[f.name] = _parse(f.name, f.type, raw)
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return replace(cls(), **values)
+
+
+def _parse(name: str, type_: Any, raw: str) -> Any:
+    kind = str(type_)
+    try:
+        if kind == "bool":
+            low = raw.strip().lower()
+            if low in ("1", "true", "yes", "on"):
+                return True
+            if low in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(raw)
+        if kind == "int":
+            return int(raw)
+    except ValueError:
+        raise ValueError(f"{ENV_PREFIX}{name.upper()}: not a valid {kind}: {raw!r}") from None
+    if kind == "str | None":
+        return raw or None
+    return raw

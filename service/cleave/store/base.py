@@ -1,0 +1,87 @@
+"""The store interface: immutable artifacts addressed by ``(kind, id)``.
+
+An artifact is a byte string (the file: a pattern, a prepared mesh, a GLB) plus a small
+JSON metadata object (what listings and ``GET`` metadata show). Both are written once;
+writing the same ID again is a no-op (content addressing: same ID, same bytes). Only
+``delete`` removes an artifact.
+"""
+
+from __future__ import annotations
+
+import re
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from cleave.errors import NotFoundError
+
+Kind = Literal["patterns", "meshes", "results", "fragments", "variants"]
+KINDS: tuple[Kind, ...] = ("patterns", "meshes", "results", "fragments", "variants")
+
+#: Every ID the store accepts: a short lowercase prefix, ``_``, then hex digits. Nothing
+#: else (no ``/``, no ``.``) can reach a file path.
+ID_RE = re.compile(r"^[a-z]{1,8}_[0-9a-f]{8,64}$")
+
+
+def is_valid_id(value: str) -> bool:
+    """True if ``value`` has the shape of a store ID."""
+    return bool(ID_RE.fullmatch(value))
+
+
+def check_id(kind: str, value: str) -> str:
+    """``value`` if it is a well-formed ID of a known kind; :class:`NotFoundError` if not."""
+    if kind not in KINDS:
+        raise NotFoundError(f"unknown artifact kind {kind!r}")
+    if not is_valid_id(value):
+        raise NotFoundError(f"{value!r} is not a valid {kind[:-1]} ID")
+    return value
+
+
+@dataclass(frozen=True)
+class Artifact:
+    """One stored artifact's identity and metadata (not its bytes)."""
+
+    kind: Kind
+    id: str
+    size: int
+    sha256: str
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+class Store(ABC):
+    """Immutable content-addressed storage. Implementations are thread-safe."""
+
+    @abstractmethod
+    def put(self, kind: Kind, id: str, data: bytes, meta: dict[str, Any]) -> Artifact:
+        """Store ``data`` and ``meta`` under ``id`` atomically (all or nothing).
+
+        If ``id`` already exists the stored artifact is kept and returned.
+        """
+
+    @abstractmethod
+    def get(self, kind: Kind, id: str) -> bytes:
+        """The artifact's bytes; :class:`NotFoundError` if absent."""
+
+    @abstractmethod
+    def info(self, kind: Kind, id: str) -> Artifact:
+        """The artifact's metadata; :class:`NotFoundError` if absent."""
+
+    @abstractmethod
+    def list(self, kind: Kind) -> list[Artifact]:
+        """Every artifact of ``kind``, sorted by ID."""
+
+    @abstractmethod
+    def delete(self, kind: Kind, id: str) -> None:
+        """Remove an artifact; :class:`NotFoundError` if absent."""
+
+    def exists(self, kind: Kind, id: str) -> bool:
+        """True if the artifact is stored."""
+        try:
+            self.info(kind, id)
+        except NotFoundError:
+            return False
+        return True
+
+    def rebuild_index(self) -> int:
+        """Rebuild any index from the artifacts themselves; returns the artifact count."""
+        return sum(len(self.list(k)) for k in KINDS)

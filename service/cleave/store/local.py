@@ -1,0 +1,223 @@
+"""The local-directory store backend.
+
+Layout under the root::
+
+    <kind>/<id[-2:]>/<id>.bin     the artifact's bytes
+    <kind>/<id[-2:]>/<id>.json    its record: id, kind, size, sha256, meta
+    index.jsonl                   append-only journal of puts and deletes
+
+Writes are atomic: each file is written to a temporary name in the same directory,
+flushed and renamed over its final name. The ``.json`` record is renamed last, so an
+artifact exists exactly when its record does; a crash leaves at most a stray temporary
+file or an orphan ``.bin``, both removed when the store is next opened. The index is a
+cache for listings: it is replayed on open, and rebuilt from the records when it is
+missing or unreadable (or on :meth:`LocalStore.rebuild_index`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import tempfile
+import threading
+from pathlib import Path
+from typing import Any
+
+from cleave.errors import NotFoundError, StoreError
+from cleave.store.base import KINDS, Artifact, Kind, Store, check_id
+
+INDEX = "index.jsonl"
+_TMP_PREFIX = ".tmp-"
+
+
+class LocalStore(Store):
+    """Artifacts as files in a directory (see the module docstring for the layout)."""
+
+    def __init__(self, root: str | os.PathLike[str], *, durable: bool = True) -> None:
+        self.root = Path(root).resolve()
+        self.durable = durable
+        self._lock = threading.RLock()
+        self._index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            for kind in KINDS:
+                (self.root / kind).mkdir(exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"cannot create the store at {self.root}: {exc.strerror}") from exc
+        self._clean()
+        if not self._replay():
+            self.rebuild_index()
+
+    # -- paths ---------------------------------------------------------------------
+
+    def _paths(self, kind: Kind, id: str) -> tuple[Path, Path]:
+        check_id(kind, id)
+        folder = self.root / kind / id[-2:]
+        return folder / f"{id}.bin", folder / f"{id}.json"
+
+    # -- interface -----------------------------------------------------------------
+
+    def put(self, kind: Kind, id: str, data: bytes, meta: dict[str, Any]) -> Artifact:
+        data_path, record_path = self._paths(kind, id)
+        with self._lock:
+            existing = self._index[kind].get(id)
+            if existing is not None and record_path.is_file():
+                return existing
+        artifact = Artifact(kind, id, len(data), hashlib.sha256(data).hexdigest(), dict(meta))
+        record = json.dumps(_record(artifact), sort_keys=True, allow_nan=False).encode()
+        try:
+            data_path.parent.mkdir(exist_ok=True)
+            self._write_atomic(data_path, data)
+            self._write_atomic(record_path, record)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                if not record_path.exists():
+                    data_path.unlink(missing_ok=True)
+            raise StoreError(f"cannot store {kind[:-1]} {id}: {exc.strerror or exc}") from exc
+        with self._lock:
+            self._index[kind][id] = artifact
+            self._journal({"op": "put", **_record(artifact)})
+        return artifact
+
+    def get(self, kind: Kind, id: str) -> bytes:
+        data_path, _ = self._paths(kind, id)
+        self.info(kind, id)
+        try:
+            return data_path.read_bytes()
+        except FileNotFoundError:
+            raise NotFoundError(f"no {kind[:-1]} {id}") from None
+        except OSError as exc:
+            raise StoreError(f"cannot read {kind[:-1]} {id}: {exc.strerror or exc}") from exc
+
+    def info(self, kind: Kind, id: str) -> Artifact:
+        _, record_path = self._paths(kind, id)
+        with self._lock:
+            hit = self._index[kind].get(id)
+        if hit is not None:
+            return hit
+        # Written by another process sharing the directory: read the record itself.
+        artifact = _read_record(record_path)
+        if artifact is None or artifact.kind != kind or artifact.id != id:
+            raise NotFoundError(f"no {kind[:-1]} {id}")
+        with self._lock:
+            self._index[kind][id] = artifact
+        return artifact
+
+    def list(self, kind: Kind) -> list[Artifact]:
+        if kind not in KINDS:
+            raise NotFoundError(f"unknown artifact kind {kind!r}")
+        with self._lock:
+            return [self._index[kind][k] for k in sorted(self._index[kind])]
+
+    def delete(self, kind: Kind, id: str) -> None:
+        data_path, record_path = self._paths(kind, id)
+        with self._lock:
+            self.info(kind, id)
+            try:
+                record_path.unlink(missing_ok=True)  # the record first: gone at once
+                data_path.unlink(missing_ok=True)
+            except OSError as exc:
+                raise StoreError(f"cannot delete {kind[:-1]} {id}: {exc.strerror}") from exc
+            self._index[kind].pop(id, None)
+            self._journal({"op": "delete", "kind": kind, "id": id})
+
+    def rebuild_index(self) -> int:
+        """Scan every record, rewrite the journal from them; returns the artifact count."""
+        with self._lock:
+            index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
+            for kind in KINDS:
+                for record_path in sorted((self.root / kind).glob("*/*.json")):
+                    artifact = _read_record(record_path)
+                    if artifact is not None and artifact.kind == kind:
+                        index[kind][artifact.id] = artifact
+            self._index = index
+            lines = [
+                json.dumps({"op": "put", **_record(a)}, sort_keys=True) + "\n"
+                for kind in KINDS
+                for a in index[kind].values()
+            ]
+            try:
+                self._write_atomic(self.root / INDEX, "".join(lines).encode())
+            except OSError as exc:
+                raise StoreError(f"cannot write the store index: {exc.strerror}") from exc
+            return sum(len(v) for v in index.values())
+
+    # -- internals -----------------------------------------------------------------
+
+    def _write_atomic(self, path: Path, data: bytes) -> None:
+        fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                if self.durable:
+                    os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+
+    def _journal(self, entry: dict[str, Any]) -> None:
+        try:
+            with open(self.root / INDEX, "a", encoding="utf-8") as fh:
+                fh.write(json.dumps(entry, sort_keys=True) + "\n")
+        except OSError:
+            pass  # the index is a cache: rebuilt from the records when it is next opened
+
+    def _replay(self) -> bool:
+        """Load the index from the journal; False if it is missing or unreadable."""
+        path = self.root / INDEX
+        if not path.is_file():
+            return False
+        index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
+        try:
+            for line in path.read_text(encoding="utf-8").splitlines():
+                entry = json.loads(line)
+                kind = entry["kind"]
+                if entry["op"] == "put":
+                    index[kind][entry["id"]] = _artifact(entry)
+                elif entry["op"] == "delete":
+                    index[kind].pop(entry["id"], None)
+                else:
+                    return False
+        except (OSError, ValueError, KeyError, TypeError):
+            return False
+        # The journal must agree with the records on disk (a crash may lose a line).
+        for kind in KINDS:
+            on_disk = {p.stem for p in (self.root / kind).glob("*/*.json")}
+            if on_disk != set(index[kind]):
+                return False
+        self._index = index
+        return True
+
+    def _clean(self) -> None:
+        """Remove temporary files and orphan data files left by an interrupted write."""
+        for kind in KINDS:
+            for path in (self.root / kind).glob("*/*"):
+                orphan = path.suffix == ".bin" and not path.with_suffix(".json").exists()
+                if path.name.startswith(_TMP_PREFIX) or orphan:
+                    with contextlib.suppress(OSError):
+                        path.unlink()
+
+
+def _record(a: Artifact) -> dict[str, Any]:
+    return {"kind": a.kind, "id": a.id, "size": a.size, "sha256": a.sha256, "meta": a.meta}
+
+
+def _artifact(entry: dict[str, Any]) -> Artifact:
+    kind = entry["kind"]
+    if kind not in KINDS:
+        raise KeyError(kind)
+    return Artifact(kind, entry["id"], int(entry["size"]), str(entry["sha256"]), entry["meta"])
+
+
+def _read_record(path: Path) -> Artifact | None:
+    try:
+        return _artifact(json.loads(path.read_bytes()))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
