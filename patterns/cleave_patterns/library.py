@@ -45,9 +45,9 @@ BUILTINS: tuple[BuiltinPattern, ...] = (
     ),
     BuiltinPattern(
         "glass",
-        "radial glass: 10 sectors x 8 rings of widening cracks",
+        "radial glass: 10 sectors x 6 rings of widening cracks",
         "radial",
-        80,
+        60,
         1,
     ),
     BuiltinPattern(

@@ -91,8 +91,9 @@ def radial(
     ring_scale**k``; its sites sit at the ring's middle radius and the sectors' middle
     angles, offset by ``jitter`` times a ring width / sector angle. The last ring holds
     what is left (evenly spaced). If the rings would leave the region, all radii shrink
-    by one factor to fit. With ``layers > 1`` the same layout repeats at evenly spaced
-    depths (z), each layer with its own jitter.
+    by slowing the growth (and, if even equal widths do not fit, narrowing the first
+    ring) so that the last ring ends at the region boundary. With ``layers > 1`` the
+    same layout repeats at evenly spaced depths (z), each layer with its own jitter.
     """
     sectors = int(params["sectors"])
     first = float(params["first_ring"])
@@ -107,22 +108,41 @@ def radial(
         z = inr * (-1.0 + (2.0 * layer + 1.0) / layers) * 0.98 if layers > 1 else 0.0
         limit = 0.98 * math.sqrt(max(inr * inr - z * z, 0.0))
         rings = -(-int(count) // sectors)
-        widths = first * scale ** np.arange(rings)
+        widths = _ring_widths(rings, first, scale, limit / (1.0 + 0.5 * jitter))
         edges = np.concatenate([[0.0], np.cumsum(widths)])
         mids = 0.5 * (edges[:-1] + edges[1:])
-        fit = min(1.0, limit / (mids[-1] + 0.5 * jitter * widths[-1]))
         pts = []
         for k in range(rings):
             m = sectors if k < rings - 1 else int(count) - sectors * (rings - 1)
             step = 2.0 * math.pi / m
             ang = (np.arange(m) + 0.5 + jitter * (rng.random(m) - 0.5)) * step
-            rad = (mids[k] + jitter * widths[k] * (rng.random(m) - 0.5)) * fit
+            rad = mids[k] + jitter * widths[k] * (rng.random(m) - 0.5)
             zz = np.full(m, z)
             if layers > 1:
                 zz += jitter * (inr / layers) * (rng.random(m) - 0.5) * 0.9
             pts.append(np.column_stack([rad * np.cos(ang), rad * np.sin(ang), zz]))
         out.append(np.vstack(pts))
     return SiteLayout(np.vstack(out))
+
+
+def _ring_widths(rings: int, first: float, scale: float, limit: float) -> FloatArray:
+    """Widths ``first * s**k`` (k < rings) with ``s <= scale`` chosen so they sum to <= limit."""
+
+    def total(s: float) -> float:
+        return first * rings if s == 1.0 else first * (s**rings - 1.0) / (s - 1.0)
+
+    if rings * math.log(max(scale, 1.0 + 1e-12)) < 700 and total(scale) <= limit:
+        return np.asarray(first * scale ** np.arange(rings))
+    if total(1.0) >= limit:
+        return np.full(rings, limit / rings)
+    lo, hi = 1.0, scale
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if rings * math.log(mid) < 700 and total(mid) <= limit:
+            lo = mid
+        else:
+            hi = mid
+    return np.asarray(first * lo ** np.arange(rings))
 
 
 def anisotropic(
