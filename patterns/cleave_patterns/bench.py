@@ -12,6 +12,7 @@ import os
 import platform
 import time
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -60,9 +61,9 @@ def run(
     for n in sizes:
         sites = rng.uniform(-0.999, 0.999, (n, 3))
         reps = max(1, repeats if n <= 1000 else repeats // 2)
-        ours1 = _median_seconds(lambda s=sites: voronoi_cells(s, region, threads=1), reps)
-        ours = _median_seconds(lambda s=sites: voronoi_cells(s, region), reps)
-        base = _median_seconds(lambda s=sites: baseline_cells(s), max(1, reps // 2))
+        ours1 = _median_seconds(partial(voronoi_cells, sites, region, threads=1), reps)
+        ours = _median_seconds(partial(voronoi_cells, sites, region), reps)
+        base = _median_seconds(partial(baseline_cells, sites), max(1, reps // 2))
         rows.append(
             {
                 "cells": n,
