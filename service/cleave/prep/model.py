@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.prep.accel import TriangleGrid
+
 FloatArray = NDArray[np.float64]
 
 
@@ -58,7 +60,10 @@ class PreparedMesh:
     ``id`` is a content hash of the source bytes, the preparation parameters and the
     artifact format version. ``diagnosis`` is the JSON report of ``cleave mesh info``;
     ``repairs`` lists what preparation changed, in words; ``decomposition`` reports
-    ``pieces``, ``coverage``, ``excess`` and ``seconds`` for ``hulls``.
+    ``pieces``, ``coverage``, ``excess`` and ``seconds`` for ``hulls`` (``seconds`` is
+    not stored in the artifact, so it is absent after loading one). ``grid`` is a
+    uniform grid of the surface triangles' bounding boxes (see :mod:`cleave.prep.accel`)
+    so that a cell can look up only the triangles near it.
     """
 
     id: str
@@ -71,3 +76,4 @@ class PreparedMesh:
     decomposition: dict[str, Any] = field(default_factory=dict)
     params: dict[str, Any] = field(default_factory=dict)
     source: dict[str, Any] = field(default_factory=dict)
+    grid: TriangleGrid | None = None

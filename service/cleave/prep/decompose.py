@@ -1,0 +1,175 @@
+"""Convex decomposition by recursive splitting: every hull contains its piece, so the
+hulls cover the volume exactly (coverage 100 % up to floating point).
+
+A piece (a closed manifold3d ``Manifold``) is accepted when its convex hull exceeds its
+volume by at most ``tolerance`` (relative); otherwise it is cut by the best of three
+axis-aligned planes through its centroid (the one whose two halves' hulls are smallest),
+and each half is split into its connected components. Hulls over the vertex budget are
+replaced by the intersection of at most ``(max_vertices + 4) // 2`` of their own support
+half-spaces (largest faces first, plus the six axis planes), a polytope that still
+contains the piece and has at most ``max_vertices`` vertices.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.prep.model import ConvexPiece
+
+ProgressCallback = Any  # Callable[[float], None]
+
+
+@dataclass(frozen=True)
+class DecomposeParams:
+    """Decomposition settings: vertex budget per hull, accepted concavity, piece cap."""
+
+    max_vertices: int = 64
+    tolerance: float = 0.03
+    max_pieces: int = 64
+    min_fraction: float = 2e-4
+
+    def to_json(self) -> dict[str, Any]:
+        """The parameters as JSON (part of the prepared-mesh ID)."""
+        return {
+            "max_vertices": self.max_vertices,
+            "tolerance": self.tolerance,
+            "max_pieces": self.max_pieces,
+            "min_fraction": self.min_fraction,
+        }
+
+
+def decompose(
+    manifold: Any, params: DecomposeParams, progress: ProgressCallback | None = None
+) -> tuple[tuple[ConvexPiece, ...], dict[str, Any]]:
+    """Convex pieces covering ``manifold`` and the report (pieces, coverage, excess, seconds)."""
+    import manifold3d
+
+    start = time.perf_counter()
+    total = float(manifold.volume())
+    heap: list[tuple[float, int, Any, Any]] = []
+    counter = 0
+    done: list[Any] = []
+
+    def push(piece: Any) -> None:
+        nonlocal counter
+        vol = float(piece.volume())
+        if vol <= 0:
+            return
+        hull = piece.hull()
+        waste = float(hull.volume()) - vol
+        counter += 1
+        if waste <= params.tolerance * vol or vol < params.min_fraction * total:
+            done.append((piece, hull))
+        else:
+            heapq.heappush(heap, (-waste, counter, piece, hull))
+
+    for comp in manifold.decompose():
+        push(comp)
+    while heap and len(heap) + len(done) < params.max_pieces:
+        _, _, piece, _hull = heapq.heappop(heap)
+        for half in _best_split(piece):
+            for comp in half.decompose():
+                push(comp)
+        if progress is not None:
+            waste = sum(-w for w, *_ in heap)
+            progress(min(0.9, 1.0 - waste / max(total, 1e-300)))
+    done.extend((p, h) for _, _, p, h in heap)
+    pieces = [_budget(h, params.max_vertices) for _, h in done]
+    pieces.sort(key=lambda c: tuple(np.round(c.vertices.mean(axis=0), 12)))
+    hulls = [manifold3d.Manifold.hull_points(c.vertices) for c in pieces]
+    union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
+    inside = float((union ^ manifold).volume())
+    report = {
+        "method": "recursive plane splitting, convex hulls (manifold3d)",
+        "pieces": len(pieces),
+        "max_piece_vertices": max(len(c.vertices) for c in pieces),
+        "coverage": inside / total,
+        "excess": (float(union.volume()) - inside) / total,
+        "seconds": round(time.perf_counter() - start, 3),
+    }
+    if progress is not None:
+        progress(1.0)
+    return tuple(pieces), report
+
+
+def _best_split(piece: Any) -> tuple[Any, Any]:
+    """Cut ``piece`` by the axis plane through its centroid that leaves the smallest hulls."""
+    lo, hi = (np.asarray(v) for v in piece.bounding_box()[:3]), None
+    box = np.asarray(piece.bounding_box(), dtype=np.float64).reshape(2, 3)
+    del lo, hi
+    extent = box[1] - box[0]
+    best: tuple[float, Any, Any] | None = None
+    mesh = piece.to_mesh64()
+    pts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    centre = pts.mean(axis=0)
+    for axis in np.argsort(-extent):
+        if extent[axis] <= 0:
+            continue
+        normal = np.zeros(3)
+        normal[axis] = 1.0
+        offset = float(centre[axis])
+        a, b = piece.split_by_plane(tuple(normal), offset)
+        cost = float(a.hull().volume()) + float(b.hull().volume())
+        if best is None or cost < best[0]:
+            best = (cost, a, b)
+    assert best is not None
+    return best[1], best[2]
+
+
+def _budget(hull: Any, max_vertices: int) -> ConvexPiece:
+    """The hull as a :class:`ConvexPiece` with at most ``max_vertices`` vertices."""
+    import manifold3d
+
+    mesh = hull.to_mesh64()
+    verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    if len(verts) > max_vertices:
+        verts = _outer_polytope(verts, np.asarray(mesh.tri_verts, np.int64), max_vertices)
+        mesh = manifold3d.Manifold.hull_points(verts).to_mesh64()
+        verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    tris = np.asarray(mesh.tri_verts, dtype=np.int64)
+    return ConvexPiece(vertices=verts.copy(), triangles=tris.astype(np.int32))
+
+
+def _outer_polytope(
+    verts: NDArray[np.float64], tris: NDArray[np.int64], max_vertices: int
+) -> NDArray[np.float64]:
+    """Vertices of a polytope containing ``verts`` bounded by few support planes."""
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    p = verts[tris]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    unit = n / np.maximum(area, 1e-300)[:, None]
+    # merge near-coplanar faces: group by rounded normal
+    key = np.round(unit * 50).astype(np.int64)
+    _, group = np.unique(key, axis=0, return_inverse=True)
+    group = group.reshape(-1)
+    g_area = np.bincount(group, weights=area)
+    g_normal = np.zeros((len(g_area), 3))
+    np.add.at(g_normal, group, n)
+    g_normal /= np.maximum(np.linalg.norm(g_normal, axis=1), 1e-300)[:, None]
+    axes = np.concatenate([np.eye(3), -np.eye(3)])
+    budget = max(4, (max_vertices + 4) // 2)
+    for planes in range(budget, 3, -1):
+        chosen = np.concatenate([axes, g_normal[np.argsort(-g_area)[: max(0, planes - 6)]]])
+        offsets = (verts @ chosen.T).max(axis=0)
+        centre = verts.mean(axis=0)
+        halfspaces = np.concatenate([chosen, -offsets[:, None]], axis=1)
+        try:
+            inter = HalfspaceIntersection(halfspaces, centre)
+            corners = inter.intersections
+            hull = ConvexHull(corners)
+        except Exception:  # degenerate configuration: fewer planes next time
+            continue
+        if len(hull.vertices) <= max_vertices:
+            return np.asarray(corners[hull.vertices], dtype=np.float64)
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )

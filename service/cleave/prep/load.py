@@ -1,0 +1,283 @@
+"""Import OBJ, glTF/GLB, STL and PLY into one indexed triangle mesh with render attributes.
+
+Every submesh / primitive / material of the file becomes part of one object: triangles
+keep a material index (one per distinct material or submesh name), per-corner UVs and
+per-corner normals. Vertices are then welded by exact position, so UV and normal seams
+no longer split the topology while the corner attributes keep the seams.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.errors import MeshError, MeshFormatError
+from cleave.prep.limits import Limits, check_triangle_estimate
+
+#: Canonical format names and the file extensions / media types that select them.
+FORMATS: dict[str, str] = {
+    "obj": "obj",
+    "stl": "stl",
+    "ply": "ply",
+    "glb": "glb",
+    "gltf": "gltf",
+}
+MEDIA_TYPES: dict[str, str] = {
+    "model/obj": "obj",
+    "text/plain+obj": "obj",
+    "model/stl": "stl",
+    "model/x.stl-binary": "stl",
+    "model/x.stl-ascii": "stl",
+    "application/sla": "stl",
+    "application/vnd.ms-pki.stl": "stl",
+    "model/ply": "ply",
+    "application/ply": "ply",
+    "model/gltf-binary": "glb",
+    "model/gltf+json": "gltf",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class RawMesh:
+    """An imported mesh, welded by position, before any repair.
+
+    ``positions`` (V, 3) float64 are unique; ``triangles`` (T, 3) int64 index them;
+    ``corner_uvs`` (T, 3, 2) or ``None``; ``corner_normals`` (T, 3, 3); ``materials``
+    (T,) index ``material_names``; ``file_vertices`` counts vertices before welding.
+    """
+
+    positions: NDArray[np.float64]
+    triangles: NDArray[np.int64]
+    corner_uvs: NDArray[np.float32] | None
+    corner_normals: NDArray[np.float32]
+    materials: NDArray[np.int32]
+    material_names: tuple[str, ...]
+    file_vertices: int
+    format: str
+
+
+def detect_format(data: bytes, name: str | None = None) -> str:
+    """The mesh format of ``data`` from a filename / extension / media type, else sniffed."""
+    if name:
+        key = name.strip().lower()
+        if key in MEDIA_TYPES:
+            return MEDIA_TYPES[key]
+        ext = key.rsplit(".", 1)[-1] if "." in key else key
+        if ext in FORMATS:
+            return FORMATS[ext]
+        if "/" not in key and "." in key:
+            raise MeshFormatError(
+                f"unsupported mesh format '.{ext}' (supported: OBJ, glTF, GLB, STL, PLY)"
+            )
+        if "/" in key and key not in ("application/octet-stream", "text/plain"):
+            raise MeshFormatError(
+                f"unsupported media type '{key}' (supported: OBJ, glTF, GLB, STL, PLY)"
+            )
+    return sniff_format(data)
+
+
+def sniff_format(data: bytes) -> str:
+    """Guess the format from the first bytes; raises :class:`MeshFormatError` if unknown."""
+    head = data[:512]
+    if head.startswith(b"glTF"):
+        return "glb"
+    if head.startswith(b"ply"):
+        return "ply"
+    stripped = head.lstrip()
+    if stripped.startswith(b"{"):
+        return "gltf"
+    if stripped[:5].lower() == b"solid" and b"facet" in data[:4096]:
+        return "stl"
+    if len(data) >= 84:
+        (count,) = struct.unpack_from("<I", data, 80)
+        if 84 + 50 * count == len(data):
+            return "stl"
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        text = ""
+    lines = [ln.strip() for ln in text.splitlines()]
+    if any(ln.startswith(("v ", "f ", "vt ", "vn ", "o ", "g ", "mtllib ")) for ln in lines):
+        return "obj"
+    raise MeshFormatError("unrecognised mesh data (expected OBJ, glTF, GLB, STL or PLY)")
+
+
+def load_mesh(data: bytes, name: str | None = None, limits: Limits | None = None) -> RawMesh:
+    """Parse mesh file bytes into one welded :class:`RawMesh`.
+
+    ``name`` is a filename, an extension or a media type (sniffed when absent). Raises
+    :class:`MeshFormatError` for unreadable or malformed data and
+    :class:`~cleave.errors.MeshLimitError` when over ``limits`` (checked before parsing).
+    """
+    limits = Limits() if limits is None else limits
+    limits.check_file_size(len(data))
+    if len(data) == 0:
+        raise MeshFormatError("the mesh file is empty (0 bytes)")
+    fmt = detect_format(data, name)
+    check_triangle_estimate(data, fmt, limits)
+    scene = _parse(data, fmt)
+    parts = _collect(scene)
+    if not parts:
+        raise MeshFormatError(f"the {fmt.upper()} file contains no triangles")
+    return _merge(parts, fmt, limits)
+
+
+def _parse(data: bytes, fmt: str) -> Any:
+    import trimesh
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return trimesh.load(
+                file_obj=io.BytesIO(data), file_type=fmt, process=False, force="scene"
+            )
+    except MeshError:
+        raise
+    except (ValueError, KeyError, IndexError, TypeError, AttributeError, struct.error) as exc:
+        raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
+    except Exception as exc:  # trimesh raises many kinds on corrupt input
+        raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
+
+
+def _short(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text[:160]
+
+
+@dataclass
+class _Part:
+    name: str
+    vertices: NDArray[np.float64]
+    faces: NDArray[np.int64]
+    uv: NDArray[np.float64] | None
+    normals: NDArray[np.float64] | None
+
+
+def _collect(scene: Any) -> list[_Part]:
+    """Every triangle geometry of the scene, transformed to world space, in node order."""
+    import trimesh
+
+    parts: list[_Part] = []
+    graph = scene.graph
+    for node in sorted(graph.nodes_geometry):
+        transform, geom_name = graph[node]
+        geom = scene.geometry.get(geom_name)
+        if not isinstance(geom, trimesh.Trimesh):
+            continue
+        vertices = np.asarray(geom.vertices, dtype=np.float64)
+        faces = np.asarray(geom.faces, dtype=np.int64)
+        if faces.size == 0:
+            continue
+        if faces.ndim != 2 or faces.shape[1] != 3:
+            raise MeshFormatError("malformed mesh: faces are not triangles")
+        if faces.min() < 0 or faces.max() >= len(vertices):
+            raise MeshFormatError(
+                f"malformed mesh: a face references vertex {int(faces.max())} "
+                f"but there are only {len(vertices)} vertices"
+            )
+        if not np.all(np.isfinite(vertices)):
+            raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
+        uv = _uv_of(geom, len(vertices))
+        normals = None
+        if "vertex_normals" in geom._cache:
+            candidate = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
+            if candidate.shape == vertices.shape and np.all(np.isfinite(candidate)):
+                normals = candidate
+        matrix = np.asarray(transform, dtype=np.float64)
+        if not np.allclose(matrix, np.eye(4)):
+            vertices = vertices @ matrix[:3, :3].T + matrix[:3, 3]
+            if normals is not None:
+                normals = normals @ np.linalg.inv(matrix[:3, :3])
+            if np.linalg.det(matrix[:3, :3]) < 0:
+                faces = faces[:, ::-1].copy()
+        parts.append(_Part(_material_name(geom, str(geom_name)), vertices, faces, uv, normals))
+    return parts
+
+
+def _uv_of(geom: Any, count: int) -> NDArray[np.float64] | None:
+    uv = getattr(geom.visual, "uv", None)
+    if uv is None:
+        return None
+    arr = np.asarray(uv, dtype=np.float64)
+    if arr.shape != (count, 2) or not np.all(np.isfinite(arr)):
+        return None
+    return arr
+
+
+def _material_name(geom: Any, fallback: str) -> str:
+    material = getattr(geom.visual, "material", None)
+    name = getattr(material, "name", None)
+    return str(name) if name else fallback
+
+
+def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
+    names: list[str] = []
+    mats, verts, tris, uvs, normals = [], [], [], [], []
+    any_uv = any(p.uv is not None for p in parts)
+    offset = 0
+    for part in parts:
+        if part.name not in names:
+            names.append(part.name)
+        mats.append(np.full(len(part.faces), names.index(part.name), np.int32))
+        verts.append(part.vertices)
+        tris.append(part.faces + offset)
+        offset += len(part.vertices)
+        corner_uv = (
+            part.uv[part.faces] if part.uv is not None else np.zeros((len(part.faces), 3, 2))
+        )
+        uvs.append(corner_uv)
+        normals.append(_corner_normals(part))
+    vertices = np.concatenate(verts)
+    triangles = np.concatenate(tris)
+    limits.check_triangles(len(triangles))
+    if not np.all(np.isfinite(vertices)):
+        raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
+    welded, inverse = weld(vertices)
+    return RawMesh(
+        positions=welded,
+        triangles=inverse.reshape(-1)[triangles].astype(np.int64),
+        corner_uvs=np.concatenate(uvs).astype(np.float32) if any_uv else None,
+        corner_normals=np.concatenate(normals).astype(np.float32),
+        materials=np.concatenate(mats),
+        material_names=tuple(names),
+        file_vertices=len(vertices),
+        format=fmt,
+    )
+
+
+def _corner_normals(part: _Part) -> NDArray[np.float64]:
+    """Per-corner unit normals: the file's where given, else area-weighted face normals."""
+    if part.normals is not None:
+        n = part.normals[part.faces]
+    else:
+        p = part.vertices[part.faces]
+        face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        acc = np.zeros_like(part.vertices)
+        for k in range(3):
+            np.add.at(acc, part.faces[:, k], face)
+        n = acc[part.faces]
+    length = np.linalg.norm(n, axis=2, keepdims=True)
+    safe = np.where(length > 0, length, 1.0)
+    return np.where(length > 0, n / safe, np.array([0.0, 0.0, 1.0]))
+
+
+def weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Merge vertices with identical positions: (unique positions sorted by x, y, z, inverse)."""
+    v = vertices + 0.0  # -0.0 -> 0.0
+    order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
+    ordered = v[order]
+    new = np.ones(len(v), bool)
+    new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    ids = np.cumsum(new) - 1
+    inverse = np.empty(len(v), np.int64)
+    inverse[order] = ids
+    return ordered[new], inverse

@@ -1,0 +1,355 @@
+"""Repair policy: turn an imported mesh into a closed, outward-wound 2-manifold.
+
+1. Triangles with a repeated vertex and exact duplicate triangles are removed (no area).
+2. The mesh is split into *sheets* (triangles connected across manifold edges; boundary
+   and non-manifold edges separate sheets). Each sheet is wound consistently.
+3. Every boundary loop of a sheet is filled with a cap (triangulated in its best-fit
+   plane by manifold3d); cap triangles are marked ``generated``.
+4. A sheet that encloses no volume (flat, zero thickness) cannot be fractured: it is
+   dropped and reported; if nothing is left the mesh is refused.
+5. Inside-out sheets are flipped. Sheets whose volumes overlap are united with manifold3d;
+   the surviving triangles keep their attributes (interpolated on new intersection
+   vertices), so the visible surface is kept.
+
+A mesh that is already a closed, consistently wound 2-manifold is returned unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.errors import MeshError
+from cleave.prep import topology as topo
+from cleave.prep.load import RawMesh
+
+#: A sheet is flat when |volume| <= FLAT_RELATIVE * (sheet bounding-box diagonal)^3.
+FLAT_RELATIVE = 1e-7
+
+
+@dataclass
+class Repaired:
+    """The repaired mesh (closed, outward) with attributes and the repairs made."""
+
+    positions: NDArray[np.float64]
+    triangles: NDArray[np.int64]
+    corner_uvs: NDArray[np.float32] | None
+    corner_normals: NDArray[np.float32]
+    materials: NDArray[np.int32]
+    generated: NDArray[np.bool_]
+    material_names: tuple[str, ...]
+    volume: float
+    repairs: list[str] = field(default_factory=list)
+    unchanged: bool = False
+
+
+@dataclass
+class _Sheet:
+    tri: NDArray[np.int64]  # indices into the source triangle arrays (-1 for caps)
+    local: NDArray[np.int64]  # (n, 3) local vertex indices
+    verts: NDArray[np.float64]  # (m, 3)
+    cap_normals: NDArray[np.float64]  # (n, 3) face normal for caps (zeros for source)
+    cap_material: NDArray[np.int32]  # material of cap triangles
+    loops: int = 0
+    volume: float = 0.0
+
+
+def repair(mesh: RawMesh) -> Repaired:
+    """Apply the repair policy to ``mesh``; raises :class:`MeshError` if it has no volume."""
+    repairs: list[str] = []
+    keep = _valid_triangles(mesh.triangles, repairs)
+    tris = mesh.triangles[keep]
+    table = topo.edge_table(tris)
+    closed = bool(np.all(table.counts == 2))
+    flips, conflicts = topo.orientation_flips(tris, table)
+    if closed and keep.all() and not flips.any() and conflicts == 0:
+        volume = topo.signed_volume(mesh.positions, tris)
+        if volume > 0 and _single_or_disjoint(mesh.positions, tris):
+            return Repaired(
+                positions=mesh.positions,
+                triangles=tris,
+                corner_uvs=mesh.corner_uvs,
+                corner_normals=mesh.corner_normals,
+                materials=mesh.materials,
+                generated=np.zeros(len(tris), bool),
+                material_names=mesh.material_names,
+                volume=volume,
+                repairs=[],
+                unchanged=True,
+            )
+    source = _Source(mesh, keep)
+    nm = int(np.count_nonzero(table.non_manifold))
+    if nm:
+        repairs.append(f"split {nm} non-manifold edges into separate sheets")
+    count, labels = topo.sheets(tris, table)
+    if conflicts:
+        raise MeshError(
+            f"the mesh is non-orientable ({conflicts} edges cannot be wound consistently)"
+        )
+    if flips.any():
+        repairs.append(f"re-wound {int(np.count_nonzero(flips))} triangles consistently")
+    tris = np.where(flips[:, None], tris[:, ::-1], tris)
+    sheets = [_make_sheet(mesh, tris, np.flatnonzero(labels == s)) for s in range(count)]
+    loops = sum(s.loops for s in sheets)
+    if loops:
+        caps = sum(len(s.tri) - int(np.count_nonzero(s.tri >= 0)) for s in sheets)
+        repairs.append(f"filled {loops} holes (boundary loops) with {caps} generated triangles")
+    solid = [s for s in sheets if not _is_flat(s)]
+    flat = len(sheets) - len(solid)
+    if not solid:
+        raise MeshError(
+            "the mesh encloses no volume: it is flat (zero thickness) or an open surface "
+            "whose holes close onto itself, so it cannot be fractured"
+        )
+    if flat:
+        repairs.append(f"dropped {flat} flat parts that enclose no volume")
+    inverted = 0
+    for s in solid:
+        if s.volume < 0:
+            s.local = s.local[:, ::-1].copy()
+            s.volume = -s.volume
+            inverted += 1
+    if inverted:
+        repairs.append(f"turned {inverted} inside-out parts outward")
+    return _assemble(source, solid, repairs)
+
+
+class _Source:
+    """Attribute look-up for source triangles (after removing invalid ones)."""
+
+    def __init__(self, mesh: RawMesh, keep: NDArray[np.bool_]) -> None:
+        self.mesh = mesh
+        self.triangles = mesh.triangles[keep]
+        self.uvs = None if mesh.corner_uvs is None else mesh.corner_uvs[keep]
+        self.normals = mesh.corner_normals[keep]
+        self.materials = mesh.materials[keep]
+
+
+def _valid_triangles(tris: NDArray[np.int64], repairs: list[str]) -> NDArray[np.bool_]:
+    repeated = (tris[:, 0] == tris[:, 1]) | (tris[:, 1] == tris[:, 2]) | (tris[:, 2] == tris[:, 0])
+    keep = ~repeated
+    st = np.sort(tris, axis=1)
+    order = np.lexsort((st[:, 2], st[:, 1], st[:, 0]))
+    ordered = st[order]
+    repeat_of_prev = np.zeros(len(tris), bool)
+    repeat_of_prev[1:] = np.all(ordered[1:] == ordered[:-1], axis=1)
+    unique = np.ones(len(tris), bool)
+    unique[order[repeat_of_prev]] = False
+    duplicate = keep & ~unique
+    keep &= unique
+    if repeated.any():
+        repairs.append(f"removed {int(repeated.sum())} degenerate triangles (repeated vertex)")
+    if duplicate.any():
+        repairs.append(f"removed {int(duplicate.sum())} duplicate triangles")
+    return np.asarray(keep, dtype=np.bool_)
+
+
+def _single_or_disjoint(positions: NDArray[np.float64], tris: NDArray[np.int64]) -> bool:
+    count, labels = topo.sheets(tris)
+    if count == 1:
+        return True
+    return not _overlapping_groups([positions[np.unique(tris[labels == k])] for k in range(count)])
+
+
+def _overlapping_groups(point_sets: list[NDArray[np.float64]]) -> bool:
+    boxes = np.array([[p.min(axis=0), p.max(axis=0)] for p in point_sets])
+    lo, hi = boxes[:, 0], boxes[:, 1]
+    overlap = np.all((lo[:, None, :] < hi[None, :, :]) & (lo[None, :, :] < hi[:, None, :]), axis=2)
+    np.fill_diagonal(overlap, False)
+    return bool(overlap.any())
+
+
+def _make_sheet(mesh: RawMesh, tris: NDArray[np.int64], members: NDArray[np.int64]) -> _Sheet:
+    sub = tris[members]
+    used, local = np.unique(sub, return_inverse=True)
+    local = local.reshape(-1, 3)
+    verts = mesh.positions[used]
+    loops = topo.boundary_loops(local)
+    cap_tris: list[NDArray[np.int64]] = []
+    cap_normals: list[NDArray[np.float64]] = []
+    cap_mats: list[NDArray[np.int32]] = []
+    extra: list[NDArray[np.float64]] = []
+    next_vertex = len(verts)
+    material = mesh.materials[members[0]] if len(members) else np.int32(0)
+    for loop in loops:
+        tri, normal, new_pts = _fill_loop(verts, loop, next_vertex)
+        next_vertex += len(new_pts)
+        extra.append(new_pts)
+        cap_tris.append(tri)
+        cap_normals.append(np.repeat(normal[None], len(tri), axis=0))
+        cap_mats.append(np.full(len(tri), material, np.int32))
+    all_local = np.concatenate([local, *cap_tris]) if cap_tris else local
+    all_verts = np.concatenate([verts, *extra]) if extra else verts
+    n_caps = len(all_local) - len(local)
+    sheet = _Sheet(
+        tri=np.concatenate([members, -np.ones(n_caps, np.int64)]),
+        local=all_local,
+        verts=all_verts,
+        cap_normals=np.concatenate([np.zeros((len(local), 3)), *cap_normals])
+        if cap_normals
+        else np.zeros((len(local), 3)),
+        cap_material=np.concatenate([np.zeros(len(local), np.int32), *cap_mats])
+        if cap_mats
+        else np.zeros(len(local), np.int32),
+        loops=len(loops),
+    )
+    sheet.volume = topo.signed_volume(sheet.verts, sheet.local)
+    return sheet
+
+
+def _fill_loop(
+    verts: NDArray[np.float64], loop: NDArray[np.int64], next_vertex: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """Cap one boundary loop. Returns (triangles, cap normal, new vertices).
+
+    The cap runs opposite to the loop's half-edges so it closes the surface consistently.
+    A planar triangulation (manifold3d) is used when the loop projects to a simple polygon
+    in its best-fit plane; otherwise a fan around the loop centroid (one new vertex).
+    """
+    import manifold3d
+
+    ring = loop[::-1]
+    pts = verts[ring]
+    normal = _newell_normal(pts)
+    if len(ring) == 3:
+        return ring[None, :].astype(np.int64), normal, np.zeros((0, 3))
+    u, v = _plane_basis(normal)
+    centred = pts - pts.mean(axis=0)
+    flat = np.stack([centred @ u, centred @ v], axis=1)
+    if _is_simple_polygon(flat):
+        tri = np.asarray(manifold3d.triangulate([flat]), dtype=np.int64)
+        if len(tri) == len(ring) - 2:
+            return ring[tri], normal, np.zeros((0, 3))
+    centre = pts.mean(axis=0)
+    idx = np.arange(len(ring))
+    fan = np.stack([ring[idx], ring[(idx + 1) % len(ring)], np.full(len(ring), next_vertex)], 1)
+    return fan.astype(np.int64), normal, centre[None, :]
+
+
+def _newell_normal(pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    nxt = np.roll(pts, -1, axis=0)
+    n = np.array(
+        [
+            np.sum((pts[:, 1] - nxt[:, 1]) * (pts[:, 2] + nxt[:, 2])),
+            np.sum((pts[:, 2] - nxt[:, 2]) * (pts[:, 0] + nxt[:, 0])),
+            np.sum((pts[:, 0] - nxt[:, 0]) * (pts[:, 1] + nxt[:, 1])),
+        ]
+    )
+    length = np.linalg.norm(n)
+    return n / length if length > 0 else np.array([0.0, 0.0, 1.0])
+
+
+def _plane_basis(normal: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(normal, helper)
+    u /= np.linalg.norm(u)
+    return u, np.cross(normal, u)
+
+
+def _is_simple_polygon(p: NDArray[np.float64]) -> bool:
+    """True if the closed 2-D polyline ``p`` has no self-crossings and is wound CCW."""
+    n = len(p)
+    area = 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+    if area <= 0:
+        return False
+    a, b = p, np.roll(p, -1, axis=0)
+    if len(np.unique(p, axis=0)) != n:
+        return False
+    d = b - a
+
+    def orient(
+        o: NDArray[np.float64], q: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        return (q[..., 0] - o[..., 0]) * (r[..., 1] - o[..., 1]) - (q[..., 1] - o[..., 1]) * (
+            r[..., 0] - o[..., 0]
+        )
+
+    del d
+    i, j = np.triu_indices(n, k=2)
+    adjacent = (i == 0) & (j == n - 1)
+    i, j = i[~adjacent], j[~adjacent]
+    if len(i) == 0:
+        return True
+    o1 = orient(a[i], b[i], a[j])
+    o2 = orient(a[i], b[i], b[j])
+    o3 = orient(a[j], b[j], a[i])
+    o4 = orient(a[j], b[j], b[i])
+    crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
+    return not bool(crossing.any())
+
+
+def _is_flat(sheet: _Sheet) -> bool:
+    diag = float(np.linalg.norm(np.ptp(sheet.verts, axis=0)))
+    return abs(sheet.volume) <= FLAT_RELATIVE * diag**3
+
+
+def _assemble(source: _Source, sheets: list[_Sheet], repairs: list[str]) -> Repaired:
+    """Concatenate sheets; unite them with manifold3d when their volumes overlap."""
+    from cleave.prep import union
+
+    offsets = np.cumsum([0] + [len(s.verts) for s in sheets])
+    positions = np.concatenate([s.verts for s in sheets])
+    triangles = np.concatenate([s.local + o for s, o in zip(sheets, offsets[:-1], strict=True)])
+    origin = np.concatenate([s.tri for s in sheets])
+    cap_normals = np.concatenate([s.cap_normals for s in sheets])
+    cap_material = np.concatenate([s.cap_material for s in sheets])
+    attrs = _attributes(source, triangles, positions, origin, cap_normals, cap_material)
+    if len(sheets) > 1 and _overlapping_groups([s.verts for s in sheets]):
+        result = union.unite_overlapping(positions, triangles, offsets, attrs)
+        if result is not None:
+            positions, triangles, attrs = result
+            repairs.append(f"united {len(sheets)} overlapping parts into one volume")
+    uvs, normals, materials, generated = attrs
+    volume = topo.signed_volume(positions, triangles)
+    return Repaired(
+        positions=positions,
+        triangles=triangles,
+        corner_uvs=uvs,
+        corner_normals=normals,
+        materials=materials,
+        generated=generated,
+        material_names=source.mesh.material_names,
+        volume=volume,
+        repairs=repairs,
+    )
+
+
+Attributes = tuple[
+    NDArray[np.float32] | None, NDArray[np.float32], NDArray[np.int32], NDArray[np.bool_]
+]
+
+
+def _attributes(
+    source: _Source,
+    triangles: NDArray[np.int64],
+    positions: NDArray[np.float64],
+    origin: NDArray[np.int64],
+    cap_normals: NDArray[np.float64],
+    cap_material: NDArray[np.int32],
+) -> Attributes:
+    """Corner attributes of the sheet triangles (flipped sheets reorder corners)."""
+    generated = origin < 0
+    src = np.maximum(origin, 0)
+    tri_src = source.triangles[src]
+    # Map each corner to the source corner with the same welded vertex position.
+    corner_pos = positions[triangles]
+    src_pos = source.mesh.positions[tri_src]
+    match = np.argmin(
+        np.linalg.norm(corner_pos[:, :, None, :] - src_pos[:, None, :, :], axis=3), axis=2
+    )
+    rows = np.arange(len(triangles))[:, None]
+    normals = source.normals[src][rows, match]
+    normals = np.where(generated[:, None, None], cap_normals[:, None, :], normals)
+    uvs = None
+    if source.uvs is not None:
+        uvs = source.uvs[src][rows, match]
+        uvs = np.where(generated[:, None, None], np.float32(0), uvs)
+    materials = np.where(generated, cap_material, source.materials[src]).astype(np.int32)
+    return (
+        None if uvs is None else uvs.astype(np.float32),
+        normals.astype(np.float32),
+        materials,
+        generated,
+    )
