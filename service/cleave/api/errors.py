@@ -87,26 +87,25 @@ class ProblemError(Exception):
         self.extensions = extensions
 
 
-class PayloadTooLarge(ProblemError):
+class PayloadTooLargeError(ProblemError):
     """413: a request body over the limit (counted as the bytes arrive)."""
 
     def __init__(self, limit: int) -> None:
         super().__init__(413, f"request body exceeds the limit of {limit} bytes", limit=limit)
 
 
-class UnsupportedMediaType(ProblemError):
+class UnsupportedMediaTypeError(ProblemError):
     """415: a request body in a media type the operation does not take."""
 
     def __init__(self, got: str, accepted: list[str]) -> None:
         super().__init__(
             415,
-            f"unsupported Content-Type {got or '(none)'!r}; expected one of "
-            + ", ".join(accepted),
+            f"unsupported Content-Type {got or '(none)'!r}; expected one of " + ", ".join(accepted),
             accepted=accepted,
         )
 
 
-class NotAcceptable(ProblemError):
+class NotAcceptableError(ProblemError):
     """406: no representation matches the ``Accept`` header."""
 
     def __init__(self, got: str, offered: list[str]) -> None:
@@ -115,13 +114,11 @@ class NotAcceptable(ProblemError):
         )
 
 
-class Overloaded(ProblemError):
+class OverloadedError(ProblemError):
     """503 with ``Retry-After``: every worker busy and the queue full."""
 
     def __init__(self, detail: str, retry_after: int) -> None:
-        super().__init__(
-            503, detail, headers={"Retry-After": str(retry_after)}, slug="overloaded"
-        )
+        super().__init__(503, detail, headers={"Retry-After": str(retry_after)}, slug="overloaded")
 
 
 def problem_body(

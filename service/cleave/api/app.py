@@ -1,0 +1,137 @@
+"""``create_app(settings)``: the FastAPI application."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+from pydantic import TypeAdapter
+
+from cleave.api import errors, frames
+from cleave.api.config import Settings
+from cleave.api.core import Core
+from cleave.api.metrics import Metrics, MetricsMiddleware
+from cleave.api.routes import fracture, health, jobs, meshes, patterns
+from cleave.api.schemas import PatternCells, PatternParams, Problem
+from cleave.store import Store, open_store
+
+log = logging.getLogger("cleave.api")
+
+API_VERSION = "1.0.0"
+
+DESCRIPTION = f"""
+Cleave serves precomputed Voronoi fracture patterns: register meshes and patterns once,
+then send impacts and receive fragments as fast as they are made.
+
+* IDs are content hashes; immutable resources carry a strong `ETag` and
+  `Cache-Control: {"public, max-age=31536000, immutable"}`, and `If-None-Match` gives `304`.
+* Every error is an RFC 9457 `application/problem+json` object.
+* When the service has an API key, every write (POST, DELETE) needs it, as
+  `Authorization: Bearer <key>` or `X-API-Key: <key>`.
+
+## The fragment stream (`{frames.MEDIA_TYPE}`)
+{frames.__doc__}
+"""
+
+
+def create_app(settings: Settings | None = None, *, store: Store | None = None) -> FastAPI:
+    """The Cleave ASGI app. The store opens, the built-ins are seeded and the engine is
+    warmed in the lifespan start-up (before the first request is accepted)."""
+    cfg = settings or Settings()
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        core = Core(cfg, store if store is not None else open_store(cfg.store))
+        app.state.core = core
+        try:
+            await core.pool.run(startup, core)
+            yield
+        finally:
+            core.shutdown()
+
+    app = FastAPI(
+        title="Cleave",
+        version=API_VERSION,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        openapi_url="/openapi.json",
+        docs_url="/docs",
+        redoc_url=None,
+    )
+    app.state.metrics = metrics
+    app.state.settings = cfg
+    errors.install(app)
+    for module in (patterns, meshes, fracture, jobs, health):
+        app.include_router(module.router)
+    app.add_middleware(MetricsMiddleware, metrics=metrics)
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
+    return app
+
+
+def startup(core: Core) -> None:
+    """Seed the store and warm the engine (run in a worker thread)."""
+    if core.settings.seed:
+        core.seed_builtins()
+        meshes.seed_sample(core)
+    if core.settings.warm:
+        fracture.warm(core)
+    core.warm = True
+
+
+def _openapi(app: FastAPI) -> dict[str, Any]:
+    if app.openapi_schema is not None:
+        return app.openapi_schema
+    from fastapi.openapi.utils import get_openapi
+
+    spec = get_openapi(
+        title=app.title,
+        version=app.version,
+        description=app.description,
+        routes=app.routes,
+        tags=[
+            {"name": "patterns", "description": "Voronoi fracture patterns"},
+            {"name": "meshes", "description": "prepared meshes (upload runs a job)"},
+            {"name": "fracture", "description": "fracture requests and their results"},
+            {"name": "jobs", "description": "background jobs"},
+            {"name": "health", "description": "liveness, readiness, metrics"},
+        ],
+    )
+    schemas = spec.setdefault("components", {}).setdefault("schemas", {})
+    ref = "#/components/schemas/{model}"
+    extra = {
+        "PatternParams": TypeAdapter(PatternParams).json_schema(ref_template=ref),
+        "PatternCells": PatternCells.model_json_schema(ref_template=ref),
+        "Problem": Problem.model_json_schema(ref_template=ref),
+    }
+    for name, schema in extra.items():
+        for sub, sub_schema in schema.pop("$defs", {}).items():
+            schemas.setdefault(sub, sub_schema)
+        schemas[name] = schema
+    _problem_responses(spec)
+    app.openapi_schema = spec
+    return spec
+
+
+def _problem_responses(spec: dict[str, Any]) -> None:
+    """Every 4xx/5xx response is ``application/problem+json`` with the Problem schema."""
+    problem = {errors.PROBLEM_JSON: {"schema": {"$ref": "#/components/schemas/Problem"}}}
+    for path_item in spec.get("paths", {}).values():
+        for op in path_item.values():
+            responses = op.setdefault("responses", {})
+            for code in ("400", "404", "422", "500"):
+                responses.setdefault(code, {"description": "see the problem detail"})
+            for code, resp in responses.items():
+                if code[0] in "45":
+                    resp["content"] = problem
+                    resp.setdefault("description", "problem")
+                    if code == "503":
+                        resp["headers"] = {
+                            "Retry-After": {
+                                "description": "seconds to wait before retrying",
+                                "schema": {"type": "integer"},
+                            }
+                        }

@@ -1,0 +1,338 @@
+"""The service core: what the routes call. It owns the store, the work pool, the jobs and
+the in-memory caches of loaded artifacts; it knows nothing of HTTP beyond raising
+:class:`~cleave.api.errors.ProblemError` for service limits.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+from pydantic import BaseModel
+
+import cleave_patterns as cp
+from cleave.api import backend
+from cleave.api.config import Settings
+from cleave.api.errors import ProblemError
+from cleave.api.jobs import Job, JobManager
+from cleave.api.schemas import pattern_spec_args
+from cleave.api.workers import WorkPool
+from cleave.errors import NotFoundError, PatternError
+from cleave.prep.model import PreparedMesh
+from cleave.store import Artifact, Store
+from cleave_patterns import export as cp_export
+from cleave_patterns.format import pattern_id as _pattern_id
+
+K = TypeVar("K")
+V = TypeVar("V")
+
+
+class LRU(Generic[K, V]):
+    """A small thread-safe least-recently-used cache."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self._data: OrderedDict[K, V] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: K) -> V | None:
+        with self._lock:
+            value = self._data.get(key)
+            if value is not None:
+                self._data.move_to_end(key)
+            return value
+
+    def put(self, key: K, value: V) -> V:
+        with self._lock:
+            self._data[key] = value
+            self._data.move_to_end(key)
+            while len(self._data) > self.size:
+                self._data.popitem(last=False)
+        return value
+
+
+def spec_key(spec: cp.PatternSpec) -> str:
+    """A canonical string for a validated spec (same parameters, same key)."""
+    return json.dumps(spec.to_json(), sort_keys=True, separators=(",", ":"))
+
+
+@dataclass(frozen=True)
+class Created:
+    """An artifact and whether this request created it."""
+
+    artifact: Artifact
+    created: bool
+
+
+class Core:
+    """Shared service state (one per app)."""
+
+    def __init__(self, settings: Settings, store: Store) -> None:
+        self.settings = settings
+        self.store = store
+        self.pool = WorkPool(settings.worker_count, settings.queue_size, settings.retry_after)
+        self.jobs = JobManager(self.pool, settings.job_history)
+        self.patterns: LRU[str, cp.Pattern] = LRU(32)
+        self.meshes: LRU[str, PreparedMesh] = LRU(16)
+        self.on_job_done: Callable[[Job], None] | None = None
+        self._spec_ids: dict[str, str] = {}
+        self._names: dict[str, str] = {}  # built-in pattern name -> ID
+        self.mesh_aliases: dict[str, str] = {}
+        self.warm = False
+        self.engine_info: dict[str, Any] = {}
+        self._lock = threading.Lock()
+        for art in store.list("patterns"):
+            if "spec_key" in art.meta:
+                self._spec_ids[art.meta["spec_key"]] = art.id
+            if art.meta.get("name"):
+                self._names[art.meta["name"]] = art.id
+        for art in store.list("meshes"):
+            if art.meta.get("name"):
+                self.mesh_aliases[art.meta["name"]] = art.id
+
+    # -- patterns ------------------------------------------------------------------
+
+    def _store_pattern(self, pattern: cp.Pattern, data: bytes, name: str | None = None) -> Created:
+        pid = _pattern_id(data)
+        key = spec_key(pattern.spec)
+        existed = self.store.exists("patterns", pid)
+        meta = {**cp_export.summary(pattern, len(data)), "spec_key": key, "name": name}
+        art = self.store.put("patterns", pid, data, meta)
+        self.patterns.put(pid, pattern)
+        with self._lock:
+            self._spec_ids.setdefault(key, pid)
+            if name:
+                self._names[name] = pid
+        return Created(art, not existed)
+
+    def create_pattern(self, spec: cp.PatternSpec, name: str | None = None) -> Created:
+        """Generate (or find) the pattern for ``spec``; run in a worker."""
+        known = self._spec_ids.get(spec_key(spec))
+        if known is not None and self.store.exists("patterns", known):
+            return Created(self.store.info("patterns", known), False)
+        pattern = cp.generate(spec)
+        return self._store_pattern(pattern, cp.to_bytes(pattern), name)
+
+    def check_pattern_size(self, spec: cp.PatternSpec) -> None:
+        """Refuse a generation request over the service's cell limit (before any work)."""
+        limit = self.settings.max_pattern_cells
+        if spec.cells > limit and self._spec_ids.get(spec_key(spec)) is None:
+            raise ProblemError(
+                422,
+                f"cells ({spec.cells}) is over this service's generation limit of {limit}; "
+                "generate the pattern offline (cleave pattern new) and upload the file",
+                slug="pattern-too-large",
+                title="Pattern over the service limits",
+                limit=limit,
+            )
+
+    def upload_pattern(self, data: bytes) -> Created:
+        """Validate and store a pattern file; run in a worker."""
+        pattern = cp.from_bytes(data)
+        return self._store_pattern(pattern, data)
+
+    def pattern_info(self, pid: str) -> Artifact:
+        """Metadata of a stored pattern."""
+        return self.store.info("patterns", pid)
+
+    def load_pattern(self, pid: str) -> cp.Pattern:
+        """The stored pattern ``pid`` (cached)."""
+        hit = self.patterns.get(pid)
+        if hit is not None:
+            return hit
+        return self.patterns.put(pid, cp.from_bytes(self.store.get("patterns", pid)))
+
+    def resolve_pattern(self, ref: str) -> str:
+        """A pattern ID for ``ref``: an ID, or a built-in name (generated if needed)."""
+        if cp.is_pattern_id(ref):
+            self.store.info("patterns", ref)
+            return ref
+        known = self._names.get(ref)
+        if known is not None:
+            return known
+        try:
+            entry = cp.builtin(ref)
+        except PatternError:
+            raise NotFoundError(
+                f"no pattern {ref!r}: not a pattern ID (pat_ + 32 hex digits) nor a "
+                f"built-in name ({', '.join(b.name for b in cp.BUILTINS)})"
+            ) from None
+        return self.create_pattern(entry.spec, entry.name).artifact.id
+
+    def seed_builtins(self, progress: Callable[[float], None] | None = None) -> None:
+        """Store every built-in pattern (generated once per process)."""
+        for i, entry in enumerate(cp.BUILTINS):
+            if entry.name not in self._names:
+                pattern = cp.build(entry.name)
+                self._store_pattern(pattern, cp.to_bytes(pattern), entry.name)
+            if progress is not None:
+                progress((i + 1) / len(cp.BUILTINS))
+
+    def shutdown(self) -> None:
+        """Stop the workers."""
+        self.pool.shutdown()
+
+    # -- meshes --------------------------------------------------------------------
+
+    def resolve_mesh(self, ref: str) -> str:
+        """A stored mesh ID for ``ref`` (an ID or the alias ``sample``)."""
+        mid = self.mesh_aliases.get(ref, ref)
+        self.store.info("meshes", mid)
+        return mid
+
+    def start_prepare(
+        self,
+        data: bytes,
+        *,
+        filename: str | None,
+        fmt: str | None,
+        name: str | None,
+        max_hull_vertices: int | None = None,
+    ) -> Job:
+        """Check the upload cheaply (size, format, triangle estimate), then queue the
+        preparation as a job (which finishes at once if the mesh is already stored)."""
+        s = self.settings
+        found = backend.check_upload(data, filename, fmt, s.max_body_bytes, s.max_triangles)
+        params = backend.prepare_params(s.max_body_bytes, s.max_triangles, max_hull_vertices)
+
+        def run(progress: Callable[[float], None]) -> dict[str, Any]:
+            mid = self._prepare(data, found, name, params, progress)
+            return {"mesh_id": mid, "location": f"/v1/meshes/{mid}"}
+
+        return self.jobs.submit("prepare-mesh", run, self._count_job)
+
+    def prepare_now(
+        self, data: bytes, *, filename: str | None, fmt: str | None, name: str | None
+    ) -> str:
+        """Prepare synchronously (start-up seeding); the mesh ID."""
+        s = self.settings
+        found = backend.check_upload(data, filename, fmt, s.max_body_bytes, s.max_triangles)
+        params = backend.prepare_params(s.max_body_bytes, s.max_triangles, None)
+        return self._prepare(data, found, name, params, lambda _f: None)
+
+    def _prepare(
+        self,
+        data: bytes,
+        fmt: str,
+        name: str | None,
+        params: Any,
+        progress: Callable[[float], None],
+    ) -> str:
+        mid = backend.expected_mesh_id(data, params)
+        if not self.store.exists("meshes", mid):
+            prepared = backend.prepare(data, fmt, params, progress)
+            mid = prepared.id
+            meta = backend.mesh_meta(prepared.mesh, len(prepared.data), name)
+            self.store.put("meshes", mid, prepared.data, meta)
+            self.meshes.put(mid, prepared.mesh)
+        if name:
+            with self._lock:
+                self.mesh_aliases.setdefault(name, mid)
+        return mid
+
+    def _count_job(self, job: Job) -> None:
+        if self.on_job_done is not None:
+            self.on_job_done(job)
+
+    def load_mesh(self, mid: str) -> PreparedMesh:
+        """The stored prepared mesh ``mid`` (cached)."""
+        hit = self.meshes.get(mid)
+        if hit is not None:
+            return hit
+        return self.meshes.put(mid, backend.load_prepared(self.store.get("meshes", mid)))
+
+    def delete_mesh(self, mid: str) -> None:
+        """Remove a prepared mesh (its results stay: they are addressed by content)."""
+        self.store.delete("meshes", mid)
+        with self._lock:
+            for alias, target in list(self.mesh_aliases.items()):
+                if target == mid:
+                    del self.mesh_aliases[alias]
+
+    # -- fracture ------------------------------------------------------------------
+
+    async def pattern_for(self, ref: str | BaseModel) -> str:
+        """The pattern ID for a fracture request's ``pattern`` (ID, name or parameters)."""
+        if isinstance(ref, str):
+            if cp.is_pattern_id(ref) or ref in self._names:
+                return self.resolve_pattern(ref)
+            return await self.pool.run(self.resolve_pattern, ref)
+        kind, cells, seed, region, extra = pattern_spec_args(ref)
+        spec = cp.PatternSpec.create(kind, cells, seed, region, **extra)
+        known = self._spec_ids.get(spec_key(spec))
+        if known is not None:
+            return known
+        self.check_pattern_size(spec)
+        created = await self.pool.run(self.create_pattern, spec)
+        return created.artifact.id
+
+    def result_id(self, source: str, pattern_id: str, params: backend.FractureParams) -> str:
+        """The content ID of a fracture result: same request, same ID (and same bytes)."""
+        key = {
+            "source": source,
+            "pattern": pattern_id,
+            "request": params.to_json(),
+            "engine": backend.engine_version(),
+        }
+        blob = json.dumps(key, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return "res_" + hashlib.sha256(blob.encode()).hexdigest()[:32]
+
+    def source_mesh(self, source: str) -> tuple[PreparedMesh, str | None]:
+        """The mesh to cut for a source ID (a prepared mesh or a stored fragment), and the
+        parent fragment ID when it is a fragment."""
+        if source.startswith("mesh_"):
+            return self.load_mesh(source), None
+        hit = self.meshes.get(source)
+        if hit is None:
+            art = self.store.info("fragments", source)
+            mesh = backend.fragment_mesh(self.store.get("fragments", source), art.meta)
+            hit = self.meshes.put(source, mesh)
+        return hit, source
+
+    def fragments(
+        self, source: str, pattern_id: str, params: backend.FractureParams
+    ) -> Iterator[backend.FragmentOut]:
+        """The engine's fragments for a request, as they are made (run in a worker)."""
+        mesh, parent = self.source_mesh(source)
+        pattern = self.load_pattern(pattern_id)
+        return backend.fracture_stream(mesh, pattern, params, parent)
+
+    def store_result(
+        self,
+        rid: str,
+        source: str,
+        pattern_id: str,
+        params: backend.FractureParams,
+        fragments: list[backend.FragmentOut],
+        timings: dict[str, float],
+    ) -> Artifact:
+        """Store the fragments, then the result (last: a result exists only when whole)."""
+        if self.store.exists("results", rid):
+            return self.store.info("results", rid)
+        meta: dict[str, Any] = {
+            "id": rid,
+            "source": source,
+            "pattern_id": pattern_id,
+            "request": params.to_json(),
+            "fragments": [f.id for f in fragments],
+            "timings": {k: round(v, 6) for k, v in timings.items()},
+        }
+        for f in fragments:
+            self.store.put("fragments", f.id, f.glb, {**f.meta, "id": f.id, "result_id": rid})
+        glb = backend.result_glb(fragments, meta)
+        return self.store.put("results", rid, glb, meta)
+
+    def stored_fragments(self, rid: str) -> list[backend.FragmentOut]:
+        """The fragments of a stored result, from the store."""
+        out = []
+        for fid in self.store.info("results", rid).meta["fragments"]:
+            meta = {
+                k: v for k, v in self.store.info("fragments", fid).meta.items() if k != "result_id"
+            }
+            out.append(backend.FragmentOut(fid, meta, self.store.get("fragments", fid)))
+        return out

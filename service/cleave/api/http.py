@@ -1,0 +1,111 @@
+"""HTTP helpers: bounded body reading, content negotiation, immutable caching."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from fastapi import Request
+from starlette.responses import Response
+
+from cleave.api.errors import NotAcceptableError, PayloadTooLargeError, ProblemError
+
+IMMUTABLE = "public, max-age=31536000, immutable"
+
+
+async def read_body(request: Request, limit: int) -> bytes:
+    """The request body, refused with 413 as soon as it exceeds ``limit`` bytes.
+
+    ``Content-Length`` is checked first; the bytes are counted as they arrive too, so a
+    chunked upload (no ``Content-Length``) cannot exceed the limit either.
+    """
+    declared = request.headers.get("content-length")
+    if declared is not None:
+        try:
+            size = int(declared)
+        except ValueError:
+            raise ProblemError(400, f"invalid Content-Length {declared!r}") from None
+        if size > limit:
+            raise PayloadTooLargeError(limit)
+    chunks: list[bytes] = []
+    total = 0
+    async for chunk in request.stream():
+        total += len(chunk)
+        if total > limit:
+            raise PayloadTooLargeError(limit)
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def media_type(request: Request) -> str:
+    """The request's ``Content-Type`` without parameters, lower case."""
+    return request.headers.get("content-type", "").split(";")[0].strip().lower()
+
+
+def negotiate(request: Request, offered: list[str]) -> str:
+    """The first of ``offered`` that ``Accept`` allows (the first if no ``Accept``)."""
+    accept = request.headers.get("accept", "").strip()
+    if not accept:
+        return offered[0]
+    ranges: list[tuple[float, int, str]] = []
+    for pos, part in enumerate(accept.split(",")):
+        bits = [b.strip() for b in part.split(";")]
+        q = 1.0
+        for b in bits[1:]:
+            if b.startswith("q="):
+                try:
+                    q = float(b[2:])
+                except ValueError:
+                    q = 0.0
+        if bits[0]:
+            ranges.append((q, pos, bits[0].lower()))
+    chosen: str | None = None
+    chosen_q = 0.0
+    for media in offered:
+        kind = media.split("/")[0]
+        # The most specific matching range decides this media type's quality.
+        matches = [
+            (2 if p == media else 1 if p == f"{kind}/*" else 0, q)
+            for q, _pos, p in ranges
+            if p in (media, f"{kind}/*", "*/*")
+        ]
+        if not matches:
+            continue
+        q = max(matches)[1]
+        if q > chosen_q:
+            chosen, chosen_q = media, q
+    if chosen is None:
+        raise NotAcceptableError(accept, offered)
+    return chosen
+
+
+def etag_matches(request: Request, etag: str) -> bool:
+    """True if ``If-None-Match`` lists ``etag`` (weak comparison) or is ``*``."""
+    header = request.headers.get("if-none-match")
+    if not header:
+        return False
+    if header.strip() == "*":
+        return True
+    bare = etag.removeprefix("W/")
+    return any(tag.strip().removeprefix("W/") == bare for tag in header.split(","))
+
+
+def immutable(
+    request: Request,
+    tag: str,
+    content: bytes,
+    media: str,
+    headers: dict[str, str] | None = None,
+) -> Response:
+    """An immutable representation: strong ETag, one-year caching, 304 on a match."""
+    etag = f'"{tag}"'
+    base = {"ETag": etag, "Cache-Control": IMMUTABLE, **(headers or {})}
+    if etag_matches(request, etag):
+        return Response(status_code=304, headers=base)
+    return Response(content, media_type=media, headers=base)
+
+
+def immutable_json(request: Request, tag: str, data: Any) -> Response:
+    """:func:`immutable` for a JSON body."""
+    body = json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False).encode()
+    return immutable(request, tag, body, "application/json")

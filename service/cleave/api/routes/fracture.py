@@ -1,0 +1,245 @@
+"""Fracture: ``POST /v1/meshes/{id}/fracture``, ``POST /v1/fragments/{id}/fracture``, and
+the results they store (``/v1/results/{id}``, ``/v1/fragments/{id}``)."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import AsyncIterator
+from typing import Any
+
+from fastapi import APIRouter, Request, Response
+from starlette.responses import StreamingResponse
+
+from cleave.api import backend, frames
+from cleave.api.core import Core
+from cleave.api.deps import ArtifactId, CoreDep, MeshId, WriteAccess
+from cleave.api.errors import domain_problem
+from cleave.api.http import immutable, immutable_json, negotiate
+from cleave.api.schemas import FractureRequest
+
+GLB = "model/gltf-binary"
+OFFERED = [frames.MEDIA_TYPE, GLB]
+
+router = APIRouter(tags=["fracture"])
+
+_binary = {"schema": {"type": "string", "format": "binary"}}
+FRACTURE_RESPONSES: dict[int | str, dict[str, Any]] = {
+    200: {
+        "description": "By `Accept`: the fragment stream (default; see the frame format in "
+        "the API description) or one GLB with a node per fragment and physics in node "
+        "`extras`. The `Cleave-Result` header names the stored result.",
+        "content": {frames.MEDIA_TYPE: _binary, GLB: _binary},
+        "headers": {"Cleave-Result": {"schema": {"type": "string"}}},
+    },
+    304: {"description": "not modified (GLB of a stored result, `If-None-Match`)"},
+    401: {"description": "API key required"},
+    404: {"description": "unknown mesh, fragment or pattern"},
+    406: {"description": "`Accept` allows neither media type"},
+    422: {"description": "invalid request or fracture refused"},
+    503: {"description": "overloaded"},
+}
+
+
+def _params(body: FractureRequest) -> backend.FractureParams:
+    return backend.FractureParams(
+        impact=body.impact,
+        direction=body.direction,
+        radius=body.radius,
+        scale=body.scale,
+        seed=body.seed,
+        density=body.density,
+        options=body.options,
+    )
+
+
+@router.post(
+    "/v1/meshes/{mesh_id}/fracture",
+    operation_id="fractureMesh",
+    summary="Fracture a prepared mesh: fragments stream back as they are made",
+    response_class=Response,
+    responses=FRACTURE_RESPONSES,
+)
+async def fracture_mesh(
+    mesh_id: MeshId, body: FractureRequest, request: Request, core: CoreDep, _auth: WriteAccess
+) -> Response:
+    media = negotiate(request, OFFERED)
+    source = core.resolve_mesh(mesh_id)
+    return await _fracture(request, core, source, body, media)
+
+
+@router.post(
+    "/v1/fragments/{fragment_id}/fracture",
+    operation_id="fractureFragment",
+    summary="Fracture a fragment of an earlier result again (IDs record the parentage)",
+    response_class=Response,
+    responses=FRACTURE_RESPONSES,
+)
+async def fracture_fragment(
+    fragment_id: ArtifactId,
+    body: FractureRequest,
+    request: Request,
+    core: CoreDep,
+    _auth: WriteAccess,
+) -> Response:
+    media = negotiate(request, OFFERED)
+    core.store.info("fragments", fragment_id)
+    return await _fracture(request, core, fragment_id, body, media)
+
+
+async def _fracture(
+    request: Request, core: Core, source: str, body: FractureRequest, media: str
+) -> Response:
+    metrics = request.app.state.metrics
+    pattern_id = await core.pattern_for(body.pattern)
+    params = _params(body)
+    rid = core.result_id(source, pattern_id, params)
+    headers = {"Cleave-Result": rid}
+    cells = core.pattern_info(pattern_id).meta.get("cells")
+    cached = core.store.exists("results", rid)
+    if cached:
+        metrics.cache_hits.inc()
+    if media == GLB:
+        if not cached:
+            started = time.perf_counter()
+
+            def run() -> None:
+                made = list(core.fragments(source, pattern_id, params))
+                seconds = time.perf_counter() - started
+                metrics.fracture_seconds.observe(seconds)
+                metrics.fragments.inc(len(made))
+                core.store_result(rid, source, pattern_id, params, made, {"total": seconds})
+
+            await core.pool.run(run)
+        tag = f"{rid}.glb"
+        probe = immutable(request, tag, b"", GLB, headers)
+        if probe.status_code == 304:
+            return probe
+        glb = await asyncio.to_thread(core.store.get, "results", rid)
+        return immutable(request, tag, glb, GLB, headers)
+
+    head = {"mesh": source, "pattern": pattern_id, "result": rid, "cells": cells}
+    if cached:
+        stored = await asyncio.to_thread(core.stored_fragments, rid)
+
+        async def replay() -> AsyncIterator[bytes]:
+            yield frames.header(**head, fragments=len(stored), cached=True)
+            for f in stored:
+                yield frames.fragment(f.meta, f.glb)
+            yield frames.trailer(fragments=len(stored), cached=True, timings={})
+
+        return StreamingResponse(replay(), media_type=frames.MEDIA_TYPE, headers=headers)
+
+    started = time.perf_counter()
+    items = core.pool.iterate(lambda: core.fragments(source, pattern_id, params))
+    # The first fragment is awaited before the status line: refusals (bad impact,
+    # overload) are still proper problem responses; later failures become a FAIL frame.
+    first: backend.FragmentOut | None
+    try:
+        first = await anext(items)
+    except StopAsyncIteration:
+        first = None
+    first_at = time.perf_counter() - started
+    path = request.url.path
+
+    async def stream() -> AsyncIterator[bytes]:
+        made: list[backend.FragmentOut] = []
+        yield frames.header(**head, fragments=None, cached=False)
+        try:
+            if first is not None:
+                made.append(first)
+                yield frames.fragment(first.meta, first.glb)
+                async for frag in items:
+                    made.append(frag)
+                    yield frames.fragment(frag.meta, frag.glb)
+            total = time.perf_counter() - started
+            timings = {"first_fragment": first_at, "total": total}
+            metrics.fracture_seconds.observe(total)
+            metrics.fragments.inc(len(made))
+            await asyncio.to_thread(
+                core.store_result, rid, source, pattern_id, params, made, timings
+            )
+            yield frames.trailer(fragments=len(made), cached=False, timings=timings)
+        except Exception as exc:
+            yield frames.failure(domain_problem(exc, path))
+        finally:
+            await items.aclose()
+
+    return StreamingResponse(stream(), media_type=frames.MEDIA_TYPE, headers=headers)
+
+
+@router.get(
+    "/v1/results/{result_id}",
+    operation_id="getResult",
+    summary="A stored fracture result: its request, pattern and fragment IDs",
+    responses={304: {"description": "not modified"}, 404: {"description": "unknown result"}},
+)
+async def get_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    art = core.store.info("results", result_id)
+    return immutable_json(request, f"{art.id}.json", art.meta)
+
+
+@router.get(
+    "/v1/results/{result_id}/glb",
+    operation_id="downloadResult",
+    summary="A stored result as one GLB (a node per fragment, physics in node extras)",
+    response_class=Response,
+    responses={
+        200: {"content": {GLB: _binary}},
+        304: {"description": "not modified"},
+        404: {"description": "unknown result"},
+    },
+)
+async def download_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    art = core.store.info("results", result_id)
+    probe = immutable(request, f"{art.id}.glb", b"", GLB)
+    if probe.status_code == 304:
+        return probe
+    data = await asyncio.to_thread(core.store.get, "results", art.id)
+    return immutable(request, f"{art.id}.glb", data, GLB)
+
+
+@router.get(
+    "/v1/fragments/{fragment_id}",
+    operation_id="getFragment",
+    summary="A stored fragment's metadata (mass properties, hulls, bonds, parentage)",
+    responses={304: {"description": "not modified"}, 404: {"description": "unknown fragment"}},
+)
+async def get_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    art = core.store.info("fragments", fragment_id)
+    return immutable_json(request, f"{art.id}.json", art.meta)
+
+
+@router.get(
+    "/v1/fragments/{fragment_id}/glb",
+    operation_id="downloadFragment",
+    summary="A stored fragment as GLB",
+    response_class=Response,
+    responses={
+        200: {"content": {GLB: _binary}},
+        304: {"description": "not modified"},
+        404: {"description": "unknown fragment"},
+    },
+)
+async def download_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    art = core.store.info("fragments", fragment_id)
+    probe = immutable(request, f"{art.id}.glb", b"", GLB)
+    if probe.status_code == 304:
+        return probe
+    data = await asyncio.to_thread(core.store.get, "fragments", art.id)
+    return immutable(request, f"{art.id}.glb", data, GLB)
+
+
+def warm(core: Core) -> None:
+    """Load the built-in patterns and run one fracture of the sample mesh, so the first
+    request finds compiled kernels and warm caches."""
+    mesh = None
+    if "sample" in core.mesh_aliases:
+        mesh = core.load_mesh(core.mesh_aliases["sample"])
+    pattern = None
+    for art in core.store.list("patterns"):
+        if art.meta.get("name"):
+            loaded = core.load_pattern(art.id)
+            if art.meta["name"] == "uniform-64":
+                pattern = loaded
+    core.engine_info = backend.warm(mesh if pattern is not None else None, pattern)

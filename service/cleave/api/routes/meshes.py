@@ -1,0 +1,181 @@
+"""``/v1/meshes``: upload (preparation runs as a job), list, get, download, delete."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Query, Request, Response
+from starlette.datastructures import UploadFile
+from starlette.requests import Request as StarletteRequest
+from starlette.responses import JSONResponse
+
+from cleave.api.core import Core
+from cleave.api.deps import CoreDep, MeshId, WriteAccess
+from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
+from cleave.api.http import immutable, immutable_json, media_type, read_body
+from cleave.api.sample import SAMPLE_FILENAME, SAMPLE_NAME, sample_obj
+from cleave.api.schemas import JobInfo, MeshInfo, MeshList
+
+router = APIRouter(prefix="/v1/meshes", tags=["meshes"])
+
+#: Raw upload media types and the mesh format each selects.
+MESH_MEDIA: dict[str, str | None] = {
+    "model/obj": "obj",
+    "model/stl": "stl",
+    "application/sla": "stl",
+    "model/ply": "ply",
+    "application/ply": "ply",
+    "model/gltf-binary": "glb",
+    "model/gltf+json": "gltf",
+    "application/octet-stream": None,  # the format is sniffed (or given as ?format=)
+}
+MULTIPART = "multipart/form-data"
+ARTIFACT_MEDIA = "application/vnd.cleave.prepared-mesh"
+
+_binary = {"schema": {"type": "string", "format": "binary"}}
+UPLOAD_BODY: dict[str, Any] = {
+    "requestBody": {
+        "required": True,
+        "description": "the mesh file as the raw body (its media type), or multipart/form-data "
+        "with the file in the field `file`",
+        "content": {
+            **dict.fromkeys(MESH_MEDIA, _binary),
+            MULTIPART: {
+                "schema": {
+                    "type": "object",
+                    "properties": {"file": {"type": "string", "format": "binary"}},
+                    "required": ["file"],
+                }
+            },
+        },
+    }
+}
+
+
+def _mesh_json(meta: dict[str, Any]) -> dict[str, Any]:
+    return {"status": "ready", **meta}
+
+
+async def _upload_parts(request: Request, limit: int) -> tuple[bytes, str | None, str | None]:
+    """``(data, filename, format)`` from a raw or multipart upload (bounded)."""
+    kind = media_type(request)
+    if kind != MULTIPART and kind not in MESH_MEDIA:
+        raise UnsupportedMediaTypeError(kind, [*MESH_MEDIA, MULTIPART])
+    body = await read_body(request, limit)
+    if kind != MULTIPART:
+        return body, None, MESH_MEDIA[kind]
+
+    async def replay() -> dict[str, Any]:
+        return {"type": "http.request", "body": body, "more_body": False}
+
+    try:
+        form = await StarletteRequest(request.scope, replay).form()
+    except Exception as exc:  # a malformed multipart body
+        raise ProblemError(400, f"malformed multipart body: {exc}") from None
+    upload = form.get("file")
+    if not isinstance(upload, UploadFile):
+        raise ProblemError(422, "multipart upload needs the mesh file in the field 'file'")
+    data = await upload.read()
+    sub = (upload.content_type or "").split(";")[0].strip().lower()
+    return data, upload.filename, MESH_MEDIA.get(sub)
+
+
+@router.post(
+    "",
+    operation_id="uploadMesh",
+    summary="Upload a mesh; its preparation runs as a job",
+    status_code=202,
+    response_model=JobInfo,
+    responses={
+        202: {
+            "description": "preparation started; `Location` is the job",
+            "headers": {"Location": {"schema": {"type": "string"}}},
+        },
+        401: {"description": "API key required"},
+        413: {"description": "body or triangle count over the limits"},
+        415: {"description": "not a mesh media type"},
+        503: {"description": "overloaded"},
+    },
+    openapi_extra=UPLOAD_BODY,
+)
+async def upload_mesh(
+    request: Request,
+    core: CoreDep,
+    _auth: WriteAccess,
+    name: str | None = Query(
+        None, max_length=100, pattern=r"^[A-Za-z0-9._-]+$", description="a label"
+    ),
+    format: str | None = Query(
+        None, pattern="^(obj|stl|ply|glb|gltf)$", description="the file format, if not implied"
+    ),
+    max_hull_vertices: int | None = Query(
+        None, ge=4, le=255, description="vertex budget per collision hull (default 64)"
+    ),
+) -> Response:
+    data, filename, fmt = await _upload_parts(request, core.settings.max_body_bytes)
+    job = core.start_prepare(
+        data,
+        filename=filename,
+        fmt=format or fmt,
+        name=name,
+        max_hull_vertices=max_hull_vertices,
+    )
+    return JSONResponse(job.to_json(), status_code=202, headers={"Location": f"/v1/jobs/{job.id}"})
+
+
+@router.get(
+    "", operation_id="listMeshes", summary="List the prepared meshes", response_model=MeshList
+)
+async def list_meshes(core: CoreDep) -> dict[str, Any]:
+    return {"meshes": [_mesh_json(a.meta) for a in core.store.list("meshes")]}
+
+
+@router.get(
+    "/{mesh_id}",
+    operation_id="getMesh",
+    summary="A prepared mesh: diagnosis, repairs, decomposition, status",
+    response_model=MeshInfo,
+    responses={304: {"description": "not modified"}, 404: {"description": "unknown mesh"}},
+)
+async def get_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response:
+    art = core.store.info("meshes", core.resolve_mesh(mesh_id))
+    return immutable_json(request, f"{art.id}.json", _mesh_json(art.meta))
+
+
+@router.get(
+    "/{mesh_id}/file",
+    operation_id="downloadMesh",
+    summary="Download the prepared-mesh artifact",
+    response_class=Response,
+    responses={
+        200: {"content": {ARTIFACT_MEDIA: _binary}},
+        304: {"description": "not modified"},
+        404: {"description": "unknown mesh"},
+    },
+)
+async def download_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response:
+    mid = core.resolve_mesh(mesh_id)
+    probe = immutable(request, f"{mid}.bin", b"", ARTIFACT_MEDIA)
+    if probe.status_code == 304:
+        return probe
+    return immutable(request, f"{mid}.bin", core.store.get("meshes", mid), ARTIFACT_MEDIA)
+
+
+@router.delete(
+    "/{mesh_id}",
+    operation_id="deleteMesh",
+    summary="Delete a prepared mesh",
+    status_code=204,
+    response_class=Response,
+    responses={401: {"description": "API key required"}, 404: {"description": "unknown mesh"}},
+)
+async def delete_mesh(mesh_id: MeshId, core: CoreDep, _auth: WriteAccess) -> Response:
+    core.delete_mesh(core.resolve_mesh(mesh_id))
+    return Response(status_code=204)
+
+
+def seed_sample(core: Core) -> None:
+    """Prepare the sample rock into the store (once; same bytes, same ID)."""
+    if SAMPLE_NAME in core.mesh_aliases:
+        return
+    core.prepare_now(sample_obj(), filename=SAMPLE_FILENAME, fmt="obj", name=SAMPLE_NAME)

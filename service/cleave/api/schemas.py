@@ -1,0 +1,222 @@
+"""Request and response models (pydantic). The pattern request schema is built from the
+generator parameter table (``cleave_patterns.params.PARAMS``), so the API, the CLI and
+the library accept exactly the same parameters.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, create_model
+
+from cleave_patterns.params import KIND_HELP, KINDS, MAX_CELLS, MAX_SEED, PARAMS, ParamSpec
+
+Vec3 = tuple[float, float, float]
+
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+def _field_type(spec: ParamSpec) -> tuple[Any, Any]:
+    bounds: dict[str, Any] = {}
+    if spec.low is not None:
+        bounds["ge"] = spec.low
+    if spec.high is not None:
+        bounds["le"] = spec.high
+    if spec.type == "int":
+        return Annotated[int, Field(strict=True, **bounds)], spec.default
+    if spec.type == "float":
+        return Annotated[float, Field(**bounds)], float(spec.default)
+    if spec.type == "bool":
+        return Annotated[bool, Field(strict=True)], spec.default
+    if spec.type == "vec3":
+        c = Annotated[float, Field(**bounds)]
+        return tuple[c, c, c], tuple(spec.default)
+    if spec.type == "ivec3":
+        i = Annotated[int, Field(strict=True, **bounds)]
+        return tuple[i, i, i] | None, None
+    if spec.type == "points":
+        p = Annotated[float, Field(ge=-1.0, le=1.0)]
+        return Annotated[list[tuple[p, p, p]], Field(min_length=1, max_length=MAX_CELLS)], ...
+    raise AssertionError(spec.type)  # pragma: no cover
+
+
+def _kind_model(kind: str) -> type[BaseModel]:
+    fields: dict[str, Any] = {
+        "kind": (Literal[kind], ...),
+        "cells": (
+            Annotated[int | None, Field(strict=True, ge=1, le=MAX_CELLS)],
+            None if kind == "points" else ...,
+        ),
+        "seed": (Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)], 0),
+        "region": (Literal["cube", "sphere"], "cube"),
+    }
+    for spec in PARAMS[kind]:
+        annotation, default = _field_type(spec)
+        fields[spec.name] = (
+            annotation,
+            Field(default, description=spec.help) if default is not ... else Field(...),
+        )
+    name = "".join(part.capitalize() for part in kind.split("_")) + "PatternParams"
+    model: type[BaseModel] = create_model(
+        name, __config__=STRICT, __doc__=KIND_HELP[kind], **fields
+    )
+    return model
+
+
+KIND_MODELS: dict[str, type[BaseModel]] = {kind: _kind_model(kind) for kind in KINDS}
+
+#: Generator parameters: ``kind`` selects the model; kind options sit beside it.
+_PATTERN_PARAMS: Any = Annotated[
+    Union[tuple(KIND_MODELS.values())],  # noqa: UP007
+    Field(discriminator="kind"),
+]
+if TYPE_CHECKING:
+    PatternParams = BaseModel
+else:
+    PatternParams = _PATTERN_PARAMS
+
+
+def pattern_spec_args(params: BaseModel) -> tuple[str, int | None, int, str, dict[str, Any]]:
+    """``(kind, cells, seed, region, kind_params)`` for ``PatternSpec.create``."""
+    data = params.model_dump()
+    kind = data.pop("kind")
+    cells = data.pop("cells")
+    seed = data.pop("seed")
+    region = data.pop("region")
+    return kind, cells, seed, region, data
+
+
+class Problem(BaseModel):
+    """An RFC 9457 problem object (``application/problem+json``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    type: str = Field(description="problem type URI (urn:cleave:problem:<slug>)")
+    title: str
+    status: int
+    detail: str = Field(description="what exactly went wrong, in one line")
+    instance: str | None = Field(None, description="the request path")
+
+
+class CellVolume(BaseModel):
+    min: float
+    mean: float
+    max: float
+
+
+class PatternInfo(BaseModel):
+    """A stored pattern's metadata."""
+
+    model_config = ConfigDict(extra="allow")
+
+    id: str
+    kind: str
+    cells: int
+    seed: int
+    region: Any
+    params: dict[str, Any]
+    volume_total: float
+    region_volume: float
+    faces: int
+    bonds: int
+    cell_volume: CellVolume
+    format_version: int
+    generator_version: int
+    bytes: int
+    name: str | None = Field(None, description="the built-in library name, if any")
+
+
+class PatternList(BaseModel):
+    patterns: list[PatternInfo]
+
+
+class PatternCells(BaseModel):
+    """Every cell of a pattern (``cleave pattern export``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    id: str
+    kind: str
+    region: Any
+    frame: str
+    cells: list[dict[str, Any]]
+    bonds: list[dict[str, Any]]
+
+
+class JobInfo(BaseModel):
+    """A background job (mesh preparation)."""
+
+    id: str
+    kind: str
+    status: Literal["queued", "running", "succeeded", "failed"]
+    progress: float = Field(ge=0.0, le=1.0)
+    stage: str
+    created: float
+    started: float | None
+    finished: float | None
+    result: dict[str, Any] | None = Field(description="on success: mesh_id and the mesh's location")
+    error: dict[str, Any] | None = Field(description="on failure: the problem object")
+
+
+class MeshInfo(BaseModel):
+    """A prepared mesh: identity, diagnosis and what preparation did."""
+
+    model_config = ConfigDict(extra="allow")
+
+    id: str
+    status: Literal["ready"]
+    name: str | None = None
+    bytes: int
+    source: dict[str, Any]
+    diagnosis: dict[str, Any]
+    repairs: list[str]
+    decomposition: dict[str, Any]
+    volume: float
+    bounds: list[list[float]]
+    triangles: int
+
+
+class MeshList(BaseModel):
+    meshes: list[MeshInfo]
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+
+
+class Ready(BaseModel):
+    status: Literal["ready"]
+    workers: int
+    queued: int
+    engine: dict[str, Any]
+
+
+class FractureRequest(BaseModel):
+    """A fracture: which pattern, where it hits, and output options."""
+
+    model_config = STRICT
+
+    pattern: Annotated[
+        str | PatternParams,
+        Field(
+            description="a pattern ID (pat_…), a built-in pattern name (e.g. uniform-200), "
+            "or inline generator parameters"
+        ),
+    ]
+    impact: Vec3 = Field(description="the impact point, in mesh coordinates")
+    direction: Vec3 | None = Field(
+        None, description="impact direction (into the object); default: the inward normal"
+    )
+    radius: Annotated[float | None, Field(gt=0.0)] = Field(
+        None, description="only cells within this distance of the impact break"
+    )
+    scale: Annotated[float | None, Field(gt=0.0)] = Field(
+        None, description="the pattern's half-size in mesh units; default from the mesh size"
+    )
+    seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = Field(
+        0, description="draws the pattern's spin about the impact axis"
+    )
+    density: Annotated[float, Field(gt=0.0)] = Field(1.0, description="for mass properties")
+    options: dict[str, Any] = Field(
+        default_factory=dict, description="engine output options (see the engine docs)"
+    )
