@@ -357,6 +357,14 @@ def voronoi_cells_kernel(
             ny = qy / norm
             nz = qz / norm
             d = nx * (px + 0.5 * qx) + ny * (py + 0.5 * qy) + nz * (pz + 0.5 * qz)
+            # Most candidate planes miss the cell: test cheaply before clipping.
+            cuts = False
+            for q in range(nv):
+                if vx[q, 0] * nx + vx[q, 1] * ny + vx[q, 2] * nz - d > eps:
+                    cuts = True
+                    break
+            if not cuts:
+                continue
             code, nv2, nf2, changed = _clip(
                 vx,
                 nv,
