@@ -122,6 +122,8 @@ def load_mesh(data: bytes, name: str | None = None, limits: Limits | None = None
         raise MeshFormatError("the mesh file is empty (0 bytes)")
     fmt = detect_format(data, name)
     check_triangle_estimate(data, fmt, limits)
+    if fmt == "gltf":
+        _check_gltf_buffers(data)
     scene = _parse(data, fmt)
     parts = _collect(scene)
     if not parts:
@@ -140,12 +142,33 @@ def _parse(data: bytes, fmt: str) -> Any:
             )
     except MeshError:
         raise
-    except (ValueError, KeyError, IndexError, TypeError, AttributeError, struct.error) as exc:
+    except IndexError as exc:
+        raise MeshFormatError(
+            f"malformed {fmt.upper()} file: a face references a vertex that does not exist "
+            f"({_short(exc)})"
+        ) from exc
+    except MemoryError as exc:
+        raise MeshFormatError(
+            f"malformed {fmt.upper()} file: it declares more data than fits"
+        ) from exc
+    except Exception as exc:  # trimesh raises many kinds (ValueError, KeyError, …) on bad input
         raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
-    except Exception as exc:  # trimesh raises many kinds on corrupt input
-        raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
+
+
+def _check_gltf_buffers(data: bytes) -> None:
+    """A text glTF must embed its buffers (data URIs): there is no folder to resolve from."""
+    try:
+        doc = json.loads(data)
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise MeshFormatError(f"malformed glTF JSON: {_short(exc)}") from exc
+    buffers = doc.get("buffers") if isinstance(doc, dict) else None
+    for buf in buffers if isinstance(buffers, list) else []:
+        uri = buf.get("uri") if isinstance(buf, dict) else None
+        if isinstance(uri, str) and not uri.startswith("data:"):
+            raise MeshFormatError(
+                f"glTF references the external file '{uri[:80]}': upload a GLB, or embed "
+                "the buffers as data URIs"
+            )
 
 
 def _short(exc: BaseException) -> str:

@@ -104,7 +104,14 @@ def repair(mesh: RawMesh) -> Repaired:
             "whose holes close onto itself, so it cannot be fractured"
         )
     if flat:
-        repairs.append(f"dropped {flat} flat parts that enclose no volume")
+        dropped = [s for s in sheets if _is_flat(s)]
+        lost = sum(_source_area(s) for s in dropped)
+        total = sum(_source_area(s) for s in sheets)
+        repairs.append(
+            f"dropped {flat} flat parts that enclose no volume "
+            f"({sum(int(np.count_nonzero(s.tri >= 0)) for s in dropped)} triangles, "
+            f"{100 * lost / max(total, 1e-300):.2g} % of the surface area)"
+        )
     inverted = 0
     for s in solid:
         if s.volume < 0:
@@ -278,6 +285,11 @@ def _is_simple_polygon(p: NDArray[np.float64]) -> bool:
     o4 = orient(a[j], b[j], b[i])
     crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
     return not bool(crossing.any())
+
+
+def _source_area(sheet: _Sheet) -> float:
+    p = sheet.verts[sheet.local[sheet.tri >= 0]]
+    return float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
 
 
 def _is_flat(sheet: _Sheet) -> bool:

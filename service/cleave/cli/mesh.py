@@ -1,0 +1,169 @@
+"""``cleave mesh …``: diagnose and prepare meshes for fracture.
+
+Errors raise :class:`~cleave.errors.MeshError`; the top-level ``cleave`` command prints
+them as one line on stderr and exits 1.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from cleave.cli._base import emit_json
+from cleave.prep import (
+    DecomposeParams,
+    Limits,
+    PrepareParams,
+    inspect_mesh,
+    prepare_mesh,
+    prepared_summary,
+    write_artifact,
+)
+from cleave.prep.limits import DEFAULT_MAX_FILE_BYTES, DEFAULT_MAX_TRIANGLES
+from cleave_patterns.progress import progress_bar
+
+
+def _read(path: str, limits: Limits) -> bytes:
+    p = Path(path)
+    limits.check_file_size(p.stat().st_size)
+    return p.read_bytes()
+
+
+def _limit_options(func: Any) -> Any:
+    func = click.option(
+        "--max-triangles",
+        type=click.IntRange(1),
+        default=DEFAULT_MAX_TRIANGLES,
+        show_default=True,
+        help="refuse meshes with more triangles",
+    )(func)
+    return click.option(
+        "--max-bytes",
+        type=click.IntRange(1),
+        default=DEFAULT_MAX_FILE_BYTES,
+        show_default=True,
+        help="refuse files larger than this",
+    )(func)
+
+
+@click.group()
+def mesh() -> None:
+    """Diagnose and prepare meshes (OBJ, glTF/GLB, STL, PLY) for fracture."""
+
+
+@mesh.command("info")
+@click.argument("file", type=click.Path(exists=True, dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="print the full report as JSON")
+@_limit_options
+def info(file: str, as_json: bool, max_bytes: int, max_triangles: int) -> None:
+    """Diagnose FILE (a raw mesh or a prepared .cmesh) and say what preparation will do."""
+    limits = Limits(max_file_bytes=max_bytes, max_triangles=max_triangles)
+    report = inspect_mesh(_read(file, limits), Path(file).name, limits)
+    if as_json:
+        emit_json(report)
+        return
+    if report["kind"] == "prepared":
+        _print_prepared(report)
+        return
+    lo, hi = report["bounds"]
+    lines = [
+        f"format        {report['format']}",
+        f"vertices      {report['vertices']} (file: {report['file_vertices']})",
+        f"triangles     {report['triangles']}",
+        f"bounds        {_vec(lo)} .. {_vec(hi)}",
+        f"bodies        {report['bodies']} ({report['sheets']} sheets)",
+        f"boundary      {report['boundary_edges']} edges in {report['boundary_loops']} loops",
+        f"non-manifold  {report['non_manifold_edges']} edges",
+        f"degenerate    {report['degenerate_triangles']} triangles",
+        f"winding       {'consistent' if report['winding_consistent'] else 'inconsistent'}",
+        f"closed        {'yes' if report['closed'] else 'no'}",
+    ]
+    if report["volume"] is not None:
+        lines.append(f"volume        {report['volume']:.6g}")
+    if report["preparable"]:
+        lines.append("preparation:  " + "; ".join(report["plan"]))
+    else:
+        lines.append(f"preparation:  refused: {report['refusal']}")
+    click.echo("\n".join(lines))
+
+
+def _vec(v: list[float]) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
+
+
+def _print_prepared(report: dict[str, Any]) -> None:
+    d = report["decomposition"]
+    lines = [
+        f"id            {report['id']}",
+        f"triangles     {report['triangles']} ({report['generated_triangles']} generated)",
+        f"volume        {report['volume']:.6g}",
+        f"repairs       {'; '.join(report['repairs']) or 'none'}",
+        f"hulls         {d.get('pieces')} (max {d.get('max_piece_vertices')} vertices)",
+        f"coverage      {100 * d.get('coverage', 0):.3f} %",
+        f"excess        {100 * d.get('excess', 0):.2f} %",
+    ]
+    click.echo("\n".join(lines))
+
+
+@mesh.command("prepare")
+@click.argument("file", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False), help="artifact path")
+@click.option("--json", "as_json", is_flag=True, help="print the summary as JSON")
+@click.option(
+    "--max-vertices",
+    type=click.IntRange(4, 255),
+    default=64,
+    show_default=True,
+    help="vertex budget per convex hull",
+)
+@click.option(
+    "--tolerance",
+    type=click.FloatRange(0, 10, min_open=True),
+    default=DecomposeParams().tolerance,
+    show_default=True,
+    help="accepted hull excess per convex piece (relative)",
+)
+@click.option(
+    "--max-pieces",
+    type=click.IntRange(1, 4096),
+    default=DecomposeParams().max_pieces,
+    show_default=True,
+    help="most convex pieces",
+)
+@_limit_options
+def prepare(
+    file: str,
+    out: str | None,
+    as_json: bool,
+    max_vertices: int,
+    tolerance: float,
+    max_pieces: int,
+    max_bytes: int,
+    max_triangles: int,
+) -> None:
+    """Import, repair and convex-decompose FILE; write the artifact to OUT (FILE.cmesh)."""
+    limits = Limits(max_file_bytes=max_bytes, max_triangles=max_triangles)
+    params = PrepareParams(
+        decomposition=DecomposeParams(
+            max_vertices=max_vertices, tolerance=tolerance, max_pieces=max_pieces
+        ),
+        limits=limits,
+    )
+    data = _read(file, limits)
+    with progress_bar(f"preparing {Path(file).name}") as bar:
+        prepared = prepare_mesh(data, Path(file).name, params, bar)
+    target = Path(out) if out else Path(file).with_suffix(".cmesh")
+    write_artifact(prepared, target)
+    if as_json:
+        summary = prepared_summary(prepared)
+        summary["output"] = str(target)
+        emit_json(summary)
+    else:
+        d = prepared.decomposition
+        click.echo(
+            f"{prepared.id}  {target}  {prepared.surface.triangle_count} triangles, "
+            f"{d['pieces']} hulls, coverage {100 * d['coverage']:.3f} %, "
+            f"excess {100 * d['excess']:.2f} %"
+        )
