@@ -6,6 +6,8 @@ import click
 
 from cleave.cli._base import CleaveGroup
 from cleave.cli.bench import bench
+from cleave.cli.mesh import mesh
+from cleave.cli.serve import serve
 from cleave_patterns.cli import pattern
 
 
@@ -17,6 +19,8 @@ def cli() -> None:
 
 cli.add_command(pattern)
 cli.add_command(bench)
+cli.add_command(mesh)
+cli.add_command(serve)
 
 
 def main() -> None:
