@@ -13,6 +13,7 @@ from pydantic import TypeAdapter
 from cleave.api import errors, frames
 from cleave.api.config import Settings
 from cleave.api.core import Core
+from cleave.api.http import BodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
 from cleave.api.routes import fracture, health, jobs, meshes, patterns
 from cleave.api.schemas import PatternCells, PatternParams, Problem
@@ -67,6 +68,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     errors.install(app)
     for module in (patterns, meshes, fracture, jobs, health):
         app.include_router(module.router)
+    app.add_middleware(BodyLimitMiddleware, limit=cfg.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     return app
@@ -124,6 +126,9 @@ def _problem_responses(spec: dict[str, Any]) -> None:
             responses = op.setdefault("responses", {})
             for code in ("400", "404", "422", "500"):
                 responses.setdefault(code, {"description": "see the problem detail"})
+            if "requestBody" in op:
+                responses.setdefault("413", {"description": "request body over the limit"})
+                responses.setdefault("415", {"description": "unsupported Content-Type"})
             for code, resp in responses.items():
                 if code[0] in "45":
                     resp["content"] = problem

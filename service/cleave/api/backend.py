@@ -5,42 +5,16 @@ the domain APIs are wired in one place.
 
 from __future__ import annotations
 
-import importlib
+import hashlib
 from collections.abc import Iterator
-from types import ModuleType
+from dataclasses import dataclass
+from typing import Any
 
-from cleave.api.errors import ProblemError
+import numpy as np
 
-
-class UnavailableError(ProblemError):
-    """501: a part of the service this build does not have yet."""
-
-    def __init__(self, what: str) -> None:
-        super().__init__(
-            501,
-            f"{what} is not available in this build",
-            slug="not-implemented",
-            title="Not implemented",
-        )
-
-
-def module(name: str, attr: str) -> ModuleType:
-    """Import ``name`` and check it has ``attr``; :class:`UnavailableError` otherwise."""
-    try:
-        mod = importlib.import_module(name)
-    except ImportError:
-        raise UnavailableError(f"{name}") from None
-    if not hasattr(mod, attr):
-        raise UnavailableError(f"{name}.{attr}")
-    return mod
-
+from cleave.prep.model import PreparedMesh
 
 # -- mesh preparation ------------------------------------------------------------------
-
-from dataclasses import dataclass  # noqa: E402
-from typing import Any  # noqa: E402
-
-from cleave.prep.model import PreparedMesh  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -90,8 +64,6 @@ def prepare_params(max_bytes: int, max_triangles: int, max_hull_vertices: int | 
 
 def expected_mesh_id(data: bytes, params: Any) -> str:
     """The ID preparing ``data`` with ``params`` will give (without preparing)."""
-    import hashlib
-
     from cleave.prep import mesh_id
 
     return str(mesh_id(hashlib.sha256(data).hexdigest(), params.to_json()))
@@ -151,7 +123,6 @@ class FractureParams:
     radius: float | None
     scale: float | None
     seed: int
-    density: float
     options: dict[str, Any]
 
     def to_json(self) -> dict[str, Any]:
@@ -162,46 +133,94 @@ class FractureParams:
             "radius": self.radius,
             "scale": self.scale,
             "seed": self.seed,
-            "density": self.density,
-            "options": self.options,
+            "options": engine_options(self.options).to_json(),
         }
 
 
 def engine_version() -> str:
     """The engine's output version (part of every result ID)."""
-    mod = module("cleave.engine", "fracture")
-    return str(getattr(mod, "ENGINE_VERSION", getattr(mod, "__version__", "0")))
+    from cleave.engine import ENGINE_VERSION, SCHEMA_VERSION
+
+    return f"{ENGINE_VERSION}.{SCHEMA_VERSION}"
 
 
-def fracture_stream(
-    mesh: PreparedMesh, pattern: Any, params: FractureParams, parent: str | None = None
-) -> Iterator[FragmentOut]:
-    """Fragments of ``mesh`` cut by ``pattern`` as the engine makes them."""
-    module("cleave.engine", "fracture")
-    raise UnavailableError("cleave.engine.fracture wiring")
+def engine_options(options: dict[str, Any]) -> Any:
+    """The engine's :class:`~cleave.engine.FractureOptions` (validated; FractureError)."""
+    from cleave.engine import FractureOptions
+
+    return FractureOptions(**options)
 
 
-def result_glb(fragments: list[FragmentOut], meta: dict[str, Any]) -> bytes:
-    """One GLB of every fragment (a node per fragment, physics in node extras)."""
-    module("cleave.engine", "fracture")
-    raise UnavailableError("cleave.engine GLB wiring")
+def fragment_out(fragment: Any) -> FragmentOut:
+    """An engine fragment as frame material: metadata and its own GLB."""
+    meta = dict(fragment.metadata())
+    meta["interior_material"] = int(fragment.interior_material)
+    return FragmentOut(str(fragment.id), meta, bytes(fragment.to_glb()))
 
 
-def fragment_mesh(glb: bytes, meta: dict[str, Any]) -> PreparedMesh:
-    """A stored fragment as a mesh the engine can fracture again."""
-    module("cleave.engine", "fracture")
-    raise UnavailableError("cleave.engine repeated fracture")
+class Run:
+    """One fracture, run in a worker: iterate it for fragments as they are made, then
+    :meth:`result_glb` and :meth:`sources` for storing the result."""
+
+    def __init__(self, target: PreparedMesh, pattern: Any, params: FractureParams) -> None:
+        self.target = target
+        self.pattern = pattern
+        self.params = params
+        self.stream: Any = None
+
+    def __iter__(self) -> Iterator[FragmentOut]:
+        from cleave.engine import fracture_stream
+
+        p = self.params
+        self.stream = fracture_stream(
+            self.target,
+            self.pattern,
+            p.impact,
+            p.direction,
+            p.radius,
+            p.scale,
+            p.seed,
+            engine_options(p.options),
+        )
+        for fragment in self.stream.fragments():
+            yield fragment_out(fragment)
+
+    def summary(self) -> dict[str, Any]:
+        """The engine's result summary (counts, volumes, timings)."""
+        summary: dict[str, Any] = self.stream.result().summary()
+        return summary
+
+    def result_glb(self) -> bytes:
+        """The whole result as one GLB (a node per fragment, physics in node extras)."""
+        return bytes(self.stream.result().to_glb())
+
+    def sources(self) -> Iterator[tuple[str, bytes]]:
+        """``(fragment ID, prepared-mesh artifact)`` of every fragment, so each can be
+        fractured again by its ID without re-running preparation."""
+        from cleave.prep import to_bytes
+
+        for f in self.stream.result().fragments:
+            positions = f.mesh.positions
+            bounds = np.stack([positions.min(axis=0), positions.max(axis=0)])
+            mesh = PreparedMesh(
+                id=f.id,
+                surface=f.mesh,
+                volume=float(f.volume),
+                bounds=bounds,
+                hulls=tuple(f.hulls),
+                source={"fragment": f.id, "parent": f.parent_id, "cell": f.cell},
+            )
+            yield f.id, bytes(to_bytes(mesh))
 
 
 def warm(mesh: PreparedMesh | None, pattern: Any) -> dict[str, Any]:
-    """Compile and exercise the engine once; what it reports about itself."""
-    try:
-        mod = module("cleave.engine", "fracture")
-    except UnavailableError:
-        return {"available": False}
-    info: dict[str, Any] = {"available": True, "version": engine_version()}
-    if mesh is not None:
-        params = FractureParams((0.0, 0.0, 0.0), None, None, None, 0, 1.0, {})
-        info["warm_fragments"] = sum(1 for _ in fracture_stream(mesh, pattern, params))
-    del mod
+    """Compile and exercise the engine once on ``mesh``; what it reports about itself."""
+    info: dict[str, Any] = {"version": engine_version()}
+    if mesh is not None and pattern is not None:
+        top = np.asarray(mesh.bounds, dtype=np.float64)
+        impact = (float(top[:, 0].mean()), float(top[:, 1].mean()), float(top[1, 2]))
+        params = FractureParams(impact, (0.0, 0.0, -1.0), None, None, 0, {})
+        run = Run(mesh, pattern, params)
+        info["warm_fragments"] = sum(1 for _ in run)
+        info["warm_ms"] = run.summary().get("timings_ms", {})
     return info

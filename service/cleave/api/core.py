@@ -9,7 +9,7 @@ import hashlib
 import json
 import threading
 from collections import OrderedDict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -282,25 +282,19 @@ class Core:
         blob = json.dumps(key, sort_keys=True, separators=(",", ":"), allow_nan=False)
         return "res_" + hashlib.sha256(blob.encode()).hexdigest()[:32]
 
-    def source_mesh(self, source: str) -> tuple[PreparedMesh, str | None]:
-        """The mesh to cut for a source ID (a prepared mesh or a stored fragment), and the
-        parent fragment ID when it is a fragment."""
+    def source_mesh(self, source: str) -> PreparedMesh:
+        """The mesh to cut for a source ID: a prepared mesh, or a stored fragment's mesh
+        (repeated fracture; the engine then records the fragment as the parent)."""
         if source.startswith("mesh_"):
-            return self.load_mesh(source), None
+            return self.load_mesh(source)
         hit = self.meshes.get(source)
         if hit is None:
-            art = self.store.info("fragments", source)
-            mesh = backend.fragment_mesh(self.store.get("fragments", source), art.meta)
-            hit = self.meshes.put(source, mesh)
-        return hit, source
+            hit = self.meshes.put(source, backend.load_prepared(self.store.get("sources", source)))
+        return hit
 
-    def fragments(
-        self, source: str, pattern_id: str, params: backend.FractureParams
-    ) -> Iterator[backend.FragmentOut]:
-        """The engine's fragments for a request, as they are made (run in a worker)."""
-        mesh, parent = self.source_mesh(source)
-        pattern = self.load_pattern(pattern_id)
-        return backend.fracture_stream(mesh, pattern, params, parent)
+    def run(self, source: str, pattern_id: str, params: backend.FractureParams) -> backend.Run:
+        """A fracture to iterate in a worker (nothing is computed until then)."""
+        return backend.Run(self.source_mesh(source), self.load_pattern(pattern_id), params)
 
     def store_result(
         self,
@@ -308,24 +302,30 @@ class Core:
         source: str,
         pattern_id: str,
         params: backend.FractureParams,
+        run: backend.Run,
         fragments: list[backend.FragmentOut],
         timings: dict[str, float],
     ) -> Artifact:
-        """Store the fragments, then the result (last: a result exists only when whole)."""
+        """Store the fragments, their meshes, then the result (last: a result exists only
+        when whole). Fragments can be recomputed, so they skip the flush to disk."""
         if self.store.exists("results", rid):
             return self.store.info("results", rid)
+        for f in fragments:
+            record = {**f.meta, "result_id": rid}
+            self.store.put("fragments", f.id, f.glb, record, durable=False)
+        for fid, blob in run.sources():
+            self.store.put("sources", fid, blob, {"fragment": fid}, durable=False)
+        summary = run.summary()
         meta: dict[str, Any] = {
             "id": rid,
             "source": source,
             "pattern_id": pattern_id,
             "request": params.to_json(),
             "fragments": [f.id for f in fragments],
+            "engine": {k: summary.get(k) for k in ("id", "triangles", "volume", "mass", "kernel")},
             "timings": {k: round(v, 6) for k, v in timings.items()},
         }
-        for f in fragments:
-            self.store.put("fragments", f.id, f.glb, {**f.meta, "id": f.id, "result_id": rid})
-        glb = backend.result_glb(fragments, meta)
-        return self.store.put("results", rid, glb, meta)
+        return self.store.put("results", rid, run.result_glb(), meta)
 
     def stored_fragments(self, rid: str) -> list[backend.FragmentOut]:
         """The fragments of a stored result, from the store."""

@@ -9,7 +9,7 @@ from fastapi import Depends, Path, Request, Security
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 
 from cleave.api.core import Core
-from cleave.api.errors import ProblemError
+from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
 
 _bearer = HTTPBearer(auto_error=False, description="the service's API key as a bearer token")
 _key_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="the service's API key")
@@ -49,6 +49,16 @@ def require_write(
 
 
 WriteAccess = Annotated[None, Depends(require_write)]
+
+
+def require_json(request: Request) -> None:
+    """A JSON body must be sent as ``application/json`` (415 otherwise)."""
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if kind != "application/json":
+        raise UnsupportedMediaTypeError(kind, ["application/json"])
+
+
+JsonBody = Annotated[None, Depends(require_json)]
 
 ID_PATTERN = r"^[a-z]{1,8}_[0-9a-f]{8,64}$"
 

@@ -217,6 +217,9 @@ def install(app: FastAPI) -> None:
         assert isinstance(exc, StarletteHTTPException)
         slug, title = HTTP_TITLES.get(exc.status_code, ("error", "Error"))
         detail = exc.detail if isinstance(exc.detail, str) else title
+        if exc.status_code == 413:
+            body = problem_body(413, slug, title, detail, request.url.path)
+            return problem_response(413, body)
         if exc.status_code == 404 and detail == "Not Found":
             detail = f"no resource at {request.url.path}"
         elif exc.status_code == 405:

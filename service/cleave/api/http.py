@@ -6,9 +6,17 @@ import json
 from typing import Any
 
 from fastapi import Request
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from cleave.api.errors import NotAcceptableError, PayloadTooLargeError, ProblemError
+from cleave.api.errors import (
+    NotAcceptableError,
+    PayloadTooLargeError,
+    ProblemError,
+    problem_body,
+    problem_response,
+)
 
 IMMUTABLE = "public, max-age=31536000, immutable"
 
@@ -109,3 +117,51 @@ def immutable_json(request: Request, tag: str, data: Any) -> Response:
     """:func:`immutable` for a JSON body."""
     body = json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False).encode()
     return immutable(request, tag, body, "application/json")
+
+
+class BodyLimitMiddleware:
+    """Refuses any request body over ``limit`` bytes with 413: at once when
+    ``Content-Length`` says so, else while the bytes arrive (chunked uploads)."""
+
+    def __init__(self, app: ASGIApp, limit: int) -> None:
+        self.app = app
+        self.limit = limit
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        for name, value in scope.get("headers", []):
+            if name == b"content-length":
+                try:
+                    declared = int(value)
+                except ValueError:
+                    declared = -1
+                if declared > self.limit:
+                    response = problem_response(
+                        413,
+                        problem_body(
+                            413,
+                            "payload-too-large",
+                            "Request body too large",
+                            f"request body exceeds the limit of {self.limit} bytes",
+                            scope.get("path"),
+                            limit=self.limit,
+                        ),
+                    )
+                    await response(scope, receive, send)
+                    return
+        seen = 0
+
+        async def counting_receive() -> Message:
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.limit:
+                    raise StarletteHTTPException(
+                        413, f"request body exceeds the limit of {self.limit} bytes"
+                    )
+            return message
+
+        await self.app(scope, counting_receive, send)

@@ -191,6 +191,40 @@ class Ready(BaseModel):
     engine: dict[str, Any]
 
 
+class FractureOptions(BaseModel):
+    """Engine output options; each omitted field takes the engine's default."""
+
+    model_config = STRICT
+
+    density: Annotated[float | None, Field(gt=0.0)] = Field(
+        None, description="mass per unit volume (default 1000)"
+    )
+    min_volume: Annotated[float | None, Field(ge=0.0)] = Field(
+        None, description="islands below this fraction of the volume are merged (1e-5)"
+    )
+    interior_uv_scale: Annotated[float | None, Field(gt=0.0)] = Field(
+        None, description="mesh units per UV unit on cut faces (1)"
+    )
+    hull_vertices: Annotated[int | None, Field(strict=True, ge=4, le=255)] = Field(
+        None, description="vertex budget of each collision hull (64)"
+    )
+    speed: Annotated[float | None, Field(ge=0.0)] = Field(
+        None, description="initial speed at the impact point, mesh units/s (5)"
+    )
+    falloff: Annotated[float | None, Field(gt=0.0)] = Field(
+        None, description="distance at which the speed halves (default: the pattern scale)"
+    )
+    spread: Annotated[float | None, Field(ge=0.0, le=1.0)] = Field(
+        None, description="0: along the impact direction, 1: radially (0.5)"
+    )
+    spin: Annotated[float | None, Field(ge=0.0)] = Field(
+        None, description="factor on the angular velocity (1)"
+    )
+    kernel: Literal["auto", "manifold"] | None = Field(
+        None, description="auto: fast kernel, verified, else manifold3d"
+    )
+
+
 class FractureRequest(BaseModel):
     """A fracture: which pattern, where it hits, and output options."""
 
@@ -216,7 +250,4 @@ class FractureRequest(BaseModel):
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = Field(
         0, description="draws the pattern's spin about the impact axis"
     )
-    density: Annotated[float, Field(gt=0.0)] = Field(1.0, description="for mass properties")
-    options: dict[str, Any] = Field(
-        default_factory=dict, description="engine output options (see the engine docs)"
-    )
+    options: FractureOptions | None = Field(None, description="engine output options")

@@ -15,8 +15,9 @@ from typing import Any, Literal
 
 from cleave.errors import NotFoundError
 
-Kind = Literal["patterns", "meshes", "results", "fragments", "variants"]
-KINDS: tuple[Kind, ...] = ("patterns", "meshes", "results", "fragments", "variants")
+Kind = Literal["patterns", "meshes", "results", "fragments", "sources", "variants"]
+#: ``sources`` holds each fragment's mesh (a prepared-mesh artifact) for repeated fracture.
+KINDS: tuple[Kind, ...] = ("patterns", "meshes", "results", "fragments", "sources", "variants")
 
 #: Every ID the store accepts: a short lowercase prefix, ``_``, then hex digits. Nothing
 #: else (no ``/``, no ``.``) can reach a file path.
@@ -52,10 +53,14 @@ class Store(ABC):
     """Immutable content-addressed storage. Implementations are thread-safe."""
 
     @abstractmethod
-    def put(self, kind: Kind, id: str, data: bytes, meta: dict[str, Any]) -> Artifact:
+    def put(
+        self, kind: Kind, id: str, data: bytes, meta: dict[str, Any], *, durable: bool = True
+    ) -> Artifact:
         """Store ``data`` and ``meta`` under ``id`` atomically (all or nothing).
 
-        If ``id`` already exists the stored artifact is kept and returned.
+        If ``id`` already exists the stored artifact is kept and returned. ``durable=False``
+        allows skipping the flush to disk (for artifacts that can be recomputed, such as
+        fragments); atomicity is kept either way.
         """
 
     @abstractmethod

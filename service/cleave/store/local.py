@@ -59,7 +59,9 @@ class LocalStore(Store):
 
     # -- interface -----------------------------------------------------------------
 
-    def put(self, kind: Kind, id: str, data: bytes, meta: dict[str, Any]) -> Artifact:
+    def put(
+        self, kind: Kind, id: str, data: bytes, meta: dict[str, Any], *, durable: bool = True
+    ) -> Artifact:
         data_path, record_path = self._paths(kind, id)
         with self._lock:
             existing = self._index[kind].get(id)
@@ -69,8 +71,8 @@ class LocalStore(Store):
         record = json.dumps(_record(artifact), sort_keys=True, allow_nan=False).encode()
         try:
             data_path.parent.mkdir(exist_ok=True)
-            self._write_atomic(data_path, data)
-            self._write_atomic(record_path, record)
+            self._write_atomic(data_path, data, durable)
+            self._write_atomic(record_path, record, durable)
         except OSError as exc:
             with contextlib.suppress(OSError):
                 if not record_path.exists():
@@ -146,13 +148,13 @@ class LocalStore(Store):
 
     # -- internals -----------------------------------------------------------------
 
-    def _write_atomic(self, path: Path, data: bytes) -> None:
+    def _write_atomic(self, path: Path, data: bytes, durable: bool = True) -> None:
         fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)
         try:
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
                 fh.flush()
-                if self.durable:
+                if self.durable and durable:
                     os.fsync(fh.fileno())
             os.replace(tmp, path)
         except BaseException:

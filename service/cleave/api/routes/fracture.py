@@ -13,7 +13,7 @@ from starlette.responses import StreamingResponse
 
 from cleave.api import backend, frames
 from cleave.api.core import Core
-from cleave.api.deps import ArtifactId, CoreDep, MeshId, WriteAccess
+from cleave.api.deps import ArtifactId, CoreDep, JsonBody, MeshId, WriteAccess
 from cleave.api.errors import domain_problem
 from cleave.api.http import immutable, immutable_json, negotiate
 from cleave.api.schemas import FractureRequest
@@ -48,8 +48,7 @@ def _params(body: FractureRequest) -> backend.FractureParams:
         radius=body.radius,
         scale=body.scale,
         seed=body.seed,
-        density=body.density,
-        options=body.options,
+        options={} if body.options is None else body.options.model_dump(exclude_none=True),
     )
 
 
@@ -61,7 +60,12 @@ def _params(body: FractureRequest) -> backend.FractureParams:
     responses=FRACTURE_RESPONSES,
 )
 async def fracture_mesh(
-    mesh_id: MeshId, body: FractureRequest, request: Request, core: CoreDep, _auth: WriteAccess
+    mesh_id: MeshId,
+    body: FractureRequest,
+    request: Request,
+    core: CoreDep,
+    _auth: WriteAccess,
+    _json: JsonBody,
 ) -> Response:
     media = negotiate(request, OFFERED)
     source = core.resolve_mesh(mesh_id)
@@ -81,6 +85,7 @@ async def fracture_fragment(
     request: Request,
     core: CoreDep,
     _auth: WriteAccess,
+    _json: JsonBody,
 ) -> Response:
     media = negotiate(request, OFFERED)
     core.store.info("fragments", fragment_id)
@@ -103,14 +108,15 @@ async def _fracture(
         if not cached:
             started = time.perf_counter()
 
-            def run() -> None:
-                made = list(core.fragments(source, pattern_id, params))
+            def compute() -> None:
+                run = core.run(source, pattern_id, params)
+                made = list(run)
                 seconds = time.perf_counter() - started
                 metrics.fracture_seconds.observe(seconds)
                 metrics.fragments.inc(len(made))
-                core.store_result(rid, source, pattern_id, params, made, {"total": seconds})
+                core.store_result(rid, source, pattern_id, params, run, made, {"total": seconds})
 
-            await core.pool.run(run)
+            await core.pool.run(compute)
         tag = f"{rid}.glb"
         probe = immutable(request, tag, b"", GLB, headers)
         if probe.status_code == 304:
@@ -131,7 +137,13 @@ async def _fracture(
         return StreamingResponse(replay(), media_type=frames.MEDIA_TYPE, headers=headers)
 
     started = time.perf_counter()
-    items = core.pool.iterate(lambda: core.fragments(source, pattern_id, params))
+    holder: list[backend.Run] = []
+
+    def make() -> backend.Run:
+        holder.append(core.run(source, pattern_id, params))
+        return holder[0]
+
+    items = core.pool.iterate(lambda: iter(make()))
     # The first fragment is awaited before the status line: refusals (bad impact,
     # overload) are still proper problem responses; later failures become a FAIL frame.
     first: backend.FragmentOut | None
@@ -144,7 +156,8 @@ async def _fracture(
 
     async def stream() -> AsyncIterator[bytes]:
         made: list[backend.FragmentOut] = []
-        yield frames.header(**head, fragments=None, cached=False)
+        count = holder[0].stream.count if holder and holder[0].stream is not None else None
+        yield frames.header(**head, fragments=count, cached=False)
         try:
             if first is not None:
                 made.append(first)
@@ -153,12 +166,13 @@ async def _fracture(
                     made.append(frag)
                     yield frames.fragment(frag.meta, frag.glb)
             total = time.perf_counter() - started
-            timings = {"first_fragment": first_at, "total": total}
+            timings = {"first_fragment": first_at, "last_fragment": total}
             metrics.fracture_seconds.observe(total)
             metrics.fragments.inc(len(made))
             await asyncio.to_thread(
-                core.store_result, rid, source, pattern_id, params, made, timings
+                core.store_result, rid, source, pattern_id, params, holder[0], made, timings
             )
+            timings["stored"] = time.perf_counter() - started
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)
         except Exception as exc:
             yield frames.failure(domain_problem(exc, path))
