@@ -6,8 +6,9 @@ volume by at most ``tolerance`` (relative); otherwise it is cut by the best of t
 axis-aligned planes through its centroid (the one whose two halves' hulls are smallest),
 and each half is split into its connected components. Hulls over the vertex budget are
 replaced by the intersection of at most ``(max_vertices + 4) // 2`` of their own support
-half-spaces (largest faces first, plus the six axis planes), a polytope that still
-contains the piece and has at most ``max_vertices`` vertices.
+half-spaces (normals clustered from the hull's faces, pushed out to the support
+values), a polytope that still contains the piece and has at most ``max_vertices``
+vertices.
 """
 
 from __future__ import annotations
@@ -100,9 +101,7 @@ def decompose(
 
 def _best_split(piece: Any) -> tuple[Any, Any]:
     """Cut ``piece`` by the axis plane through its centroid that leaves the smallest hulls."""
-    lo, hi = (np.asarray(v) for v in piece.bounding_box()[:3]), None
     box = np.asarray(piece.bounding_box(), dtype=np.float64).reshape(2, 3)
-    del lo, hi
     extent = box[1] - box[0]
     best: tuple[float, Any, Any] | None = None
     mesh = piece.to_mesh64()
@@ -139,37 +138,56 @@ def _budget(hull: Any, max_vertices: int) -> ConvexPiece:
 def _outer_polytope(
     verts: NDArray[np.float64], tris: NDArray[np.int64], max_vertices: int
 ) -> NDArray[np.float64]:
-    """Vertices of a polytope containing ``verts`` bounded by few support planes."""
+    """Vertices of a polytope containing ``verts``, bounded by few support planes.
+
+    The plane normals are area-weighted spherical k-means centres of the hull's face
+    normals (farthest-point initialisation, deterministic); each plane is pushed out to
+    the support value of ``verts``, so the polytope contains the hull. ``k`` planes in
+    general position give at most ``2k - 4`` vertices; ``k`` shrinks until the budget holds.
+    """
     from scipy.spatial import ConvexHull, HalfspaceIntersection
 
     p = verts[tris]
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     area = np.linalg.norm(n, axis=1)
-    unit = n / np.maximum(area, 1e-300)[:, None]
-    # merge near-coplanar faces: group by rounded normal
-    key = np.round(unit * 50).astype(np.int64)
-    _, group = np.unique(key, axis=0, return_inverse=True)
-    group = group.reshape(-1)
-    g_area = np.bincount(group, weights=area)
-    g_normal = np.zeros((len(g_area), 3))
-    np.add.at(g_normal, group, n)
-    g_normal /= np.maximum(np.linalg.norm(g_normal, axis=1), 1e-300)[:, None]
-    axes = np.concatenate([np.eye(3), -np.eye(3)])
-    budget = max(4, (max_vertices + 4) // 2)
-    for planes in range(budget, 3, -1):
-        chosen = np.concatenate([axes, g_normal[np.argsort(-g_area)[: max(0, planes - 6)]]])
-        offsets = (verts @ chosen.T).max(axis=0)
-        centre = verts.mean(axis=0)
-        halfspaces = np.concatenate([chosen, -offsets[:, None]], axis=1)
+    keep = area > 0
+    unit, weight = n[keep] / area[keep, None], area[keep]
+    centre = verts.mean(axis=0)
+    planes = max(4, (max_vertices + 4) // 2)
+    while planes >= 4:
+        normals = _spherical_kmeans(unit, weight, min(planes, len(unit)))
+        offsets = (verts @ normals.T).max(axis=0)
+        halfspaces = np.concatenate([normals, -offsets[:, None]], axis=1)
         try:
-            inter = HalfspaceIntersection(halfspaces, centre)
-            corners = inter.intersections
+            corners = HalfspaceIntersection(halfspaces, centre).intersections
             hull = ConvexHull(corners)
-        except Exception:  # degenerate configuration: fewer planes next time
+        except Exception:  # unbounded or degenerate (qhull raises its own error types)
+            planes -= 1
             continue
         if len(hull.vertices) <= max_vertices:
             return np.asarray(corners[hull.vertices], dtype=np.float64)
+        planes -= max(1, (len(hull.vertices) - max_vertices) // 2)
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     return np.array(
         [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     )
+
+
+def _spherical_kmeans(
+    unit: NDArray[np.float64], weight: NDArray[np.float64], k: int, rounds: int = 8
+) -> NDArray[np.float64]:
+    """``k`` unit directions clustering ``unit`` (weighted), farthest-point initialised."""
+    chosen = [int(np.argmax(weight))]
+    distance = 1.0 - unit @ unit[chosen[0]]
+    for _ in range(k - 1):
+        j = int(np.argmax(distance * weight))
+        chosen.append(j)
+        distance = np.minimum(distance, 1.0 - unit @ unit[j])
+    centres = unit[chosen].copy()
+    for _ in range(rounds):
+        label = np.argmax(unit @ centres.T, axis=1)
+        acc = np.zeros_like(centres)
+        np.add.at(acc, label, unit * weight[:, None])
+        norm = np.linalg.norm(acc, axis=1)
+        centres = np.where(norm[:, None] > 0, acc / np.maximum(norm, 1e-300)[:, None], centres)
+    return centres
