@@ -6,6 +6,7 @@ import click
 
 from cleave.cli._base import CleaveGroup
 from cleave.cli.bench import bench
+from cleave.cli.fracture import fracture
 from cleave.cli.mesh import mesh
 from cleave.cli.serve import serve
 from cleave_patterns.cli import pattern
@@ -19,6 +20,7 @@ def cli() -> None:
 
 cli.add_command(pattern)
 cli.add_command(bench)
+cli.add_command(fracture)
 cli.add_command(mesh)
 cli.add_command(serve)
 

@@ -31,3 +31,32 @@ def bench_patterns(repeats: int, sizes: str) -> None:
     if not counts or min(counts) < 4:
         raise click.BadParameter("cell counts must be >= 4", param_hint="--sizes")
     emit_json(run(counts, repeats))
+
+
+@bench.command("fracture")
+@click.option("--repeats", default=7, show_default=True, type=click.IntRange(1, 100))
+@click.option(
+    "--mesh",
+    "mesh_path",
+    default=None,
+    type=click.Path(exists=True, dir_okay=False),
+    help="mesh to fracture (default: ../shared/meshes/stanford-bunny.obj)",
+)
+@click.option("--json", "as_json", is_flag=True, help="print JSON only")
+def bench_fracture(repeats: int, mesh_path: str | None, as_json: bool) -> None:
+    """Fracture: Cleave vs manifold3d ``mesh ^ hull(cell)`` for every cell, same run."""
+    from pathlib import Path
+
+    from cleave.engine.bench import default_mesh, run
+
+    path = Path(mesh_path) if mesh_path else default_mesh()
+    report = run(path, repeats)
+    if as_json:
+        emit_json(report)
+        return
+    for c in report["cases"]:
+        click.echo(
+            f"{c['case']:>13}: naive {c['naive_ms']:9.1f} ms  cleave {c['cleave_ms']:7.1f} ms  "
+            f"ratio {c['ratio']:6.1f}x  fragments {c['fragments']:4d}  "
+            f"triangles {c['triangles']:7d}  mesh {c['mesh_triangles']} tris"
+        )

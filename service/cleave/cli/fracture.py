@@ -1,0 +1,94 @@
+"""``cleave fracture``: fracture a mesh with a pattern at an impact; write a GLB."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from cleave.cli._base import emit_json
+
+
+def _triple(value: str | None, name: str) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    try:
+        parts = [float(x) for x in value.split(",")]
+    except ValueError:
+        raise click.BadParameter(
+            f"expected x,y,z numbers, got {value!r}", param_hint=name
+        ) from None
+    if len(parts) != 3:
+        raise click.BadParameter(f"expected three numbers x,y,z, got {value!r}", param_hint=name)
+    return (parts[0], parts[1], parts[2])
+
+
+@click.command("fracture")
+@click.argument("mesh", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--pattern", "-p", "pattern_spec", required=True, help="file, built-in name or ID")
+@click.option("--impact", required=True, help="impact point x,y,z (mesh units)")
+@click.option(
+    "--direction", default=None, help="impact direction dx,dy,dz (default: inward normal)"
+)
+@click.option("--radius", type=float, default=None, help="break only cells within this distance")
+@click.option("--scale", type=float, default=None, help="pattern half-size (mesh units)")
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
+@click.option("--density", type=float, default=1000.0, show_default=True)
+@click.option("--hull-vertices", type=click.IntRange(4, 255), default=64, show_default=True)
+@click.option("--uv-scale", type=float, default=1.0, show_default=True, help="interior UV scale")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True)
+@click.option("--json", "as_json", is_flag=True, help="print a JSON summary")
+def fracture(
+    mesh: Path,
+    pattern_spec: str,
+    impact: str,
+    direction: str | None,
+    radius: float | None,
+    scale: float | None,
+    seed: int,
+    density: float,
+    hull_vertices: int,
+    uv_scale: float,
+    output: Path,
+    as_json: bool,
+) -> None:
+    """Fracture MESH (raw mesh, prepared on the fly, or a prepared artifact) into a GLB."""
+    from cleave.engine import FractureOptions
+    from cleave.engine import fracture as run
+    from cleave.engine.loading import load_prepared, resolve_pattern
+
+    t0 = time.perf_counter()
+    prepared = load_prepared(mesh)
+    t_prep = time.perf_counter() - t0
+    pattern = resolve_pattern(pattern_spec)
+    opts = FractureOptions(density=density, hull_vertices=hull_vertices, interior_uv_scale=uv_scale)
+    t1 = time.perf_counter()
+    result = run(
+        prepared,
+        pattern,
+        _triple(impact, "--impact"),
+        _triple(direction, "--direction"),
+        radius,
+        scale,
+        seed,
+        opts,
+    )
+    glb = result.to_glb()
+    t_frac = time.perf_counter() - t1
+    tmp = output.with_name(output.name + ".tmp")
+    tmp.write_bytes(glb)
+    tmp.replace(output)
+    summary = result.summary()
+    summary["output"] = str(output)
+    summary["bytes"] = len(glb)
+    summary["mesh_volume"] = float(prepared.volume)
+    summary["timings_ms"]["load_or_prepare"] = round(t_prep * 1e3, 3)
+    summary["timings_ms"]["fracture_and_glb"] = round(t_frac * 1e3, 3)
+    if as_json:
+        emit_json(summary)
+    else:
+        click.echo(
+            f"{summary['fragments']} fragments, {summary['triangles']} triangles, "
+            f"{t_frac * 1e3:.1f} ms → {output}"
+        )

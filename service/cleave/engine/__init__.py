@@ -1,0 +1,30 @@
+"""The fracture engine: an aligned pattern × a prepared mesh → closed fragments with
+physics data (library API; the CLI and the HTTP service call it)."""
+
+from cleave.engine.align import Alignment, align
+from cleave.engine.fracture import (
+    ENGINE_VERSION,
+    FractureStream,
+    as_source,
+    fracture,
+    fracture_stream,
+)
+from cleave.engine.model import SCHEMA_VERSION, FractureResult, Fragment
+from cleave.engine.options import FractureOptions
+from cleave.engine.source import INTERIOR_MATERIAL, Source
+
+__all__ = [
+    "ENGINE_VERSION",
+    "INTERIOR_MATERIAL",
+    "SCHEMA_VERSION",
+    "Alignment",
+    "FractureOptions",
+    "FractureResult",
+    "FractureStream",
+    "Fragment",
+    "Source",
+    "align",
+    "as_source",
+    "fracture",
+    "fracture_stream",
+]

@@ -1,0 +1,151 @@
+"""The engine's only contact with manifold3d: conversions and boolean operations."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import manifold3d as m3
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.errors import FractureError
+
+FloatArray = NDArray[np.float64]
+Manifold = m3.Manifold
+
+
+def _buf(a: NDArray[Any], dtype: Any = None) -> NDArray[Any]:
+    """A writable C-contiguous copy (manifold3d refuses read-only arrays)."""
+    return np.array(a, dtype=dtype, order="C", copy=True)
+
+
+@dataclass(frozen=True, eq=False)
+class Piece:
+    """A closed triangle mesh out of manifold3d: ``face_id`` per triangle, and whether the
+    triangle comes from the cut mesh (``from_mesh``) or from a cutter."""
+
+    positions: FloatArray
+    triangles: NDArray[np.int64]
+    face_id: NDArray[np.int64]
+    from_mesh: NDArray[np.bool_]
+
+    @property
+    def volume(self) -> float:
+        """Enclosed volume."""
+        c = self.positions[self.triangles]
+        return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+
+
+def mesh_manifold(positions: FloatArray, triangles: NDArray[np.integer], what: str) -> Manifold:
+    """A manifold of a closed mesh; ``face_id`` = triangle index. Raises if not manifold."""
+    tri = _buf(triangles, dtype=np.uint64)
+    mesh = m3.Mesh64(
+        _buf(positions, dtype=np.float64),
+        tri,
+        face_id=np.arange(len(tri), dtype=np.uint64),
+    )
+    man = m3.Manifold(mesh)
+    if man.status() != m3.Error.NoError:
+        raise FractureError(f"{what} is not a closed 2-manifold ({man.status().name})")
+    return man
+
+
+def convex_manifold(
+    vertices: FloatArray,
+    faces: Sequence[NDArray[np.integer]],
+    face_ids: NDArray[np.int64],
+    id_offset: int,
+) -> Manifold:
+    """A convex polytope from its CCW polygon faces; each face's triangles carry its ID
+    plus ``id_offset``."""
+    tris = []
+    ids = []
+    for f, fid in zip(faces, face_ids, strict=True):
+        f = np.asarray(f, dtype=np.int64)
+        k = len(f) - 2
+        tris.append(np.column_stack([np.full(k, f[0]), f[1:-1], f[2:]]))
+        ids.append(np.full(k, fid + id_offset, dtype=np.int64))
+    tri = _buf(np.concatenate(tris), dtype=np.uint64)
+    mesh = m3.Mesh64(
+        _buf(vertices, dtype=np.float64),
+        tri,
+        face_id=_buf(np.concatenate(ids), dtype=np.uint64),
+    )
+    return m3.Manifold(mesh)
+
+
+def pieces(man: Manifold, mesh_triangles: int, split: bool = True) -> list[Piece]:
+    """The connected components of ``man`` (or ``man`` whole) as arrays."""
+    parts = man.decompose() if split else [man]
+    out = []
+    for part in parts:
+        if part.is_empty():
+            continue
+        out.append(to_piece(part, mesh_triangles))
+    return out
+
+
+def to_piece(man: Manifold, mesh_triangles: int) -> Piece:
+    """Arrays of one manifold. Face IDs below ``mesh_triangles`` are triangles of the cut
+    mesh; cutter face IDs are offset by ``mesh_triangles`` (removed here)."""
+    mesh = man.to_mesh64()
+    pos = np.array(np.asarray(mesh.vert_properties)[:, :3], dtype=np.float64, order="C")
+    tri = np.array(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    fid = np.array(mesh.face_id, dtype=np.int64)
+    from_mesh = fid < mesh_triangles
+    fid = np.where(from_mesh, fid, fid - mesh_triangles)
+    return Piece(pos, tri, fid, from_mesh)
+
+
+def intersect(a: Manifold, b: Manifold) -> Manifold:
+    """``a ∩ b``."""
+    return a ^ b
+
+
+def subtract(a: Manifold, others: Sequence[Manifold]) -> Manifold:
+    """``a`` minus the union of ``others``."""
+    if not others:
+        return a
+    return m3.Manifold.batch_boolean([a, *others], m3.OpType.Subtract)
+
+
+def union(parts: Sequence[Manifold]) -> Manifold:
+    """The union of ``parts``."""
+    return m3.Manifold.batch_boolean(list(parts), m3.OpType.Add)
+
+
+def from_piece(piece: Piece) -> Manifold:
+    """A manifold of a piece again (for merging); raises if it is not closed."""
+    return mesh_manifold(piece.positions, piece.triangles, "a fragment")
+
+
+def volume(man: Manifold) -> float:
+    """Volume (forces evaluation)."""
+    return float(man.volume())
+
+
+def merge(a: Piece, b: Piece) -> Piece:
+    """The union of two touching pieces (their shared faces vanish), attributes kept."""
+    n_a = len(a.triangles)
+    pa = m3.Mesh64(
+        _buf(a.positions),
+        _buf(a.triangles, dtype=np.uint64),
+        face_id=np.arange(n_a, dtype=np.uint64),
+    )
+    pb = m3.Mesh64(
+        _buf(b.positions),
+        _buf(b.triangles, dtype=np.uint64),
+        face_id=np.arange(n_a, n_a + len(b.triangles), dtype=np.uint64),
+    )
+    ma, mb = m3.Manifold(pa), m3.Manifold(pb)
+    if ma.status() != m3.Error.NoError or mb.status() != m3.Error.NoError:
+        raise FractureError("cannot merge a tiny piece: it is not a closed 2-manifold")
+    out = (ma + mb).to_mesh64()
+    pos = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64, order="C")
+    tri = np.asarray(out.tri_verts, dtype=np.int64).reshape(-1, 3)
+    src = np.asarray(out.face_id, dtype=np.int64)
+    fid = np.concatenate([a.face_id, b.face_id])[src]
+    fm = np.concatenate([a.from_mesh, b.from_mesh])[src]
+    return Piece(_buf(pos), tri, fid, fm)

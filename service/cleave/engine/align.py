@@ -1,0 +1,169 @@
+"""Alignment: the pattern frame mapped into the mesh frame for one request.
+
+A pattern point ``p`` (origin = impact, ``+z`` = impact direction into the object, region
+``[-1, 1]^3``) lands at ``origin + scale * rotation @ p`` in mesh coordinates, where
+
+* ``origin`` is the impact point;
+* ``rotation``'s third column is the impact direction (given, or else the inward normal
+  of the surface nearest the impact point), its first column a fixed perpendicular
+  (the world axis least aligned with the direction, orthogonalised) turned about the
+  axis by the *spin* ``2π·u``, ``u`` drawn from ``numpy.random.PCG64(seed)``;
+* ``scale`` is the pattern half-size in mesh units (default: half the largest extent of
+  the mesh's bounding box, so the pattern is about as large as the object).
+
+The same (mesh, impact, direction, scale, seed) always gives the same transform.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.errors import FractureError
+from cleave.prep.model import SurfaceMesh
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Alignment:
+    """A similarity transform pattern frame → mesh frame (``x = origin + scale·R·p``)."""
+
+    origin: FloatArray
+    rotation: FloatArray
+    scale: float
+    spin: float
+
+    @property
+    def direction(self) -> FloatArray:
+        """The impact direction (unit, into the object) in mesh coordinates."""
+        return np.asarray(self.rotation[:, 2])
+
+    def to_mesh(self, points: FloatArray) -> FloatArray:
+        """Pattern-frame points (n, 3) in mesh coordinates."""
+        return np.asarray(self.origin + self.scale * (np.asarray(points) @ self.rotation.T))
+
+    def normals_to_mesh(self, normals: FloatArray) -> FloatArray:
+        """Pattern-frame unit normals (n, 3) in mesh coordinates (rotation only)."""
+        return np.asarray(np.asarray(normals) @ self.rotation.T)
+
+    def to_json(self) -> dict[str, object]:
+        """The transform as plain JSON."""
+        return {
+            "origin": [float(x) for x in self.origin],
+            "direction": [float(x) for x in self.direction],
+            "rotation": [[float(x) for x in row] for row in self.rotation],
+            "scale": float(self.scale),
+            "spin": float(self.spin),
+        }
+
+
+def _vec3(value: object, what: str) -> FloatArray:
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise FractureError(f"{what} must be three numbers") from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise FractureError(f"{what} must be three finite numbers")
+    return arr
+
+
+def default_scale(surface: SurfaceMesh) -> float:
+    """Half the largest extent of the mesh's bounding box."""
+    ext = surface.positions.max(axis=0) - surface.positions.min(axis=0)
+    return float(0.5 * np.max(ext))
+
+
+def inward_normal(surface: SurfaceMesh, point: FloatArray) -> FloatArray:
+    """Unit inward normal of the triangle nearest ``point`` (exact point-triangle distance
+    over the 64 triangles with the nearest centroids)."""
+    tri = surface.positions[surface.triangles]
+    cent = tri.mean(axis=1)
+    d2 = np.einsum("ij,ij->i", cent - point, cent - point)
+    k = min(64, len(d2))
+    near = np.argpartition(d2, k - 1)[:k] if k < len(d2) else np.arange(len(d2))
+    near = np.sort(near)
+    dist = np.array([_point_triangle_distance(point, tri[i]) for i in near])
+    best = int(near[int(np.argmin(dist))])
+    a, b, c = tri[best]
+    n = np.cross(b - a, c - a)
+    length = float(np.linalg.norm(n))
+    if length == 0.0:
+        raise FractureError("the surface at the impact point is degenerate; pass a direction")
+    return np.asarray(-n / length)
+
+
+def _point_triangle_distance(p: FloatArray, t: FloatArray) -> float:
+    a, b, c = t
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = ab @ ap, ac @ ap
+    if d1 <= 0 and d2 <= 0:
+        return float(np.linalg.norm(ap))
+    bp = p - b
+    d3, d4 = ab @ bp, ac @ bp
+    if d3 >= 0 and d4 <= d3:
+        return float(np.linalg.norm(bp))
+    cp = p - c
+    d5, d6 = ab @ cp, ac @ cp
+    if d6 >= 0 and d5 <= d6:
+        return float(np.linalg.norm(cp))
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        v = d1 / (d1 - d3)
+        return float(np.linalg.norm(p - (a + v * ab)))
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        w = d2 / (d2 - d6)
+        return float(np.linalg.norm(p - (a + w * ac)))
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return float(np.linalg.norm(p - (b + w * (c - b))))
+    denom = 1.0 / (va + vb + vc)
+    v, w = vb * denom, vc * denom
+    return float(np.linalg.norm(p - (a + ab * v + ac * w)))
+
+
+def spin_angle(seed: int) -> float:
+    """The spin about the impact axis for ``seed`` (radians in [0, 2π))."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0x5B1])))
+    return float(2.0 * math.pi * rng.random())
+
+
+def align(
+    surface: SurfaceMesh,
+    impact: object,
+    direction: object | None = None,
+    scale: float | None = None,
+    seed: int = 0,
+) -> Alignment:
+    """The pattern → mesh transform for one request (see the module docs)."""
+    origin = _vec3(impact, "impact")
+    if direction is None:
+        z = inward_normal(surface, origin)
+    else:
+        d = _vec3(direction, "direction")
+        length = float(np.linalg.norm(d))
+        if length == 0.0:
+            raise FractureError("direction must not be the zero vector")
+        z = d / length
+    if scale is None:
+        scale = default_scale(surface)
+    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
+        raise FractureError(f"scale must be a positive finite number, got {scale!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise FractureError(f"seed must be a non-negative integer, got {seed!r}")
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(z)))] = 1.0
+    x0 = axis - (axis @ z) * z
+    x0 /= np.linalg.norm(x0)
+    y0 = np.cross(z, x0)
+    angle = spin_angle(seed)
+    ca, sa = math.cos(angle), math.sin(angle)
+    x = ca * x0 + sa * y0
+    y = np.cross(z, x)
+    rot = np.column_stack([x, y, z])
+    return Alignment(origin=origin, rotation=rot, scale=float(scale), spin=angle)

@@ -1,0 +1,101 @@
+"""Render attributes of a cut piece: exterior triangles keep (interpolate) the source's
+UVs, normals and materials; cut faces get the interior material and planar UVs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.engine._manifold import Piece
+from cleave.engine.cells import AlignedCells
+from cleave.engine.source import Source
+from cleave.engine.uv import planar_uvs
+from cleave.prep.model import SurfaceMesh
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Assembled:
+    """A fragment's render mesh plus, per cut triangle, the cutter face code."""
+
+    mesh: SurfaceMesh
+    cut: NDArray[np.bool_]
+    code: NDArray[np.int64]
+
+
+def cutter_normals(cells: AlignedCells, codes: NDArray[np.int64]) -> FloatArray:
+    """The plane normal of each cutter face code (cell face row or ``F + region plane``)."""
+    n_faces = len(cells.face_normals)
+    out = np.empty((len(codes), 3))
+    is_cell = codes < n_faces
+    out[is_cell] = cells.face_normals[codes[is_cell]]
+    out[~is_cell] = cells.region_normals[codes[~is_cell] - n_faces]
+    return out
+
+
+def barycentric(points: FloatArray, tri: FloatArray) -> FloatArray:
+    """Barycentric coordinates (n, 3) of ``points`` (n, 3) in triangles ``tri`` (n, 3, 3)."""
+    a = tri[:, 0]
+    v0 = tri[:, 1] - a
+    v1 = tri[:, 2] - a
+    v2 = points - a
+    d00 = np.einsum("ij,ij->i", v0, v0)
+    d01 = np.einsum("ij,ij->i", v0, v1)
+    d11 = np.einsum("ij,ij->i", v1, v1)
+    d20 = np.einsum("ij,ij->i", v2, v0)
+    d21 = np.einsum("ij,ij->i", v2, v1)
+    den = d00 * d11 - d01 * d01
+    den = np.where(den == 0, 1.0, den)
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    return np.column_stack([1.0 - v - w, v, w])
+
+
+def assemble(source: Source, cells: AlignedCells, piece: Piece, uv_scale: float) -> Assembled:
+    """The render mesh of ``piece``."""
+    pos = piece.positions
+    tri = piece.triangles
+    n = len(tri)
+    corners = pos[tri]  # (n, 3, 3)
+    uvs = np.empty((n, 3, 2), dtype=np.float32)
+    nrm = np.empty((n, 3, 3), dtype=np.float32)
+    mats = np.empty(n, dtype=np.int32)
+    gen = np.empty(n, dtype=bool)
+    ext = piece.from_mesh
+    if ext.any():
+        src = piece.face_id[ext]
+        stri = source.surface.positions[source.surface.triangles[src]]
+        bary = barycentric(corners[ext].reshape(-1, 3), np.repeat(stri, 3, axis=0))
+        bary = bary.reshape(-1, 3, 3)  # (m, corner, weight)
+        uvs[ext] = np.einsum("mkw,mwd->mkd", bary, source.corner_uvs[src].astype(np.float64))
+        nn = np.einsum("mkw,mwd->mkd", bary, source.corner_normals[src].astype(np.float64))
+        nn /= np.maximum(np.linalg.norm(nn, axis=2), 1e-300)[:, :, None]
+        nrm[ext] = nn
+        mats[ext] = source.materials[src]
+        gen[ext] = source.generated[src]
+    cut = ~ext
+    code = np.where(cut, piece.face_id, -1)
+    if cut.any():
+        plane_n = cutter_normals(cells, piece.face_id[cut])
+        geo = np.cross(corners[cut, 1] - corners[cut, 0], corners[cut, 2] - corners[cut, 0])
+        sign = np.where(np.einsum("ij,ij->i", geo, plane_n) < 0, -1.0, 1.0)
+        flat = plane_n * sign[:, None]
+        nrm[cut] = np.repeat(flat[:, None, :], 3, axis=1)
+        uvs[cut] = planar_uvs(
+            corners[cut].reshape(-1, 3), np.repeat(plane_n, 3, axis=0), uv_scale
+        ).reshape(-1, 3, 2)
+        mats[cut] = source.interior_material
+        gen[cut] = True
+    mesh = SurfaceMesh(
+        positions=pos,
+        triangles=tri.astype(np.int32),
+        corner_uvs=uvs,
+        corner_normals=nrm,
+        materials=mats,
+        generated=gen,
+        material_names=source.material_names,
+    )
+    return Assembled(mesh=mesh, cut=cut, code=code)

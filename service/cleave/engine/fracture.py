@@ -1,0 +1,242 @@
+"""Fracture orchestration: align, cut, merge tiny islands, attributes, physics, stream."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.engine import kernel_manifold
+from cleave.engine.align import Alignment, align
+from cleave.engine.assemble import Assembled, assemble
+from cleave.engine.bonds import bond_graph
+from cleave.engine.cells import AlignedCells, align_cells
+from cleave.engine.islands import RawIsland, merge_tiny, order
+from cleave.engine.model import FractureResult, Fragment
+from cleave.engine.options import FractureOptions
+from cleave.engine.physics import collision_hull, initial_velocity, mass_properties
+from cleave.engine.source import Source, source_from_prepared, source_from_surface
+from cleave.errors import FractureError
+from cleave.prep.model import ConvexPiece, PreparedMesh
+from cleave_patterns import Pattern
+
+#: Version of the cutting pipeline; part of every result's identity.
+ENGINE_VERSION = 1
+
+Target = PreparedMesh | Fragment | Source
+
+
+def as_source(target: Target, uv_scale: float = 1.0) -> Source:
+    """The source of a prepared mesh, of an earlier fragment (repeated fracture), or itself."""
+    if isinstance(target, Source):
+        return target
+    if isinstance(target, PreparedMesh):
+        return source_from_prepared(target, uv_scale)
+    if isinstance(target, Fragment):
+        return source_from_surface(target.id, target.mesh, target.hulls, uv_scale)
+    raise FractureError(f"cannot fracture a {type(target).__name__}")
+
+
+def _digest(data: Any, prefix: str, length: int = 32) -> str:
+    raw = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+    return prefix + hashlib.sha256(raw).hexdigest()[:length]
+
+
+def _opt_vec(v: object | None) -> list[float] | None:
+    if v is None:
+        return None
+    try:
+        arr = np.asarray(v, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise FractureError("vectors must be three numbers") from exc
+    return [float(x) for x in arr]
+
+
+class FractureStream:
+    """A fracture in progress: the cut is done on construction (``count`` is known); the
+    fragments' physics data is computed as :meth:`fragments` yields them."""
+
+    def __init__(
+        self,
+        target: Target,
+        pattern: Pattern,
+        impact: object,
+        direction: object | None = None,
+        radius: float | None = None,
+        scale: float | None = None,
+        seed: int = 0,
+        options: FractureOptions | None = None,
+    ) -> None:
+        t0 = time.perf_counter()
+        self.options = opts = options or FractureOptions()
+        self.source = src = as_source(target, opts.interior_uv_scale)
+        if radius is not None and not (
+            isinstance(radius, int | float) and math.isfinite(radius) and radius > 0
+        ):
+            raise FractureError(f"radius must be a positive number, got {radius!r}")
+        self.alignment: Alignment = align(src.surface, impact, direction, scale, seed)
+        self.pattern_id = pattern.id
+        self.request: dict[str, Any] = {
+            "source": src.id,
+            "pattern": pattern.id,
+            "impact": _opt_vec(impact),
+            "direction": _opt_vec(direction),
+            "radius": None if radius is None else float(radius),
+            "scale": None if scale is None else float(scale),
+            "seed": seed,
+            "options": opts.to_json(),
+            "engine": ENGINE_VERSION,
+        }
+        self.id = _digest(self.request, "frc_")
+        self.cells: AlignedCells = align_cells(pattern, self.alignment)
+        if radius is None:
+            self.broken = np.ones(self.cells.count, dtype=bool)
+        else:
+            d = np.linalg.norm(self.cells.sites - self.alignment.origin, axis=1)
+            self.broken = d <= radius
+        self.local = radius is not None
+        self.timings: dict[str, float] = {"align": time.perf_counter() - t0}
+        self.fallback = False
+        t1 = time.perf_counter()
+        raw = self._cut()
+        self.timings["cut"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        tol = 1e-9 * max(src.size, 1e-300)
+        raw = merge_tiny(order(raw), opts.min_volume * src.volume, 1e3 * tol)
+        self._raw: list[RawIsland] = raw
+        self._parts: list[Assembled] = [
+            assemble(src, self.cells, isl.piece, opts.interior_uv_scale) for isl in raw
+        ]
+        island_no: dict[int, int] = {}
+        self._ids: list[str] = []
+        self._islands: list[int] = []
+        for isl in raw:
+            k = island_no.get(isl.cell, 0)
+            island_no[isl.cell] = k + 1
+            self._islands.append(k)
+            self._ids.append(_digest([self.id, isl.cell, k], "frg_", 24))
+        self._bonds = bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
+        self.timings["assemble"] = time.perf_counter() - t2
+        self.timings["physics"] = 0.0
+        self.fragments_done: list[Fragment] = []
+
+    def _cut(self) -> list[RawIsland]:
+        return kernel_manifold.cut(self.source, self.cells, self.broken, self.local)
+
+    @property
+    def count(self) -> int:
+        """Number of fragments this fracture yields."""
+        return len(self._raw)
+
+    def header(self) -> dict[str, Any]:
+        """What is known before the first fragment: identity, counts, alignment."""
+        return {
+            "id": self.id,
+            "source": self.source.id,
+            "pattern": self.pattern_id,
+            "fragments": self.count,
+            "alignment": self.alignment.to_json(),
+            "request": self.request,
+        }
+
+    def fragments(self) -> Iterator[Fragment]:
+        """Yield every fragment, computing its physics data on the way."""
+        opts = self.options
+        falloff = opts.falloff if opts.falloff is not None else self.alignment.scale
+        for i, isl in enumerate(self._raw):
+            t = time.perf_counter()
+            mesh = self._parts[i].mesh
+            mp = mass_properties(mesh.positions, mesh.triangles, opts.density)
+            hull = collision_hull(mesh.positions, opts.hull_vertices)
+            hulls: tuple[ConvexPiece, ...] = () if hull is None else (hull,)
+            lin, ang = initial_velocity(
+                mp,
+                self.alignment.origin,
+                self.alignment.direction,
+                opts.speed,
+                falloff,
+                opts.spread,
+                opts.spin,
+            )
+            areas = _areas(mesh.positions, mesh.triangles)
+            cut = np.asarray(mesh.generated)
+            bonds = tuple((self._ids[j], float(a)) for j, a in sorted(self._bonds[i].items()))
+            frag = Fragment(
+                id=self._ids[i],
+                parent_id=self.source.id,
+                cell=isl.cell,
+                island=self._islands[i],
+                remainder=isl.remainder,
+                mesh=mesh,
+                volume=mp.volume,
+                mass=mp.mass,
+                center_of_mass=mp.center_of_mass,
+                inertia=mp.inertia,
+                hulls=hulls,
+                bonds=bonds,
+                linear_velocity=lin,
+                angular_velocity=ang,
+                exterior_area=float(areas[~cut].sum()),
+                interior_area=float(areas[cut].sum()),
+                interior_material=self.source.interior_material,
+            )
+            self.timings["physics"] += time.perf_counter() - t
+            self.fragments_done.append(frag)
+            yield frag
+
+    def result(self) -> FractureResult:
+        """Consume the remaining fragments and return the whole result."""
+        if len(self.fragments_done) < self.count:
+            for _ in self.fragments():
+                pass
+        return FractureResult(
+            id=self.id,
+            source_id=self.source.id,
+            pattern_id=self.pattern_id,
+            alignment=self.alignment,
+            fragments=list(self.fragments_done),
+            request=self.request,
+            timings=dict(self.timings),
+            fallback=self.fallback,
+        )
+
+
+def _areas(positions: NDArray[np.float64], triangles: NDArray[np.integer]) -> NDArray[np.float64]:
+    c = positions[triangles]
+    return np.asarray(0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1))
+
+
+def fracture_stream(
+    target: Target,
+    pattern: Pattern,
+    impact: object,
+    direction: object | None = None,
+    radius: float | None = None,
+    scale: float | None = None,
+    seed: int = 0,
+    options: FractureOptions | None = None,
+) -> FractureStream:
+    """Start a fracture; iterate ``.fragments()`` to receive them one by one."""
+    return FractureStream(target, pattern, impact, direction, radius, scale, seed, options)
+
+
+def fracture(
+    target: Target,
+    pattern: Pattern,
+    impact: object,
+    direction: object | None = None,
+    radius: float | None = None,
+    scale: float | None = None,
+    seed: int = 0,
+    options: FractureOptions | None = None,
+) -> FractureResult:
+    """Fracture ``target`` (a prepared mesh, or a fragment for repeated fracture) with
+    ``pattern`` aligned at ``impact``; every fragment closed, with physics data."""
+    stream = FractureStream(target, pattern, impact, direction, radius, scale, seed, options)
+    return stream.result()

@@ -1,0 +1,155 @@
+"""Physics data of fragments: mass properties, collision hulls, initial velocities."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+
+from cleave.prep.model import ConvexPiece
+
+FloatArray = NDArray[np.float64]
+
+_MULT = np.array([1 / 6, 1 / 24, 1 / 24, 1 / 24, 1 / 60, 1 / 60, 1 / 60, 1 / 120, 1 / 120, 1 / 120])
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Volume, mass, centre of mass and inertia tensor about the centre of mass."""
+
+    volume: float
+    mass: float
+    center_of_mass: FloatArray
+    inertia: FloatArray
+
+
+def mass_properties(
+    positions: FloatArray, triangles: NDArray[np.integer], density: float
+) -> MassProperties:
+    """Mass properties of a closed, outward-wound triangle mesh (Eberly's polyhedral
+    integrals, evaluated about the bounding-box centre for accuracy)."""
+    ref = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
+    p = positions - ref
+    v0, v1, v2 = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
+    d = np.cross(v1 - v0, v2 - v0)
+    t0 = v0 + v1
+    f1 = t0 + v2
+    t1 = v0 * v0
+    t2 = t1 + v1 * t0
+    f2 = t2 + v2 * f1
+    f3 = v0 * t1 + v1 * t2 + v2 * f2
+    g0 = f2 + v0 * (f1 + v0)
+    g1 = f2 + v1 * (f1 + v1)
+    g2 = f2 + v2 * (f1 + v2)
+    x, y, z = 0, 1, 2
+    integ = (
+        np.array(
+            [
+                np.sum(d[:, x] * f1[:, x]),
+                np.sum(d[:, x] * f2[:, x]),
+                np.sum(d[:, y] * f2[:, y]),
+                np.sum(d[:, z] * f2[:, z]),
+                np.sum(d[:, x] * f3[:, x]),
+                np.sum(d[:, y] * f3[:, y]),
+                np.sum(d[:, z] * f3[:, z]),
+                np.sum(d[:, x] * (v0[:, y] * g0[:, x] + v1[:, y] * g1[:, x] + v2[:, y] * g2[:, x])),
+                np.sum(d[:, y] * (v0[:, z] * g0[:, y] + v1[:, z] * g1[:, y] + v2[:, z] * g2[:, y])),
+                np.sum(d[:, z] * (v0[:, x] * g0[:, z] + v1[:, x] * g1[:, z] + v2[:, x] * g2[:, z])),
+            ]
+        )
+        * _MULT
+    )
+    vol = float(integ[0])
+    if not vol > 0:
+        return MassProperties(vol, vol * density, ref.copy(), np.zeros((3, 3)))
+    cm = integ[1:4] / vol
+    ixx = integ[5] + integ[6] - vol * (cm[1] ** 2 + cm[2] ** 2)
+    iyy = integ[4] + integ[6] - vol * (cm[2] ** 2 + cm[0] ** 2)
+    izz = integ[4] + integ[5] - vol * (cm[0] ** 2 + cm[1] ** 2)
+    ixy = -(integ[7] - vol * cm[0] * cm[1])
+    iyz = -(integ[8] - vol * cm[1] * cm[2])
+    ixz = -(integ[9] - vol * cm[2] * cm[0])
+    inertia = density * np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    return MassProperties(vol, vol * density, cm + ref, inertia)
+
+
+def _directions(count: int) -> FloatArray:
+    """``count`` near-uniform unit directions (Fibonacci sphere, deterministic)."""
+    i = np.arange(count) + 0.5
+    phi = np.arccos(1.0 - 2.0 * i / count)
+    theta = math.pi * (1.0 + 5.0**0.5) * i
+    return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
+
+
+def _hull_piece(points: FloatArray) -> ConvexPiece | None:
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return None
+    used = np.unique(hull.simplices)
+    remap = np.full(len(points), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    tris = hull.simplices.copy()
+    a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
+    flip = np.einsum("ij,ij->i", np.cross(b - a, c - a), hull.equations[:, :3]) < 0
+    tris[flip] = tris[flip][:, ::-1]
+    return ConvexPiece(vertices=points[used].copy(), triangles=remap[tris].astype(np.int32))
+
+
+def collision_hull(points: FloatArray, budget: int) -> ConvexPiece | None:
+    """A convex hull covering ``points`` with at most ``budget`` vertices: the exact hull
+    when small enough, else a covering k-DOP (support planes along Fibonacci directions)."""
+    piece = _hull_piece(points)
+    if piece is None or len(piece.vertices) <= budget:
+        return piece
+    for count in range(max(3, (budget + 4) // 2), 2, -2):
+        dirs = _directions(count)
+        dirs = np.vstack([dirs, np.eye(3), -np.eye(3)]) if count >= 8 else dirs
+        support = (piece.vertices @ dirs.T).max(axis=0)
+        inner = piece.vertices.mean(axis=0)
+        try:
+            hs = HalfspaceIntersection(np.column_stack([dirs, -support]), inner)
+        except (QhullError, ValueError):
+            continue
+        candidate = _hull_piece(hs.intersections)
+        if candidate is not None and len(candidate.vertices) <= budget:
+            return candidate
+    return piece
+
+
+def initial_velocity(
+    mass: MassProperties,
+    impact: FloatArray,
+    direction: FloatArray,
+    speed: float,
+    falloff: float,
+    spread: float,
+    spin: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Suggested linear and angular velocity of a fragment pushed from the impact point.
+
+    Speed ``speed · w`` with ``w = 1 / (1 + (d / falloff)^2)`` (``d``: distance of the
+    centre of mass from the impact), along the impact direction blended (``spread``) with
+    the radial direction; the angular velocity is ``spin · I⁻¹ (r × m v)`` with ``r`` the
+    lever arm from the centre of mass to the impact point.
+    """
+    r = mass.center_of_mass - impact
+    dist = float(np.linalg.norm(r))
+    radial = r / dist if dist > 0 else direction
+    push = (1.0 - spread) * direction + spread * radial
+    norm = float(np.linalg.norm(push))
+    push = push / norm if norm > 0 else direction
+    w = 1.0 / (1.0 + (dist / falloff) ** 2)
+    lin = speed * w * push
+    if mass.mass > 0 and spin > 0:
+        moment = np.cross(impact - mass.center_of_mass, mass.mass * lin)
+        try:
+            ang = spin * np.linalg.solve(mass.inertia, moment)
+        except np.linalg.LinAlgError:
+            ang = np.zeros(3)
+    else:
+        ang = np.zeros(3)
+    return np.asarray(lin), np.asarray(ang)

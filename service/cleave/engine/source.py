@@ -1,0 +1,132 @@
+"""What a fracture cuts: a closed surface with render attributes, from a prepared mesh
+or from a fragment of an earlier fracture (repeated fracture, no offline preparation)."""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.engine.uv import planar_uvs
+from cleave.errors import FractureError
+from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
+
+FloatArray = NDArray[np.float64]
+
+#: Name of the material of interior (cut or repair-added) faces.
+INTERIOR_MATERIAL = "cleave:interior"
+
+
+@dataclass(eq=False)
+class Source:
+    """A closed surface ready to be cut, with per-triangle attributes resolved.
+
+    Triangles marked ``generated`` (repair fills, earlier cuts) carry the interior
+    material; if they had no interior UVs yet they get planar-projected ones.
+    """
+
+    id: str
+    surface: SurfaceMesh
+    volume: float
+    hulls: tuple[ConvexPiece, ...]
+    material_names: tuple[str, ...]
+    interior_material: int
+    materials: NDArray[np.int32]
+    corner_uvs: NDArray[np.float32]
+    corner_normals: NDArray[np.float32]
+    generated: NDArray[np.bool_]
+    tri_normals: FloatArray
+    exterior_area: float
+    _cache: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def bounds(self) -> FloatArray:
+        """(2, 3) min and max corner."""
+        p = self.surface.positions
+        return np.asarray(np.stack([p.min(axis=0), p.max(axis=0)]))
+
+    @property
+    def size(self) -> float:
+        """Bounding-box diagonal."""
+        b = self.bounds
+        return float(np.linalg.norm(b[1] - b[0]))
+
+
+def _resolve(
+    ident: str,
+    surface: SurfaceMesh,
+    hulls: tuple[ConvexPiece, ...],
+    uv_scale: float,
+    retag: bool,
+) -> Source:
+    pos = np.asarray(surface.positions, dtype=np.float64)
+    tris = np.asarray(surface.triangles, dtype=np.int64)
+    if tris.ndim != 2 or tris.shape[1] != 3 or len(tris) < 4:
+        raise FractureError("the mesh has no closed surface to fracture")
+    names = tuple(surface.material_names)
+    if INTERIOR_MATERIAL in names:
+        interior = names.index(INTERIOR_MATERIAL)
+    else:
+        interior = len(names)
+        names = (*names, INTERIOR_MATERIAL)
+    corners = pos[tris]
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    dbl = np.linalg.norm(cross, axis=1)
+    tri_n = cross / np.maximum(dbl, 1e-300)[:, None]
+    gen = np.asarray(surface.generated, dtype=bool).copy()
+    mats = np.asarray(surface.materials, dtype=np.int32).copy()
+    if surface.corner_uvs is None:
+        uvs = np.zeros((len(tris), 3, 2), dtype=np.float32)
+    else:
+        uvs = np.asarray(surface.corner_uvs, dtype=np.float32).copy()
+    if retag and gen.any():
+        g = np.flatnonzero(gen)
+        mats[g] = interior
+        pts = corners[g].reshape(-1, 3)
+        nrm = np.repeat(tri_n[g], 3, axis=0)
+        uvs[g] = planar_uvs(pts, nrm, uv_scale).reshape(-1, 3, 2).astype(np.float32)
+    volume = (
+        float(np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])).sum())
+        / 6.0
+    )
+    if not volume > 0:
+        raise FractureError("the mesh encloses no volume (is it closed and outward-wound?)")
+    return Source(
+        id=ident,
+        surface=surface,
+        volume=volume,
+        hulls=hulls,
+        material_names=names,
+        interior_material=interior,
+        materials=mats,
+        corner_uvs=uvs,
+        corner_normals=np.asarray(surface.corner_normals, dtype=np.float32),
+        generated=gen,
+        tri_normals=tri_n,
+        exterior_area=float(0.5 * dbl[~gen].sum()),
+    )
+
+
+_PREPARED: weakref.WeakKeyDictionary[PreparedMesh, dict[float, Source]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def source_from_prepared(prepared: PreparedMesh, uv_scale: float = 1.0) -> Source:
+    """The source of a prepared mesh (cached per mesh object, with its manifold)."""
+    per = _PREPARED.setdefault(prepared, {})
+    src = per.get(uv_scale)
+    if src is None:
+        src = _resolve(prepared.id, prepared.surface, prepared.hulls, uv_scale, retag=True)
+        per[uv_scale] = src
+    return src
+
+
+def source_from_surface(
+    ident: str, surface: SurfaceMesh, hulls: tuple[ConvexPiece, ...] = (), uv_scale: float = 1.0
+) -> Source:
+    """A source from a bare closed surface (e.g. a fragment's mesh for repeated fracture)."""
+    return _resolve(ident, surface, hulls, uv_scale, retag=True)
