@@ -24,6 +24,10 @@ DEFAULT_NEIGHBOURS = 48
 
 _Part = tuple[NDArray[np.int64], tuple[NDArray[Any], ...]]
 
+#: Sites closer than this (times the region's radius) are refused as coincident: cells
+#: thinner than that carry no meaning for fracture and are numerically ill-conditioned.
+MIN_SEPARATION = 1e-6
+
 #: Version of the cell algorithm; part of every pattern's identity.
 ALGORITHM_VERSION = 1
 
@@ -148,10 +152,13 @@ def voronoi_cells(
     n = pts.shape[0]
     tree = cKDTree(pts)
     if n > 1:
-        pairs = tree.query_pairs(1e-9 * scale, output_type="ndarray")
+        pairs = tree.query_pairs(MIN_SEPARATION * scale, output_type="ndarray")
         if len(pairs):
             a, b = sorted(int(x) for x in pairs[0])
-            raise GeometryError(f"sites {a} and {b} coincide (closer than {1e-9 * scale:g})")
+            raise GeometryError(
+                f"sites {a} and {b} coincide (closer than {MIN_SEPARATION * scale:g}, "
+                "the smallest cell size supported)"
+            )
     rv, rfs, rfl, rfv, rlab = _region_buffers(region)
 
     done = [0]

@@ -82,10 +82,19 @@ def test_results_do_not_depend_on_threads() -> None:
     assert np.allclose(one.volumes, again.volumes, rtol=0, atol=1e-15)
 
 
-def test_coincident_sites_are_refused() -> None:
-    sites = np.array([[0.1, 0.2, 0.3], [0.5, 0.5, 0.5], [0.1, 0.2, 0.3]])
-    with pytest.raises(GeometryError, match="coincide"):
+@pytest.mark.parametrize("gap", [0.0, 1e-9, 1e-6])
+def test_coincident_sites_are_refused(gap: float) -> None:
+    sites = np.array([[0.1, 0.2, 0.3], [0.5, 0.5, 0.5], [0.1, 0.2, 0.3 + gap]])
+    with pytest.raises(GeometryError, match="sites 0 and 2 coincide"):
         voronoi_cells(sites, CUBE)
+
+
+def test_sites_just_above_the_separation_limit_are_exact() -> None:
+    rng = np.random.default_rng(5)
+    base = rng.uniform(-0.8, 0.8, (30, 3))
+    sites = np.vstack([base, base[:10] + 3e-6])
+    cells = voronoi_cells(sites, CUBE)
+    assert_valid_cells(cells, CUBE)
 
 
 @pytest.mark.parametrize(
@@ -114,17 +123,13 @@ def test_bad_sites_are_refused(sites: np.ndarray, message: str) -> None:
                 np.linalg.norm(np.array(pts)[:, None] - np.array(pts)[None], axis=2)
                 + np.eye(len(pts)) * 9
             )
-            > 1e-6
+            > 2e-6
         )
     )
 )
 def test_arbitrary_site_sets_satisfy_the_invariants(pts: list[tuple[float, float, float]]) -> None:
     cells = voronoi_cells(np.array(pts), CUBE)
-    try:
-        assert_valid_cells(cells, CUBE)
-    except AssertionError:
-        print("PTS", repr(pts))
-        raise
+    assert_valid_cells(cells, CUBE)
 
 
 @settings(max_examples=20, deadline=None)
