@@ -53,6 +53,7 @@ class _Sheet:
     cap_normals: NDArray[np.float64]  # (n, 3) face normal for caps (zeros for source)
     cap_material: NDArray[np.int32]  # material of cap triangles
     loops: int = 0
+    global_ids: NDArray[np.int64] | None = None  # welded vertex of each local one (-1: new)
     volume: float = 0.0
 
 
@@ -105,12 +106,14 @@ def repair(mesh: RawMesh) -> Repaired:
         )
     if flat:
         dropped = [s for s in sheets if _is_flat(s)]
+        reused = _reuse_dropped(dropped, solid)
         lost = sum(_source_area(s) for s in dropped)
         total = sum(_source_area(s) for s in sheets)
+        n_dropped = sum(int(np.count_nonzero(s.tri >= 0)) for s in dropped)
         repairs.append(
-            f"dropped {flat} flat parts that enclose no volume "
-            f"({sum(int(np.count_nonzero(s.tri >= 0)) for s in dropped)} triangles, "
-            f"{100 * lost / max(total, 1e-300):.2g} % of the surface area)"
+            f"dropped {flat} flat parts that enclose no volume ({n_dropped} triangles, "
+            f"{100 * lost / max(total, 1e-300):.2g} % of the surface area; {reused} of them "
+            "coincide with hole caps, which keep their attributes as visible surface)"
         )
     inverted = 0
     for s in solid:
@@ -201,6 +204,7 @@ def _make_sheet(mesh: RawMesh, tris: NDArray[np.int64], members: NDArray[np.int6
         if cap_mats
         else np.zeros(len(local), np.int32),
         loops=len(loops),
+        global_ids=np.concatenate([used, -np.ones(len(all_verts) - len(verts), np.int64)]),
     )
     sheet.volume = topo.signed_volume(sheet.verts, sheet.local)
     return sheet
@@ -285,6 +289,31 @@ def _is_simple_polygon(p: NDArray[np.float64]) -> bool:
     o4 = orient(a[j], b[j], b[i])
     crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
     return not bool(crossing.any())
+
+
+def _reuse_dropped(dropped: list[_Sheet], solid: list[_Sheet]) -> int:
+    """Give cap triangles that coincide with a dropped source triangle its identity.
+
+    Such a cap replaces visible surface (a triangle split off at non-manifold edges), so
+    it takes the source triangle's attributes and is not marked generated. Returns the
+    number of source triangles reused.
+    """
+    wanted: dict[tuple[int, ...], int] = {}
+    for s in dropped:
+        assert s.global_ids is not None
+        for t, tri in zip(s.tri.tolist(), s.local, strict=True):
+            if t >= 0:
+                wanted.setdefault(tuple(sorted(s.global_ids[tri].tolist())), t)
+    reused: set[int] = set()
+    for s in solid:
+        assert s.global_ids is not None
+        for row in np.flatnonzero(s.tri < 0):
+            key = tuple(sorted(s.global_ids[s.local[row]].tolist()))
+            t = wanted.get(key) if -1 not in key else None
+            if t is not None:
+                s.tri[row] = t
+                reused.add(t)
+    return len(reused)
 
 
 def _source_area(sheet: _Sheet) -> float:
