@@ -28,7 +28,7 @@ ERR_TOPOLOGY = 3
 INCOMPLETE = 4
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, inline="always")
 def _clip(
     vx: np.ndarray,
     nv: int,

@@ -20,7 +20,7 @@ FloatArray = NDArray[np.float64]
 
 #: How many nearest sites each cell is first clipped against; cells that are not
 #: closed off by then fall back to every site in distance order.
-DEFAULT_NEIGHBOURS = 48
+DEFAULT_NEIGHBOURS = 64
 
 _Part = tuple[NDArray[np.int64], tuple[NDArray[Any], ...]]
 
