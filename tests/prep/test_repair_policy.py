@@ -23,7 +23,7 @@ def test_closed_meshes_are_diagnosed_closed_and_used_as_is(name: str) -> None:
     report = diagnose(raw(name))
     assert report["closed"] and report["winding_consistent"] and report["preparable"]
     assert report["boundary_edges"] == 0 and report["non_manifold_edges"] == 0
-    assert report["plan"] == ["none: closed 2-manifold, used as is"]
+    assert report["plan"][0] == "none: closed 2-manifold, used as is"
     p = prepared(name)
     assert p.repairs == ()
     assert not p.surface.generated.any()

@@ -1,10 +1,11 @@
 """A uniform grid of triangle bounding boxes, as flat arrays (CSR), for local queries.
 
-The grid covers the mesh bounds with ``dims`` cells of size ``cell``; cell ``(i, j, k)``
-has flat index ``(i * dims[1] + j) * dims[2] + k`` and lists, in ascending order, every
-triangle whose axis-aligned bounding box overlaps it:
-``items[starts[c] : starts[c + 1]]``. A box query therefore touches only the triangles
-near it (a superset of those intersecting the box; exact tests are the caller's).
+The grid covers the mesh bounds with ``dims`` cells of size ``cell`` (about twice the
+typical triangle size, so a triangle lies in a few cells). Cell ``(i, j, k)`` has flat
+index ``(i * dims[1] + j) * dims[2] + k`` and lists, in ascending order, every triangle
+whose axis-aligned bounding box overlaps it: ``items[starts[c] : starts[c + 1]]``. A box
+query therefore touches only the triangles near it (a superset of those intersecting
+the box; exact tests are the caller's).
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-#: Aim for this many triangles per occupied cell on average.
-TRIANGLES_PER_CELL = 4.0
-MAX_CELLS = 1 << 21
+#: Cell edge as a multiple of the typical triangle size (sqrt of twice the mean area).
+CELL_SCALE = 2.0
+MAX_CELLS = 1 << 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,13 +59,15 @@ class TriangleGrid:
 
 
 def build_grid(positions: NDArray[np.float64], triangles: NDArray[np.integer]) -> TriangleGrid:
-    """Bin every triangle's AABB into a uniform grid sized for ~4 triangles per cell."""
+    """Bin every triangle's AABB into a uniform grid of cells about twice the typical
+    triangle size (at most 2^20 cells, 1024 per axis)."""
     p = positions[np.asarray(triangles)]
     tlo, thi = p.min(axis=1), p.max(axis=1)
     lo, hi = positions.min(axis=0), positions.max(axis=0)
     extent = np.maximum(hi - lo, 1e-3 * max(float(np.max(hi - lo)), 1e-300))
-    target = min(max(len(triangles) / TRIANGLES_PER_CELL, 1.0), MAX_CELLS)
-    size = (float(np.prod(extent)) / target) ** (1.0 / 3.0)
+    area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2
+    size = CELL_SCALE * float(np.sqrt(2 * area / max(len(triangles), 1)))
+    size = max(size, (float(np.prod(extent)) / MAX_CELLS) ** (1.0 / 3.0), 1e-300)
     dims = np.clip(np.ceil(extent / size), 1, 1024).astype(np.int64)
     cell = extent / dims
     a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)

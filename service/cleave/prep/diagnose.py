@@ -8,6 +8,7 @@ import numpy as np
 
 from cleave.errors import MeshError
 from cleave.prep import topology as topo
+from cleave.prep.intersect import self_intersection_report
 from cleave.prep.load import RawMesh
 from cleave.prep.repair import Repaired, repair
 
@@ -49,7 +50,10 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
         "orientable": conflicts == 0,
         "closed": closed,
         "volume": topo.signed_volume(mesh.positions, tris) if closed else None,
-        "self_intersections": _overlaps(mesh, labels, n_sheets),
+        "self_intersections": {
+            **self_intersection_report(mesh.positions, tris),
+            **_overlaps(mesh, labels, n_sheets),
+        },
     }
     if outcome is None:
         try:
@@ -65,6 +69,12 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
         report["preparable"] = True
         report["refusal"] = None
         report["plan"] = outcome.repairs or ["none: closed 2-manifold, used as is"]
+        crossing = report["self_intersections"]["crossing_triangle_pairs"]
+        if crossing and outcome.unchanged:
+            report["plan"].append(
+                f"note: {crossing} triangle pairs cross each other; a closed mesh is kept as "
+                "is (manifold3d accepts it), so parts that pass through each other stay so"
+            )
         report["repaired_volume"] = outcome.volume
     return report
 
@@ -79,9 +89,9 @@ def _inconsistent_edges(tris: topo.IntArray, table: topo.EdgeTable) -> int:
 
 
 def _overlaps(mesh: RawMesh, labels: topo.IntArray, count: int) -> dict[str, Any]:
-    """Cheap detection: pairs of sheets whose bounding boxes overlap (possible crossings)."""
+    """Pairs of sheets whose bounding boxes overlap (parts that may pass through each other)."""
     if count < 2:
-        return {"method": "sheet bounding boxes", "overlapping_sheet_pairs": 0}
+        return {"overlapping_sheet_pairs": 0}
     lo = np.full((count, 3), np.inf)
     hi = np.full((count, 3), -np.inf)
     pts = mesh.positions[mesh.triangles]
@@ -89,7 +99,4 @@ def _overlaps(mesh: RawMesh, labels: topo.IntArray, count: int) -> dict[str, Any
     np.maximum.at(hi, labels, pts.max(axis=1))
     overlap = np.all((lo[:, None] < hi[None]) & (lo[None] < hi[:, None]), axis=2)
     np.fill_diagonal(overlap, False)
-    return {
-        "method": "sheet bounding boxes",
-        "overlapping_sheet_pairs": int(np.count_nonzero(overlap) // 2),
-    }
+    return {"overlapping_sheet_pairs": int(np.count_nonzero(overlap) // 2)}
