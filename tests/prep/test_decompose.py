@@ -45,7 +45,7 @@ def test_bunny_default_decomposition_meets_the_goal() -> None:
     seconds = time.perf_counter() - t
     _check_pieces(pieces, 64)
     coverage, excess = _measure(pieces, manifold)
-    assert report["pieces"] == len(pieces)
+    assert report["pieces"] == len(pieces) <= 64
     assert report["coverage"] == pytest.approx(coverage, abs=1e-9)
     assert report["excess"] == pytest.approx(excess, abs=1e-9)
     assert coverage >= 0.999 and excess <= 0.10
@@ -68,7 +68,7 @@ def test_vertex_budget_is_respected_without_losing_coverage(budget: int) -> None
 def test_cheap_setting_covers_every_prepared_mesh(name: str) -> None:
     p = prepared(name)
     assert p.decomposition["coverage"] >= 0.999
-    assert 1 <= p.decomposition["pieces"] == len(p.hulls)
+    assert 1 <= p.decomposition["pieces"] == len(p.hulls) <= 8
     assert all(len(h.vertices) <= 64 for h in p.hulls)
 
 

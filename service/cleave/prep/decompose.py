@@ -28,7 +28,12 @@ ProgressCallback = Any  # Callable[[float], None]
 
 @dataclass(frozen=True)
 class DecomposeParams:
-    """Decomposition settings: vertex budget per hull, accepted concavity, piece cap."""
+    """Decomposition settings: vertex budget per hull, accepted concavity, piece cap.
+
+    ``max_pieces`` is a hard cap unless the mesh itself has more connected parts (each
+    part gets at least one hull); pieces below ``min_fraction`` of the volume are not
+    split further.
+    """
 
     max_vertices: int = 64
     tolerance: float = 0.03
@@ -73,9 +78,12 @@ def decompose(
     for comp in manifold.decompose():
         push(comp)
     while heap and len(heap) + len(done) < params.max_pieces:
-        _, _, piece, _hull = heapq.heappop(heap)
-        for half in _best_split(piece):
-            for comp in half.decompose():
+        _, _, piece, hull = heapq.heappop(heap)
+        parts = [comp for half in _best_split(piece) for comp in half.decompose()]
+        if len(heap) + len(done) + len(parts) > params.max_pieces:
+            done.append((piece, hull))  # splitting would break the piece cap
+        else:
+            for comp in parts:
                 push(comp)
         if progress is not None:
             waste = sum(-w for w, *_ in heap)
