@@ -138,7 +138,7 @@ def run(mesh: Path, repeats: int = 7, naive_repeats: int = 3) -> dict[str, Any]:
     prep_s = time.perf_counter() - t
     lo, hi = prepared.bounds
     centre = 0.5 * (lo + hi)
-    scale = 0.55 * float(np.max(hi - lo))
+    scale = 0.75 * float(np.max(hi - lo))
     p200, p1000 = build("uniform-200"), build("uniform-1000")
     cases = [_case("uniform-200", prepared, p200, centre, scale, None, repeats, naive_repeats)]
     cases.append(_case("uniform-1000", prepared, p1000, centre, scale, None, repeats, 1))

@@ -12,12 +12,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine import kernel_manifold
+from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine.align import Alignment, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
 from cleave.engine.cells import AlignedCells, align_cells
 from cleave.engine.islands import RawIsland, merge_tiny, order
+from cleave.engine.kernel_fast import FastCutError
 from cleave.engine.model import FractureResult, Fragment
 from cleave.engine.options import FractureOptions
 from cleave.engine.physics import collision_hull, initial_velocity, mass_properties
@@ -103,6 +104,7 @@ class FractureStream:
         self.local = radius is not None
         self.timings: dict[str, float] = {"align": time.perf_counter() - t0}
         self.fallback = False
+        self.fallback_reason = ""
         t1 = time.perf_counter()
         raw = self._cut()
         self.timings["cut"] = time.perf_counter() - t1
@@ -127,6 +129,12 @@ class FractureStream:
         self.fragments_done: list[Fragment] = []
 
     def _cut(self) -> list[RawIsland]:
+        if self.options.kernel == "auto":
+            try:
+                return kernel_fast.cut(self.source, self.cells, self.broken, self.local)
+            except FastCutError as exc:
+                self.fallback = True
+                self.fallback_reason = str(exc)
         return kernel_manifold.cut(self.source, self.cells, self.broken, self.local)
 
     @property

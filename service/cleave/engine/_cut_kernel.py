@@ -1,0 +1,467 @@
+"""Numba kernel of the fast cut: every mesh triangle split among the broken cells.
+
+Points are named by symbolic keys so that every piece sharing a point uses the same
+vertex (closed fragments by construction), and each key's position is computed once:
+
+* ``(0, v, 0, 0, 0)`` mesh vertex ``v``;
+* ``(1, u, v, a, b)`` mesh edge ``u < v`` on the plane of generators ``a < b``
+  (two sites: their bisector; ``b = -1`` and ``a = n + k``: region plane ``k``);
+* ``(2, t, g0, g1, g2)`` triangle ``t`` on the Voronoi edge of generators ``g0 < g1 < g2``
+  (sites ``0..n-1`` and region planes ``n + k``).
+
+Side tests use the same expressions everywhere (squared distances to sites, ties to the
+lower site index), so neighbouring cells agree on which side of a face a point lies.
+This module is private; :mod:`cleave.engine.kernel_fast` is its entry point.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+MAXP = 96
+
+
+@nb.njit(cache=True, inline="always")
+def _d2(x0: float, x1: float, x2: float, s: np.ndarray, i: int) -> float:
+    a = x0 - s[i, 0]
+    b = x1 - s[i, 1]
+    c = x2 - s[i, 2]
+    return (a * a + b * b) + c * c
+
+
+@nb.njit(cache=True)
+def vertex_labels(
+    p: np.ndarray, sites: np.ndarray, cand: np.ndarray, rn: np.ndarray, rd: np.ndarray
+) -> np.ndarray:
+    """Nearest site among candidates (ties: lower index) or -1 outside the region."""
+    n_v = p.shape[0]
+    out = np.empty(n_v, dtype=np.int64)
+    for v in range(n_v):
+        x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
+        inside = True
+        for k in range(rn.shape[0]):
+            if rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k] > 0.0:
+                inside = False
+                break
+        if not inside:
+            out[v] = -1
+            continue
+        best = -1
+        bd = 0.0
+        for j in range(cand.shape[1]):
+            i = cand[v, j]
+            if i < 0 or i >= sites.shape[0]:
+                continue
+            d = _d2(x0, x1, x2, sites, i)
+            if best < 0 or d < bd or (d == bd and i < best):
+                best = i
+                bd = d
+        out[v] = best
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _side(
+    x0: float,
+    x1: float,
+    x2: float,
+    c: int,
+    g: int,
+    n: int,
+    sites: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+) -> tuple[bool, float]:
+    """Whether the point is on cell ``c``'s side of its face towards generator ``g``, and
+    the signed plane value (negative inside)."""
+    if g >= n:
+        k = g - n
+        s = rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k]
+        return s <= 0.0, s
+    s = _d2(x0, x1, x2, sites, c) - _d2(x0, x1, x2, sites, g)
+    if s < 0.0:
+        return True, s
+    if s > 0.0:
+        return False, s
+    return c < g, s
+
+
+@nb.njit(cache=True, inline="always")
+def _plane_value(x0: float, x1: float, x2: float, a: int, b: int, n: int, sites, rn, rd) -> float:
+    """Canonical plane value for key planes (a < b sites: bisector; b < 0: region a - n)."""
+    if b < 0:
+        k = a - n
+        return rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k]
+    return _d2(x0, x1, x2, sites, a) - _d2(x0, x1, x2, sites, b)
+
+
+@nb.njit(cache=True, inline="always")
+def _plane_coeffs(a: int, b: int, n: int, sites: np.ndarray, rn: np.ndarray, rd: np.ndarray):
+    """(normal, rhs) of the plane of generators a < b (normal·x = rhs)."""
+    if a >= n:
+        k = a - n
+        return rn[k, 0], rn[k, 1], rn[k, 2], rd[k]
+    if b >= n:
+        k = b - n
+        return rn[k, 0], rn[k, 1], rn[k, 2], rd[k]
+    n0 = 2.0 * (sites[b, 0] - sites[a, 0])
+    n1 = 2.0 * (sites[b, 1] - sites[a, 1])
+    n2 = 2.0 * (sites[b, 2] - sites[a, 2])
+    sa = sites[a, 0] ** 2 + sites[a, 1] ** 2 + sites[a, 2] ** 2
+    sb = sites[b, 0] ** 2 + sites[b, 1] ** 2 + sites[b, 2] ** 2
+    return n0, n1, n2, sb - sa
+
+
+@nb.njit(cache=True)
+def cut_triangles(
+    p: np.ndarray,
+    tris: np.ndarray,
+    labels: np.ndarray,
+    sites: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+    cell_face_off: np.ndarray,
+    face_nb: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    broken: np.ndarray,
+    rlo: np.ndarray,
+    rhi: np.ndarray,
+):
+    """Split every triangle among the broken cells.
+
+    Returns ``(keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to,
+    crossing, status)``: the key table and positions; surface triangles (label: cell or
+    -1 = remainder; source triangle; three key IDs); directed cap-boundary edges (already
+    reversed: the cap of cell ``e_cell`` towards generator ``e_gen``) with their source
+    triangle; per triangle whether it was split; status 0, or 1 on a buffer overflow.
+    """
+    n = sites.shape[0]
+    n_t = tris.shape[0]
+    keymap = dict()
+    keys = np.empty((max(16, 2 * p.shape[0]), 5), dtype=np.int64)
+    kpos = np.empty((max(16, 2 * p.shape[0]), 3))
+    nk = 0
+    # mesh vertices first: key id == vertex id
+    for v in range(p.shape[0]):
+        keymap[(0, v, 0, 0, 0)] = v
+        keys[v, 0] = 0
+        keys[v, 1] = v
+        keys[v, 2] = 0
+        keys[v, 3] = 0
+        keys[v, 4] = 0
+        kpos[v, 0] = p[v, 0]
+        kpos[v, 1] = p[v, 1]
+        kpos[v, 2] = p[v, 2]
+    nk = p.shape[0]
+
+    cap_s = n_t + 1024
+    s_lab = np.empty(cap_s, dtype=np.int64)
+    s_tri = np.empty(cap_s, dtype=np.int64)
+    s_key = np.empty((cap_s, 3), dtype=np.int64)
+    ns = 0
+    cap_e = 4096
+    e_tri = np.empty(cap_e, dtype=np.int64)
+    e_cell = np.empty(cap_e, dtype=np.int64)
+    e_gen = np.empty(cap_e, dtype=np.int64)
+    e_from = np.empty(cap_e, dtype=np.int64)
+    e_to = np.empty(cap_e, dtype=np.int64)
+    ne = 0
+    crossing = np.zeros(n_t, dtype=np.bool_)
+
+    poly_k = np.empty(MAXP, dtype=np.int64)
+    poly_s = np.empty(
+        MAXP, dtype=np.int64
+    )  # support of edge i->i+1: -1-j mesh edge j, else generator
+    poly_in = np.empty(MAXP, dtype=np.bool_)
+    poly_v = np.empty(MAXP)
+    new_k = np.empty(MAXP, dtype=np.int64)
+    new_s = np.empty(MAXP, dtype=np.int64)
+
+    for t in range(n_t):
+        a = tris[t, 0]
+        b = tris[t, 1]
+        c = tris[t, 2]
+        la = labels[a]
+        lb = labels[b]
+        lc = labels[c]
+        tlo0 = min(p[a, 0], p[b, 0], p[c, 0])
+        tlo1 = min(p[a, 1], p[b, 1], p[c, 1])
+        tlo2 = min(p[a, 2], p[b, 2], p[c, 2])
+        thi0 = max(p[a, 0], p[b, 0], p[c, 0])
+        thi1 = max(p[a, 1], p[b, 1], p[c, 1])
+        thi2 = max(p[a, 2], p[b, 2], p[c, 2])
+        whole = -2
+        if la == lb and lb == lc:
+            if la >= 0:
+                whole = la if broken[la] else -1
+            elif (
+                thi0 < rlo[0]
+                or thi1 < rlo[1]
+                or thi2 < rlo[2]
+                or tlo0 > rhi[0]
+                or tlo1 > rhi[1]
+                or tlo2 > rhi[2]
+            ):
+                whole = -1
+        if whole == -2:
+            # crossing triangle: clip against every broken cell whose box meets it
+            any_piece = False
+            for cell in range(n):
+                if not broken[cell]:
+                    continue
+                if (
+                    hi[cell, 0] < tlo0
+                    or hi[cell, 1] < tlo1
+                    or hi[cell, 2] < tlo2
+                    or lo[cell, 0] > thi0
+                    or lo[cell, 1] > thi1
+                    or lo[cell, 2] > thi2
+                ):
+                    continue
+                m = 3
+                poly_k[0] = a
+                poly_k[1] = b
+                poly_k[2] = c
+                poly_s[0] = -1
+                poly_s[1] = -2
+                poly_s[2] = -3
+                for f in range(cell_face_off[cell], cell_face_off[cell + 1]):
+                    nbl = face_nb[f]
+                    g = nbl if nbl >= 0 else n + (-1 - nbl)
+                    n_in = 0
+                    for i in range(m):
+                        k = poly_k[i]
+                        ins, val = _side(
+                            kpos[k, 0], kpos[k, 1], kpos[k, 2], cell, g, n, sites, rn, rd
+                        )
+                        poly_in[i] = ins
+                        poly_v[i] = val
+                        if ins:
+                            n_in += 1
+                    if n_in == m:
+                        continue
+                    if n_in == 0:
+                        m = 0
+                        break
+                    mm = 0
+                    for i in range(m):
+                        j = i + 1 if i + 1 < m else 0
+                        ka = poly_k[i]
+                        kb = poly_k[j]
+                        sup = poly_s[i]
+                        if poly_in[i]:
+                            new_k[mm] = ka
+                            new_s[mm] = sup
+                            mm += 1
+                        if poly_in[i] != poly_in[j]:
+                            # the crossing point's key
+                            if sup < 0:
+                                jj = -1 - sup
+                                u = tris[t, jj]
+                                w = tris[t, (jj + 1) % 3]
+                                if u > w:
+                                    u, w = w, u
+                                if g >= n:
+                                    pa, pb = g, -1
+                                else:
+                                    pa, pb = min(cell, g), max(cell, g)
+                                key = (1, u, w, pa, pb)
+                            else:
+                                g0 = cell
+                                g1 = sup
+                                g2 = g
+                                if g0 > g1:
+                                    g0, g1 = g1, g0
+                                if g1 > g2:
+                                    g1, g2 = g2, g1
+                                if g0 > g1:
+                                    g0, g1 = g1, g0
+                                key = (2, t, g0, g1, g2)
+                            kid = keymap.get(key, -1)
+                            if kid < 0:
+                                if nk >= keys.shape[0]:
+                                    keys2 = np.empty((2 * keys.shape[0], 5), dtype=np.int64)
+                                    keys2[:nk] = keys[:nk]
+                                    keys = keys2
+                                    kpos2 = np.empty((2 * kpos.shape[0], 3))
+                                    kpos2[:nk] = kpos[:nk]
+                                    kpos = kpos2
+                                kid = nk
+                                nk += 1
+                                keymap[key] = kid
+                                for q in range(5):
+                                    keys[kid, q] = key[q]
+                                x0 = 0.0
+                                x1 = 0.0
+                                x2 = 0.0
+                                if key[0] == 1:
+                                    u = key[1]
+                                    w = key[2]
+                                    su = _plane_value(
+                                        p[u, 0], p[u, 1], p[u, 2], key[3], key[4], n, sites, rn, rd
+                                    )
+                                    sw = _plane_value(
+                                        p[w, 0], p[w, 1], p[w, 2], key[3], key[4], n, sites, rn, rd
+                                    )
+                                    tt = su / (su - sw) if su != sw else 0.5
+                                    x0 = p[u, 0] + tt * (p[w, 0] - p[u, 0])
+                                    x1 = p[u, 1] + tt * (p[w, 1] - p[u, 1])
+                                    x2 = p[u, 2] + tt * (p[w, 2] - p[u, 2])
+                                else:
+                                    # triangle plane ∩ two canonical planes of the triple
+                                    e10 = p[b, 0] - p[a, 0]
+                                    e11 = p[b, 1] - p[a, 1]
+                                    e12 = p[b, 2] - p[a, 2]
+                                    e20 = p[c, 0] - p[a, 0]
+                                    e21 = p[c, 1] - p[a, 1]
+                                    e22 = p[c, 2] - p[a, 2]
+                                    tn0 = e11 * e22 - e12 * e21
+                                    tn1 = e12 * e20 - e10 * e22
+                                    tn2 = e10 * e21 - e11 * e20
+                                    td = tn0 * p[a, 0] + tn1 * p[a, 1] + tn2 * p[a, 2]
+                                    q0, q1, q2 = key[2], key[3], key[4]
+                                    if q1 >= n:
+                                        A0, A1, A2, Ad = _plane_coeffs(q1, -1, n, sites, rn, rd)
+                                        B0, B1, B2, Bd = _plane_coeffs(q2, -1, n, sites, rn, rd)
+                                    elif q2 >= n:
+                                        A0, A1, A2, Ad = _plane_coeffs(q0, q1, n, sites, rn, rd)
+                                        B0, B1, B2, Bd = _plane_coeffs(q2, -1, n, sites, rn, rd)
+                                    else:
+                                        A0, A1, A2, Ad = _plane_coeffs(q0, q1, n, sites, rn, rd)
+                                        B0, B1, B2, Bd = _plane_coeffs(q0, q2, n, sites, rn, rd)
+                                    det = (
+                                        tn0 * (A1 * B2 - A2 * B1)
+                                        - tn1 * (A0 * B2 - A2 * B0)
+                                        + tn2 * (A0 * B1 - A1 * B0)
+                                    )
+                                    scale_n = (
+                                        (abs(tn0) + abs(tn1) + abs(tn2))
+                                        * (abs(A0) + abs(A1) + abs(A2))
+                                        * (abs(B0) + abs(B1) + abs(B2))
+                                    )
+                                    if abs(det) > 1e-12 * scale_n:
+                                        x0 = (
+                                            td * (A1 * B2 - A2 * B1)
+                                            - tn1 * (Ad * B2 - A2 * Bd)
+                                            + tn2 * (Ad * B1 - A1 * Bd)
+                                        ) / det
+                                        x1 = (
+                                            tn0 * (Ad * B2 - A2 * Bd)
+                                            - td * (A0 * B2 - A2 * B0)
+                                            + tn2 * (A0 * Bd - Ad * B0)
+                                        ) / det
+                                        x2 = (
+                                            tn0 * (A1 * Bd - Ad * B1)
+                                            - tn1 * (A0 * Bd - Ad * B0)
+                                            + td * (A0 * B1 - A1 * B0)
+                                        ) / det
+                                    else:
+                                        va = poly_v[i]
+                                        vb = poly_v[j]
+                                        tt = va / (va - vb) if va != vb else 0.5
+                                        x0 = kpos[ka, 0] + tt * (kpos[kb, 0] - kpos[ka, 0])
+                                        x1 = kpos[ka, 1] + tt * (kpos[kb, 1] - kpos[ka, 1])
+                                        x2 = kpos[ka, 2] + tt * (kpos[kb, 2] - kpos[ka, 2])
+                                kpos[kid, 0] = x0
+                                kpos[kid, 1] = x1
+                                kpos[kid, 2] = x2
+                            if mm >= MAXP - 1:
+                                return (
+                                    keys[:nk],
+                                    kpos[:nk],
+                                    s_lab[:ns],
+                                    s_tri[:ns],
+                                    s_key[:ns],
+                                    e_tri[:ne],
+                                    e_cell[:ne],
+                                    e_gen[:ne],
+                                    e_from[:ne],
+                                    e_to[:ne],
+                                    crossing,
+                                    1,
+                                )
+                            new_k[mm] = kid
+                            new_s[mm] = g if poly_in[i] else sup
+                            mm += 1
+                    m = mm
+                    for i in range(m):
+                        poly_k[i] = new_k[i]
+                        poly_s[i] = new_s[i]
+                    if m < 3:
+                        m = 0
+                        break
+                if m < 3:
+                    continue
+                any_piece = True
+                # fan-triangulate the convex piece
+                for i in range(1, m - 1):
+                    if ns >= s_lab.shape[0]:
+                        s_lab = _grow1(s_lab, ns)
+                        s_tri = _grow1(s_tri, ns)
+                        s_key = _grow2(s_key, ns)
+                    s_lab[ns] = cell
+                    s_tri[ns] = t
+                    s_key[ns, 0] = poly_k[0]
+                    s_key[ns, 1] = poly_k[i]
+                    s_key[ns, 2] = poly_k[i + 1]
+                    ns += 1
+                for i in range(m):
+                    if poly_s[i] >= 0:
+                        if ne >= e_tri.shape[0]:
+                            e_tri = _grow1(e_tri, ne)
+                            e_cell = _grow1(e_cell, ne)
+                            e_gen = _grow1(e_gen, ne)
+                            e_from = _grow1(e_from, ne)
+                            e_to = _grow1(e_to, ne)
+                        j = i + 1 if i + 1 < m else 0
+                        e_tri[ne] = t
+                        e_cell[ne] = cell
+                        e_gen[ne] = poly_s[i]
+                        e_from[ne] = poly_k[j]
+                        e_to[ne] = poly_k[i]
+                        ne += 1
+            crossing[t] = True
+            if not any_piece:
+                crossing[t] = False
+                whole = -1
+        if whole != -2:
+            if ns >= s_lab.shape[0]:
+                s_lab = _grow1(s_lab, ns)
+                s_tri = _grow1(s_tri, ns)
+                s_key = _grow2(s_key, ns)
+            s_lab[ns] = whole
+            s_tri[ns] = t
+            s_key[ns, 0] = a
+            s_key[ns, 1] = b
+            s_key[ns, 2] = c
+            ns += 1
+    return (
+        keys[:nk],
+        kpos[:nk],
+        s_lab[:ns],
+        s_tri[:ns],
+        s_key[:ns],
+        e_tri[:ne],
+        e_cell[:ne],
+        e_gen[:ne],
+        e_from[:ne],
+        e_to[:ne],
+        crossing,
+        0,
+    )
+
+
+@nb.njit(cache=True)
+def _grow1(a: np.ndarray, n: int) -> np.ndarray:
+    b = np.empty(2 * a.shape[0], dtype=a.dtype)
+    b[:n] = a[:n]
+    return b
+
+
+@nb.njit(cache=True)
+def _grow2(a: np.ndarray, n: int) -> np.ndarray:
+    b = np.empty((2 * a.shape[0], a.shape[1]), dtype=a.dtype)
+    b[:n] = a[:n]
+    return b

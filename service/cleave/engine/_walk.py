@@ -1,0 +1,135 @@
+"""Loops of a planar region inside a convex polygon, from its interior boundary chains
+and the polygon's own boundary, then triangulated (manifold3d's triangulator).
+
+Used for the caps (a cell face ∩ the mesh volume) and for the remainder's part of a
+split triangle. Chains are directed edges with the region on their left; where a chain
+ends on the polygon's boundary, the loop continues counter-clockwise along the boundary
+to the next chain start.
+"""
+
+from __future__ import annotations
+
+import manifold3d as m3
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+class WalkError(Exception):
+    """The chains are inconsistent (a degenerate configuration): use the fallback."""
+
+
+def region_triangles(
+    corner_keys: list[int],
+    corner_pos: FloatArray,
+    chain_from: list[int],
+    chain_to: list[int],
+    boundary_edge: dict[int, int],
+    kpos: FloatArray,
+    normal: FloatArray,
+    boundary_inside: bool,
+) -> list[tuple[int, int, int]]:
+    """Triangles (key triples, CCW about ``normal``) covering the region.
+
+    ``corner_keys``/``corner_pos``: the convex polygon, CCW about ``normal``;
+    ``boundary_edge[key]``: for chain endpoints on the boundary, the polygon edge they
+    lie on; ``boundary_inside``: with no chain endpoint on the boundary, whether the
+    whole polygon boundary belongs to the region.
+    """
+    succ: dict[int, int] = {}
+    has_in: set[int] = set()
+    for a, b in zip(chain_from, chain_to, strict=True):
+        if a in succ:
+            raise WalkError("two chain edges leave one point")
+        succ[a] = b
+        has_in.add(b)
+    starts = [k for k in succ if k not in has_in]
+    ends = [k for k in has_in if k not in succ]
+    if len(starts) != len(ends):
+        raise WalkError("unbalanced chain ends")
+    m = len(corner_keys)
+    link: dict[int, list[int]] = {}
+    if starts:
+        events: list[tuple[int, float, int, int]] = []
+        for kind, pts in ((1, starts), (2, ends)):
+            for k in pts:
+                i = boundary_edge.get(k)
+                if i is None:
+                    raise WalkError("a chain ends off the polygon boundary")
+                a = corner_pos[i]
+                d = corner_pos[(i + 1) % m] - a
+                den = float(d @ d)
+                t = float((kpos[k] - a) @ d) / den if den > 0 else 0.0
+                if not 0.0 < t < 1.0:
+                    raise WalkError("a chain ends on a polygon corner")
+                events.append((i, t, kind, k))
+        for i in range(m):
+            events.append((i, 0.0, 0, corner_keys[i]))
+        events.sort()
+        n_ev = len(events)
+        for j, (_, _, kind, k) in enumerate(events):
+            if kind != 2:
+                continue
+            path: list[int] = []
+            q = (j + 1) % n_ev
+            while True:
+                _, _, kq, key = events[q]
+                if kq == 0:
+                    path.append(key)
+                elif kq == 1:
+                    path.append(key)
+                    break
+                else:
+                    raise WalkError("two chain ends follow each other on the boundary")
+                q = (q + 1) % n_ev
+            link[k] = path
+    loops: list[list[int]] = []
+    seen: set[int] = set()
+    for k0 in list(succ):
+        if k0 in seen:
+            continue
+        loop: list[int] = []
+        k = k0
+        guard = 0
+        while k not in seen:
+            seen.add(k)
+            loop.append(k)
+            if k in succ:
+                k = succ[k]
+            else:
+                path = link[k]
+                loop.extend(path[:-1])
+                k = path[-1]
+            guard += 1
+            if guard > 1_000_000:
+                raise WalkError("runaway loop")
+        if k != k0:
+            raise WalkError("a loop does not close")
+        loops.append(loop)
+    if not starts and boundary_inside:
+        loops.append(list(corner_keys))
+    if not loops:
+        return []
+    return triangulate(loops, kpos, normal)
+
+
+def triangulate(
+    loops: list[list[int]], kpos: FloatArray, normal: FloatArray
+) -> list[tuple[int, int, int]]:
+    """Triangles of the region bounded by ``loops`` (outer CCW, holes CW about ``normal``)."""
+    n = normal / np.linalg.norm(normal)
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(n)))] = 1.0
+    u = np.cross(n, axis)
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    flat = [k for loop in loops for k in loop]
+    if len(loops) == 1 and len(flat) == 3:
+        return [(flat[0], flat[1], flat[2])]
+    polys = []
+    for loop in loops:
+        pts = kpos[np.asarray(loop, dtype=np.int64)]
+        polys.append(np.column_stack([pts @ u, pts @ v]))
+    tri = np.asarray(m3.triangulate(polys), dtype=np.int64).reshape(-1, 3)
+    return [(flat[a], flat[b], flat[c]) for a, b, c in tri]

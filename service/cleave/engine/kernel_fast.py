@@ -1,0 +1,382 @@
+"""Fast cutting path: nearest-site labels for whole triangles, only the triangles that
+cross a broken cell's boundary are clipped (numba), and each cap (a cell face ∩ the mesh
+volume) is built once from the clipped triangles' edges on that face and shared by both
+sides. Every fragment is verified closed and the volumes are checked against the source;
+anything inconsistent raises :class:`FastCutError` and the caller falls back to the
+manifold3d path.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from cleave.engine import _cut_kernel as ck
+from cleave.engine._manifold import Piece
+from cleave.engine._walk import WalkError, region_triangles
+from cleave.engine.cells import AlignedCells
+from cleave.engine.inside import inside_mesh
+from cleave.engine.islands import RawIsland
+from cleave.engine.source import Source
+
+FloatArray = NDArray[np.float64]
+
+
+class FastCutError(Exception):
+    """The fast path met a configuration it does not resolve; use the fallback."""
+
+
+def cut(
+    source: Source, cells: AlignedCells, broken: NDArray[np.bool_], local: bool
+) -> list[RawIsland]:
+    """Every island of ``mesh ∩ cell`` for the broken cells, and of the remainder."""
+    del local  # the remainder is whatever no broken cell takes
+    surf = source.surface
+    ref = 0.5 * (surf.positions.min(axis=0) + surf.positions.max(axis=0))
+    p = np.ascontiguousarray(surf.positions - ref)
+    tris = np.ascontiguousarray(surf.triangles, dtype=np.int64)
+    n = cells.count
+    sites = np.ascontiguousarray(cells.sites - ref)
+    rn = np.ascontiguousarray(cells.region_normals)
+    rd = np.ascontiguousarray(cells.region_offsets - rn @ ref)
+    lo = np.ascontiguousarray(cells.lo - ref)
+    hi = np.ascontiguousarray(cells.hi - ref)
+    rv = cells.region_vertices - ref
+    mlo, mhi = p.min(axis=0), p.max(axis=0)
+    touch = np.all(hi >= mlo, axis=1) & np.all(lo <= mhi, axis=1)
+    brk = np.ascontiguousarray(broken & touch)
+    k = min(8, n)
+    _, cand = cKDTree(sites).query(p, k=k)
+    cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(len(p), k))
+    labels = ck.vertex_labels(p, sites, cand, rn, rd)
+    out = ck.cut_triangles(
+        p,
+        tris,
+        labels,
+        sites,
+        rn,
+        rd,
+        np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64),
+        np.ascontiguousarray(cells.face_neighbors, dtype=np.int64),
+        lo,
+        hi,
+        brk,
+        rv.min(axis=0),
+        rv.max(axis=0),
+    )
+    keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to, crossing, status = out
+    if status != 0:
+        raise FastCutError("a clipped triangle exceeded the polygon buffer")
+    builder = _Builder(keys, kpos, n, cells, brk, labels, tris)
+    builder.rem_pieces(p, e_tri, e_cell, e_gen, e_from, e_to, crossing)
+    builder.caps(source, p, ref, e_cell, e_gen, e_from, e_to)
+    lab = np.concatenate([s_lab, np.asarray(builder.t_lab, dtype=np.int64)])
+    fid = np.concatenate([s_tri, np.asarray(builder.t_code, dtype=np.int64)])
+    mesh_flag = np.concatenate(
+        [np.ones(len(s_lab), dtype=bool), np.asarray(builder.t_mesh, dtype=bool)]
+    )
+    tk = np.concatenate([s_key, np.asarray(builder.t_key, dtype=np.int64).reshape(-1, 3)])
+    islands = _islands(lab, fid, mesh_flag, tk, builder.kpos + ref)
+    total = sum(isl.piece.volume for isl in islands)
+    if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
+        raise FastCutError(f"volume mismatch {total!r} vs {source.volume!r}")
+    return islands
+
+
+class _Builder:
+    """Collects the extra (non-whole) triangles: remainder parts and caps."""
+
+    def __init__(
+        self,
+        keys: NDArray[np.int64],
+        kpos: FloatArray,
+        n: int,
+        cells: AlignedCells,
+        broken: NDArray[np.bool_],
+        labels: NDArray[np.int64],
+        tris: NDArray[np.int64],
+    ) -> None:
+        self.keys = keys
+        self.kpos_list: list[FloatArray] = [kpos]
+        self.kpos = kpos
+        self.n_keys = len(keys)
+        self.extra: dict[tuple[int, ...], int] = {}
+        self.n = n
+        self.cells = cells
+        self.broken = broken
+        self.labels = labels
+        self.tris = tris
+        self.t_lab: list[int] = []
+        self.t_code: list[int] = []
+        self.t_key: list[tuple[int, int, int]] = []
+        self.t_mesh: list[bool] = []
+
+    def _rem_side(self, g: int) -> bool:
+        return g >= self.n or not bool(self.broken[g])
+
+    def add(self, label: int, code: int, tri: list[tuple[int, int, int]], flip: bool) -> None:
+        for a, b, c in tri:
+            self.t_lab.append(label)
+            self.t_code.append(code)
+            self.t_key.append((a, c, b) if flip else (a, b, c))
+            self.t_mesh.append(False)
+
+    def key_id(self, key: tuple[int, ...], pos: FloatArray) -> int:
+        kid = self.extra.get(key)
+        if kid is None:
+            kid = self.n_keys + len(self.extra)
+            self.extra[key] = kid
+            self.kpos_list.append(pos[None, :])
+        return kid
+
+    def finish_keys(self) -> None:
+        if len(self.kpos_list) > 1:
+            self.kpos = np.vstack(self.kpos_list)
+            self.kpos_list = [self.kpos]
+
+    def rem_pieces(
+        self,
+        p: FloatArray,
+        e_tri: NDArray[np.int64],
+        e_cell: NDArray[np.int64],
+        e_gen: NDArray[np.int64],
+        e_from: NDArray[np.int64],
+        e_to: NDArray[np.int64],
+        crossing: NDArray[np.bool_],
+    ) -> None:
+        """The remainder's part of every split triangle."""
+        n = self.n
+        rem_edge = (e_gen >= n) | ~self.broken[np.minimum(e_gen, n - 1)]
+        lab = self.labels
+        tris = self.tris
+        vert_rem = (lab < 0) | ~self.broken[np.maximum(lab, 0)]
+        tri_rem_vertex = vert_rem[tris].any(axis=1)
+        by_tri: dict[int, list[int]] = defaultdict(list)
+        for i in np.flatnonzero(rem_edge).tolist():
+            by_tri[int(e_tri[i])].append(i)
+        todo = set(by_tri) | set(np.flatnonzero(crossing & tri_rem_vertex).tolist())
+        for t in sorted(todo):
+            rows = by_tri.get(t, [])
+            a, b, c = (int(x) for x in tris[t])
+            corner = [a, b, c]
+            bedge: dict[int, int] = {}
+            for r in rows:
+                for k in (int(e_from[r]), int(e_to[r])):
+                    key = self.keys[k]
+                    if key[0] == 1:
+                        pair = {int(key[1]), int(key[2])}
+                        for j in range(3):
+                            if {corner[j], corner[(j + 1) % 3]} == pair:
+                                bedge[k] = j
+            normal = np.cross(p[b] - p[a], p[c] - p[a])
+            try:
+                tri = region_triangles(
+                    corner,
+                    p[corner],
+                    [int(e_from[r]) for r in rows],
+                    [int(e_to[r]) for r in rows],
+                    bedge,
+                    self.kpos,
+                    normal,
+                    bool(tri_rem_vertex[t]),
+                )
+            except WalkError as exc:
+                raise FastCutError(f"triangle {t}: {exc}") from exc
+            self.add_surface(t, tri)
+
+    def add_surface(self, t: int, tri: list[tuple[int, int, int]]) -> None:
+        for k in tri:
+            self.t_lab.append(-1)
+            self.t_code.append(t)
+            self.t_key.append(k)
+            self.t_mesh.append(True)
+
+    def caps(
+        self,
+        source: Source,
+        p: FloatArray,
+        ref: FloatArray,
+        e_cell: NDArray[np.int64],
+        e_gen: NDArray[np.int64],
+        e_from: NDArray[np.int64],
+        e_to: NDArray[np.int64],
+    ) -> None:
+        """Every cap of a broken cell, built once and given (reversed) to the other side."""
+        cells = self.cells
+        n = self.n
+        groups: dict[tuple[int, int], list[int]] = defaultdict(list)
+        for i, (c, g) in enumerate(zip(e_cell.tolist(), e_gen.tolist(), strict=True)):
+            groups[(c, g)].append(i)
+        row_of: dict[tuple[int, int], int] = {}
+        fo = cells.cell_face_offsets
+        nb = cells.face_neighbors
+        vo = cells.cell_vertex_offsets
+        mlo, mhi = p.min(axis=0), p.max(axis=0)
+        queries: list[tuple[int, int, int]] = []
+        for c in np.flatnonzero(self.broken).tolist():
+            for f in range(int(fo[c]), int(fo[c + 1])):
+                g = int(nb[f])
+                gen = g if g >= 0 else n + (-1 - g)
+                row_of[(c, gen)] = f
+        for c in np.flatnonzero(self.broken).tolist():
+            verts = cells.vertices[vo[c] : vo[c + 1]] - ref
+            faces = cells.cell_faces(c)
+            f0 = int(fo[c])
+            gens = []
+            for f in range(f0, int(fo[c + 1])):
+                g = int(nb[f])
+                gens.append(g if g >= 0 else n + (-1 - g))
+            vgen: list[set[int]] = [{c} for _ in range(len(verts))]
+            for fi, face in enumerate(faces):
+                for v in face.tolist():
+                    vgen[v].add(gens[fi])
+            vkey = [
+                self.key_id((3, *sorted(s)), verts[v]) if len(s) == 4 else -1
+                for v, s in enumerate(vgen)
+            ]
+            for fi, face in enumerate(faces):
+                g = gens[fi]
+                if g < n and self.broken[g] and g < c:
+                    continue  # built by the lower-indexed cell
+                f = f0 + fi
+                idx = face.tolist()
+                rows = groups.get((c, g), [])
+                if not rows:
+                    fv = verts[idx]
+                    if np.any(fv.max(axis=0) < mlo) or np.any(fv.min(axis=0) > mhi):
+                        continue
+                    queries.append((c, fi, f))
+                    continue
+                if any(vkey[v] < 0 for v in idx):
+                    raise FastCutError(f"cell {c} has a vertex of degree > 3")
+                self._cap(
+                    c, g, f, idx, vgen, vkey, verts, gens, faces, rows, e_from, e_to, row_of, False
+                )
+        # faces with no chain: inside the mesh or not (one query per cell without surface)
+        self.finish_keys()
+        if queries:
+            pts = []
+            for c, fi, _ in queries:
+                face = cells.cell_faces(c)[fi]
+                pts.append(cells.vertices[vo[c] : vo[c + 1]][face].mean(axis=0))
+            inside = inside_mesh(source, np.asarray(pts))
+            for (c, fi, f), ins in zip(queries, inside.tolist(), strict=True):
+                if not ins:
+                    continue
+                verts = cells.vertices[vo[c] : vo[c + 1]] - ref
+                faces = cells.cell_faces(c)
+                gens = []
+                for ff in range(int(fo[c]), int(fo[c + 1])):
+                    g = int(nb[ff])
+                    gens.append(g if g >= 0 else n + (-1 - g))
+                vgen = [{c} for _ in range(len(verts))]
+                for fj, face in enumerate(faces):
+                    for v in face.tolist():
+                        vgen[v].add(gens[fj])
+                if any(len(s) != 4 for s in vgen):
+                    raise FastCutError(f"cell {c} has a vertex of degree > 3")
+                vkey = [self.key_id((3, *sorted(s)), verts[v]) for v, s in enumerate(vgen)]
+                idx = faces[fi].tolist()
+                g = gens[fi]
+                self._cap(
+                    c, g, f, idx, vgen, vkey, verts, gens, faces, [], e_from, e_to, row_of, True
+                )
+        self.finish_keys()
+
+    def _cap(
+        self, c, g, f, idx, vgen, vkey, verts, gens, faces, rows, e_from, e_to, row_of, inside
+    ):  # type: ignore[no-untyped-def]
+        n = self.n
+        self.finish_keys()
+        corner = [vkey[v] for v in idx]
+        m = len(idx)
+        bedge: dict[int, int] = {}
+        # the polygon edge i (idx[i] -> idx[i+1]) lies on the face of the generator shared
+        # by both corners besides c and g
+        edge_gen = []
+        for i in range(m):
+            common = (vgen[idx[i]] & vgen[idx[(i + 1) % m]]) - {c, g}
+            if len(common) != 1:
+                raise FastCutError("a face edge without a unique neighbour face")
+            edge_gen.append(next(iter(common)))
+        for r in rows:
+            for k in (int(e_from[r]), int(e_to[r])):
+                key = self.keys[k] if k < len(self.keys) else None
+                if key is not None and key[0] == 2:
+                    trip = {int(key[2]), int(key[3]), int(key[4])}
+                    if c in trip and g in trip:
+                        h = next(iter(trip - {c, g}))
+                        if h in edge_gen:
+                            bedge[k] = edge_gen.index(h)
+        normal = self.cells_normal(f)
+        try:
+            tri = region_triangles(
+                corner,
+                verts[idx],
+                [int(e_from[r]) for r in rows],
+                [int(e_to[r]) for r in rows],
+                bedge,
+                self.kpos,
+                normal,
+                inside,
+            )
+        except WalkError as exc:
+            raise FastCutError(f"cap of cell {c} towards {g}: {exc}") from exc
+        self.add(c, f, tri, False)
+        if g < n and self.broken[g]:
+            self.add(g, row_of[(g, c)], tri, True)
+        else:
+            self.add(-1, f, tri, True)
+
+    def cells_normal(self, f: int) -> FloatArray:
+        return np.asarray(self.cells.face_normals[f])
+
+
+def _islands(
+    lab: NDArray[np.int64],
+    fid: NDArray[np.int64],
+    from_mesh: NDArray[np.bool_],
+    tk: NDArray[np.int64],
+    kpos: FloatArray,
+) -> list[RawIsland]:
+    """Split the labelled triangle soup into edge-connected closed islands."""
+    n_tri = len(tk)
+    n_keys = len(kpos)
+    a = tk.reshape(-1)
+    b = tk[:, [1, 2, 0]].reshape(-1)
+    owner = np.repeat(np.arange(n_tri), 3)
+    tl = lab[owner] + 1
+    lo_ = np.minimum(a, b)
+    hi_ = np.maximum(a, b)
+    key = (tl * n_keys + lo_) * n_keys + hi_
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    if len(ks) % 2 or not np.all(ks[0::2] == ks[1::2]):
+        raise FastCutError("a fragment is not closed (an edge is not shared by two triangles)")
+    if len(ks) > 2 and np.any(ks[2::2] == ks[1:-1:2]):
+        raise FastCutError("a fragment has an edge shared by more than two triangles")
+    first, second = order[0::2], order[1::2]
+    if np.any(a[first] == a[second]):
+        raise FastCutError("a fragment has inconsistently oriented triangles")
+    adj = coo_matrix((np.ones(len(first)), (owner[first], owner[second])), shape=(n_tri, n_tri))
+    ncomp, comp = connected_components(adj, directed=False)
+    out: list[RawIsland] = []
+    order_c = np.argsort(comp, kind="stable")
+    bounds = np.searchsorted(comp[order_c], np.arange(ncomp + 1))
+    for ci in range(ncomp):
+        rows = order_c[bounds[ci] : bounds[ci + 1]]
+        t = tk[rows]
+        used, inv = np.unique(t.reshape(-1), return_inverse=True)
+        piece = Piece(
+            np.ascontiguousarray(kpos[used]),
+            inv.reshape(-1, 3).astype(np.int64),
+            fid[rows],
+            from_mesh[rows],
+        )
+        out.append(RawIsland(int(lab[rows[0]]), piece))
+    return out
