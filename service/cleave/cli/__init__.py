@@ -9,6 +9,7 @@ from cleave.cli.bench import bench
 from cleave.cli.fracture import fracture
 from cleave.cli.mesh import mesh
 from cleave.cli.serve import serve
+from cleave.cli.variants import variants
 from cleave_patterns.cli import pattern
 
 
@@ -23,6 +24,7 @@ cli.add_command(bench)
 cli.add_command(fracture)
 cli.add_command(mesh)
 cli.add_command(serve)
+cli.add_command(variants)
 
 
 def main() -> None:
