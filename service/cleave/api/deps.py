@@ -25,6 +25,7 @@ CoreDep = Annotated[Core, Depends(get_core)]
 
 
 def require_write(
+    request: Request,
     core: CoreDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Security(_bearer)],
     key: Annotated[str | None, Security(_key_header)],
@@ -33,14 +34,21 @@ def require_write(
     expected = core.settings.api_key
     if not expected:
         return
-    given = key if key is not None else (bearer.credentials if bearer is not None else None)
-    if given is None:
+    del bearer  # declared for the OpenAPI security scheme; parsed strictly below
+    given = [key] if key is not None else []
+    authorization = request.headers.get("authorization")
+    if authorization is not None:
+        scheme, _, token = authorization.partition(" ")
+        # Any other scheme (Basic, …) is a wrong credential, not an absent one.
+        given.append(token.strip() if scheme.lower() == "bearer" else "\0" + authorization)
+    if not given:
         raise ProblemError(
             401,
             "this operation needs the API key (Authorization: Bearer <key> or X-API-Key)",
             headers={"WWW-Authenticate": 'Bearer realm="cleave"'},
         )
-    if not hmac.compare_digest(given.encode(), expected.encode()):
+    # Every credential sent must be the key: a wrong one is never outvoted by a right one.
+    if not all(hmac.compare_digest(c.encode(), expected.encode()) for c in given):
         raise ProblemError(
             401,
             "the API key is not valid",

@@ -192,6 +192,19 @@ def _validation_detail(errors: list[dict[str, Any]]) -> tuple[int, str, list[dic
     return status, detail, items
 
 
+def _allowed_methods(request: Request) -> list[str]:
+    """Every method some route serves at the request's path (for ``Allow``)."""
+    from starlette.routing import Match, Route
+
+    methods: set[str] = set()
+    for route in request.app.routes:
+        if isinstance(route, Route) and route.methods:
+            match, _ = route.matches({**request.scope, "method": "GET"})
+            if match != Match.NONE:
+                methods |= set(route.methods)
+    return sorted(methods)
+
+
 def install(app: FastAPI) -> None:
     """Register the problem+json handlers on ``app``."""
 
@@ -222,10 +235,16 @@ def install(app: FastAPI) -> None:
             return problem_response(413, body)
         if exc.status_code == 404 and detail == "Not Found":
             detail = f"no resource at {request.url.path}"
-        elif exc.status_code == 405:
-            detail = f"method {request.method} not allowed on {request.url.path}"
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:
+            allowed = _allowed_methods(request)
+            detail = (
+                f"method {request.method} not allowed on {request.url.path}; "
+                f"allowed: {', '.join(allowed)}"
+            )
+            headers["Allow"] = ", ".join(allowed)
         body = problem_body(exc.status_code, slug, title, detail, request.url.path)
-        return problem_response(exc.status_code, body, dict(exc.headers or {}))
+        return problem_response(exc.status_code, body, headers)
 
     async def on_unexpected(request: Request, exc: Exception) -> Response:
         return problem_response(500, internal_problem(exc, request.url.path))

@@ -9,11 +9,14 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from cleave_patterns.params import KIND_HELP, KINDS, MAX_CELLS, MAX_SEED, PARAMS, ParamSpec
+from cleave_patterns.params import KIND_HELP, KINDS, MAX_CELLS, PARAMS, ParamSpec
 
 Vec3 = tuple[float, float, float]
 
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+#: Seeds over HTTP stay within the integers every JSON parser represents exactly.
+MAX_SEED = 2**53 - 1
 
 
 def _field_type(spec: ParamSpec) -> tuple[Any, Any]:
