@@ -16,6 +16,7 @@ from cleave.prep.accel import build_grid
 from cleave.prep.artifact import FORMAT_VERSION, mesh_id
 from cleave.prep.decompose import DecomposeParams, decompose
 from cleave.prep.diagnose import diagnose
+from cleave.prep.intersect import crossing_pairs
 from cleave.prep.limits import Limits
 from cleave.prep.load import load_mesh
 from cleave.prep.model import PreparedMesh, SurfaceMesh
@@ -84,6 +85,9 @@ def prepare_mesh(
     status = manifold.status().name  # type: ignore[attr-defined]
     if status != "NoError":
         raise MeshError(f"repair did not produce a valid closed manifold (manifold3d: {status})")
+    if diagnosis["self_intersections"].get("crossing_triangle_pairs") and not repaired.unchanged:
+        left = crossing_pairs(surface.positions, surface.triangles)
+        diagnosis["after_repair"] = {"crossing_triangle_pairs": None if left is None else len(left)}
     t = time.perf_counter()
     hulls, decomposition = decompose(
         manifold, params.decomposition, lambda f: report(0.15 + 0.8 * f)
