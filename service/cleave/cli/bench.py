@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import click
 
+from cleave.api.bench import service
 from cleave.cli._base import emit_json
 
 
@@ -60,3 +61,6 @@ def bench_fracture(repeats: int, mesh_path: str | None, as_json: bool) -> None:
             f"ratio {c['ratio']:6.1f}x  fragments {c['fragments']:4d}  "
             f"triangles {c['triangles']:7d}  mesh {c['mesh_triangles']} tris"
         )
+
+
+bench.add_command(service)

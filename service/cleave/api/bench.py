@@ -1,0 +1,189 @@
+"""``cleave bench service``: the HTTP layer's overhead, over loopback, in one run.
+
+A server (uvicorn, 127.0.0.1, a temporary store) is started in this process; the bunny
+is uploaded and prepared through the API. For the built-in ``uniform-200`` pattern at
+the bounding-box centre (the same case as ``cleave bench fracture``), each repeat uses
+a new seed (so nothing is cached) and measures
+
+* in process: ``cleave.engine.fracture_stream`` with every fragment's GLB made, the
+  service's own work per request — time to the first and to the last fragment;
+* over HTTP: ``POST /v1/meshes/{id}/fracture`` streamed — time to the first ``FRAG``
+  frame and to the last, at the client;
+
+then requests/s for a cached result (GLB and replayed stream) on one connection.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+
+def _median_ms(values: list[float]) -> float:
+    return round(1e3 * statistics.median(values), 3)
+
+
+def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
+    """Every figure of ``cleave bench service``."""
+    import httpx
+    import numpy as np
+
+    from cleave.api import frames
+    from cleave.api.config import Settings
+    from cleave.api.testing import start_server
+    from cleave.engine import FractureOptions, fracture_stream
+
+    with tempfile.TemporaryDirectory(prefix="cleave-bench-") as tmp:
+        server = start_server(Settings(store=str(Path(tmp) / "store"), port=0))
+        try:
+            http = httpx.Client(base_url=server.url, timeout=300)
+            t = time.perf_counter()
+            r = http.post(
+                "/v1/meshes", content=mesh.read_bytes(), headers={"content-type": "model/obj"}
+            )
+            r.raise_for_status()
+            location = r.headers["location"]
+            deadline = time.monotonic() + 600
+            while True:
+                job = http.get(location).json()
+                if job["status"] in ("succeeded", "failed") or time.monotonic() > deadline:
+                    break
+                time.sleep(0.05)
+            if job["status"] != "succeeded":
+                raise click.ClickException(f"preparing {mesh.name} failed: {job.get('error')}")
+            prepare_s = time.perf_counter() - t
+            mesh_id = job["result"]["mesh_id"]
+            core = server.app.state.core
+            prepared = core.load_mesh(mesh_id)
+            pattern_id = core.resolve_pattern("uniform-200")
+            pattern = core.load_pattern(pattern_id)
+            lo, hi = (np.asarray(b) for b in prepared.bounds)
+            centre = [float(x) for x in 0.5 * (lo + hi)]
+            scale = 0.75 * float(np.max(hi - lo))
+            direction = [0.0, 0.0, 1.0]
+
+            def body(seed: int) -> dict[str, Any]:
+                return {
+                    "pattern": "uniform-200",
+                    "impact": centre,
+                    "direction": direction,
+                    "scale": scale,
+                    "seed": seed,
+                }
+
+            # Warm both paths once (seed 0), then measure repeats with fresh seeds.
+            list(fracture_stream(prepared, pattern, centre, direction, None, scale, 0).fragments())
+            http.post(f"/v1/meshes/{mesh_id}/fracture", json=body(0)).raise_for_status()
+
+            eng_first: list[float] = []
+            eng_last: list[float] = []
+            http_first: list[float] = []
+            http_last: list[float] = []
+            http_done: list[float] = []
+            counts: set[int] = set()
+            for i in range(repeats):
+                seed = 1000 + i
+                t0 = time.perf_counter()
+                stream = fracture_stream(
+                    prepared, pattern, centre, direction, None, scale, seed, FractureOptions()
+                )
+                first = None
+                n = 0
+                for frag in stream.fragments():
+                    frag.to_glb()
+                    frag.metadata()
+                    n += 1
+                    if first is None:
+                        first = time.perf_counter() - t0
+                eng_last.append(time.perf_counter() - t0)
+                eng_first.append(first or eng_last[-1])
+                counts.add(n)
+
+                decoder = frames.FrameDecoder()
+                t0 = time.perf_counter()
+                first_frag = last_frag = None
+                got = 0
+                with http.stream("POST", f"/v1/meshes/{mesh_id}/fracture", json=body(seed)) as resp:
+                    resp.raise_for_status()
+                    for chunk in resp.iter_bytes():
+                        for frame in decoder.feed(chunk):
+                            if frame.kind == "FRAG":
+                                got += 1
+                                last_frag = time.perf_counter() - t0
+                                if first_frag is None:
+                                    first_frag = last_frag
+                            elif frame.kind == "FAIL":
+                                raise click.ClickException(f"fracture failed: {frame.meta}")
+                http_done.append(time.perf_counter() - t0)
+                http_first.append(first_frag or http_done[-1])
+                http_last.append(last_frag or http_done[-1])
+                if got != n:
+                    raise click.ClickException(f"HTTP gave {got} fragments, in process {n}")
+
+            cached: dict[str, Any] = {}
+            for label, accept in (("glb", "model/gltf-binary"), ("stream", frames.MEDIA_TYPE)):
+                url = f"/v1/meshes/{mesh_id}/fracture"
+                http.post(url, json=body(1000), headers={"accept": accept}).raise_for_status()
+                done = 0
+                t0 = time.perf_counter()
+                while time.perf_counter() - t0 < cached_seconds:
+                    r = http.post(url, json=body(1000), headers={"accept": accept})
+                    r.raise_for_status()
+                    done += 1
+                elapsed = time.perf_counter() - t0
+                cached[label] = {
+                    "requests_per_s": round(done / elapsed, 1),
+                    "bytes": len(r.content),
+                }
+            http.close()
+        finally:
+            server.stop()
+
+    report: dict[str, Any] = {
+        "mesh": mesh.name,
+        "pattern": "uniform-200",
+        "repeats": repeats,
+        "fragments": sorted(counts),
+        "prepare_over_http_s": round(prepare_s, 3),
+        "in_process_ms": {
+            "first_fragment": _median_ms(eng_first),
+            "last_fragment": _median_ms(eng_last),
+        },
+        "http_ms": {
+            "first_fragment": _median_ms(http_first),
+            "last_fragment": _median_ms(http_last),
+            "stream_end": _median_ms(http_done),
+        },
+        "cached_result": cached,
+    }
+    eng, web = report["in_process_ms"], report["http_ms"]
+    report["http_overhead_ms"] = {
+        "first_fragment": round(web["first_fragment"] - eng["first_fragment"], 3),
+        "last_fragment": round(web["last_fragment"] - eng["last_fragment"], 3),
+        "last_fragment_ratio": round(web["last_fragment"] / eng["last_fragment"], 3),
+    }
+    return report
+
+
+@click.command("service")
+@click.option("--repeats", default=7, show_default=True, type=click.IntRange(1, 100))
+@click.option(
+    "--mesh",
+    "mesh_path",
+    default=None,
+    type=click.Path(exists=True, dir_okay=False),
+    help="mesh to fracture (default: ../shared/meshes/stanford-bunny.obj)",
+)
+@click.option("--cached-seconds", default=3.0, show_default=True, type=click.FloatRange(0.2, 60))
+def service(repeats: int, mesh_path: str | None, cached_seconds: float) -> None:
+    """HTTP service: time to first/last fragment frame vs in-process; cached requests/s."""
+    from cleave.cli._base import emit_json
+    from cleave.engine.bench import default_mesh
+
+    path = Path(mesh_path) if mesh_path else default_mesh()
+    emit_json(run(path, repeats, cached_seconds))
