@@ -72,6 +72,20 @@ def test_cheap_setting_covers_every_prepared_mesh(name: str) -> None:
     assert all(len(h.vertices) <= 64 for h in p.hulls)
 
 
+def test_merging_trades_a_little_excess_for_fewer_hulls() -> None:
+    s = prepared("spot").surface
+    manifold = to_manifold(s.positions, s.triangles)
+    split, split_report = decompose(manifold, DecomposeParams(max_pieces=32, merge_tolerance=0))
+    merged, merged_report = decompose(
+        manifold, DecomposeParams(max_pieces=32, merge_tolerance=0.002)
+    )
+    assert len(merged) < len(split) == 32
+    assert merged_report["coverage"] >= 0.999 and split_report["coverage"] >= 0.999
+    # each merge adds at most 0.2 % of the volume before the vertex budget
+    added = merged_report["excess"] - split_report["excess"]
+    assert added <= 0.002 * (len(split) - len(merged)) + 0.03
+
+
 def test_decomposition_is_deterministic() -> None:
     s = prepared("suzanne").surface
     params = DecomposeParams(max_pieces=16)

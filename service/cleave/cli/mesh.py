@@ -132,6 +132,13 @@ def _print_prepared(report: dict[str, Any]) -> None:
     show_default=True,
     help="most convex pieces",
 )
+@click.option(
+    "--merge-tolerance",
+    type=click.FloatRange(0, 1),
+    default=DecomposeParams().merge_tolerance,
+    show_default=True,
+    help="merge neighbouring hulls while a merge adds at most this fraction of the volume",
+)
 @_limit_options
 def prepare(
     file: str,
@@ -140,6 +147,7 @@ def prepare(
     max_vertices: int,
     tolerance: float,
     max_pieces: int,
+    merge_tolerance: float,
     max_bytes: int,
     max_triangles: int,
 ) -> None:
@@ -147,7 +155,10 @@ def prepare(
     limits = Limits(max_file_bytes=max_bytes, max_triangles=max_triangles)
     params = PrepareParams(
         decomposition=DecomposeParams(
-            max_vertices=max_vertices, tolerance=tolerance, max_pieces=max_pieces
+            max_vertices=max_vertices,
+            tolerance=tolerance,
+            max_pieces=max_pieces,
+            merge_tolerance=merge_tolerance,
         ),
         limits=limits,
     )

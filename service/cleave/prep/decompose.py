@@ -1,14 +1,15 @@
-"""Convex decomposition by recursive splitting: every hull contains its piece, so the
-hulls cover the volume exactly (coverage 100 % up to floating point).
+"""Convex decomposition by recursive splitting, then merging: every hull contains its
+piece, so the hulls cover the volume exactly (coverage 100 % up to floating point).
 
 A piece (a closed manifold3d ``Manifold``) is accepted when its convex hull exceeds its
 volume by at most ``tolerance`` (relative); otherwise it is cut by the best of three
 axis-aligned planes through its centroid (the one whose two halves' hulls are smallest),
-and each half is split into its connected components. Hulls over the vertex budget are
-replaced by the intersection of at most ``(max_vertices + 4) // 2`` of their own support
-half-spaces (normals clustered from the hull's faces, pushed out to the support
-values), a polytope that still contains the piece and has at most ``max_vertices``
-vertices.
+and each half is split into its connected components. Neighbouring hulls are then
+merged, cheapest first, while a merge adds at most ``merge_tolerance`` of the mesh
+volume. Hulls over the vertex budget are replaced by the intersection of at most
+``(max_vertices + 4) // 2`` of their own support half-spaces (normals clustered from the
+hull's faces, pushed out to the support values), a polytope that still contains the
+piece and has at most ``max_vertices`` vertices.
 """
 
 from __future__ import annotations
@@ -32,13 +33,16 @@ class DecomposeParams:
 
     ``max_pieces`` is a hard cap unless the mesh itself has more connected parts (each
     part gets at least one hull); pieces below ``min_fraction`` of the volume are not
-    split further.
+    split further. ``merge_tolerance`` > 0 then merges neighbouring pieces, cheapest
+    first, while a merge adds at most that fraction of the mesh volume to the hulls:
+    fewer hulls for a little more excess.
     """
 
     max_vertices: int = 64
     tolerance: float = 0.03
     max_pieces: int = 64
     min_fraction: float = 2e-4
+    merge_tolerance: float = 0.001
 
     def to_json(self) -> dict[str, Any]:
         """The parameters as JSON (part of the prepared-mesh ID)."""
@@ -47,6 +51,7 @@ class DecomposeParams:
             "tolerance": self.tolerance,
             "max_pieces": self.max_pieces,
             "min_fraction": self.min_fraction,
+            "merge_tolerance": self.merge_tolerance,
         }
 
 
@@ -77,6 +82,8 @@ def decompose(
 
     for comp in manifold.decompose():
         push(comp)
+    reported = 0.0
+    initial = max(sum(-w for w, *_ in heap), 1e-300)
     while heap and len(heap) + len(done) < params.max_pieces:
         _, _, piece, hull = heapq.heappop(heap)
         parts = [comp for half in _best_split(piece) for comp in half.decompose()]
@@ -87,15 +94,22 @@ def decompose(
                 push(comp)
         if progress is not None:
             waste = sum(-w for w, *_ in heap)
-            progress(min(0.9, 1.0 - waste / max(total, 1e-300)))
+            count = (len(heap) + len(done)) / params.max_pieces
+            reported = max(reported, min(0.8, 0.8 * max(count, 1.0 - waste / initial)))
+            progress(reported)
     done.extend((p, h) for _, _, p, h in heap)
-    pieces = [_budget(h, params.max_vertices) for _, h in done]
+    chosen = [h for _, h in done]
+    if params.merge_tolerance > 0:
+        chosen = merge_hulls(chosen, params.merge_tolerance * total)
+    if progress is not None:
+        progress(0.9)
+    pieces = [_budget(h, params.max_vertices) for h in chosen]
     pieces.sort(key=lambda c: tuple(np.round(c.vertices.mean(axis=0), 12)))
     hulls = [manifold3d.Manifold.hull_points(c.vertices) for c in pieces]
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
     inside = float((union ^ manifold).volume())
     report = {
-        "method": "recursive plane splitting, convex hulls (manifold3d)",
+        "method": "recursive plane splitting, hull merging, convex hulls (manifold3d)",
         "pieces": len(pieces),
         "max_piece_vertices": max(len(c.vertices) for c in pieces),
         "coverage": inside / total,
@@ -105,6 +119,49 @@ def decompose(
     if progress is not None:
         progress(1.0)
     return tuple(pieces), report
+
+
+def merge_hulls(hulls: list[Any], max_added: float) -> list[Any]:
+    """Greedily merge hulls with touching boxes while a merge adds at most ``max_added``.
+
+    The cost of merging a and b is ``vol(hull(a ∪ b)) - vol(a) - vol(b)``; the cheapest
+    pair is merged first and the merged hull's costs to its neighbours are recomputed.
+    """
+    import manifold3d
+
+    hull_points = manifold3d.Manifold.hull_points
+    verts = [np.asarray(h.to_mesh64().vert_properties, dtype=np.float64)[:, :3] for h in hulls]
+    vols = [float(h.volume()) for h in hulls]
+    boxes = [np.stack([v.min(axis=0), v.max(axis=0)]) for v in verts]
+    items: list[Any] = list(hulls)
+    alive = set(range(len(hulls)))
+    heap: list[tuple[float, int, int, Any]] = []
+    pad = 1e-9 * max(float(np.ptp(np.concatenate(verts), axis=0).max()), 1e-300)
+
+    def consider(i: int, others: list[int]) -> None:
+        for j in others:
+            if np.any(boxes[i][0] > boxes[j][1] + pad) or np.any(boxes[j][0] > boxes[i][1] + pad):
+                continue
+            merged = hull_points(np.concatenate([verts[i], verts[j]]))
+            cost = float(merged.volume()) - vols[i] - vols[j]
+            if cost <= max_added:
+                heapq.heappush(heap, (cost, min(i, j), max(i, j), merged))
+
+    for i in range(len(hulls)):
+        consider(i, list(range(i + 1, len(hulls))))
+    while heap:
+        _cost, i, j, merged = heapq.heappop(heap)
+        if i not in alive or j not in alive:
+            continue
+        alive -= {i, j}
+        k = len(items)
+        items.append(merged)
+        verts.append(np.asarray(merged.to_mesh64().vert_properties, dtype=np.float64)[:, :3])
+        vols.append(float(merged.volume()))
+        boxes.append(np.stack([verts[k].min(axis=0), verts[k].max(axis=0)]))
+        consider(k, sorted(alive))
+        alive.add(k)
+    return [items[k] for k in sorted(alive)]
 
 
 def _best_split(piece: Any) -> tuple[Any, Any]:

@@ -45,6 +45,8 @@ class PrepareParams:
             raise MeshError(f"tolerance must be in (0, 10], not {d.tolerance}")
         if not 1 <= d.max_pieces <= 4096:
             raise MeshError(f"max_pieces must be 1…4096, not {d.max_pieces}")
+        if not 0 <= d.merge_tolerance <= 1:
+            raise MeshError(f"merge_tolerance must be in [0, 1], not {d.merge_tolerance}")
 
     def to_json(self) -> dict[str, Any]:
         """The output-affecting parameters as JSON (hashed into the mesh ID)."""
