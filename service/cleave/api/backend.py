@@ -107,11 +107,20 @@ def load_prepared(data: bytes) -> PreparedMesh:
 
 @dataclass(frozen=True)
 class FragmentOut:
-    """One fragment ready to send: its ID, JSON metadata and GLB."""
+    """One fragment ready to send: its ID, JSON metadata, GLB and encoded ``FRAG`` frame
+    (encoded in the worker, so the event loop only writes bytes)."""
 
     id: str
     meta: dict[str, Any]
     glb: bytes
+    frame: bytes
+
+    @classmethod
+    def make(cls, id: str, meta: dict[str, Any], glb: bytes) -> FragmentOut:
+        """A fragment with its frame encoded."""
+        from cleave.api import frames
+
+        return cls(id, meta, glb, frames.fragment(meta, glb))
 
 
 @dataclass(frozen=True)
@@ -155,7 +164,7 @@ def fragment_out(fragment: Any) -> FragmentOut:
     """An engine fragment as frame material: metadata and its own GLB."""
     meta = dict(fragment.metadata())
     meta["interior_material"] = int(fragment.interior_material)
-    return FragmentOut(str(fragment.id), meta, bytes(fragment.to_glb()))
+    return FragmentOut.make(str(fragment.id), meta, bytes(fragment.to_glb()))
 
 
 class Run:

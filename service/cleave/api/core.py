@@ -5,11 +5,14 @@ the in-memory caches of loaded artifacts; it knows nothing of HTTP beyond raisin
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import hashlib
 import json
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -79,6 +82,11 @@ class Core:
         self.jobs = JobManager(self.pool, settings.job_history)
         self.patterns: LRU[str, cp.Pattern] = LRU(32)
         self.meshes: LRU[str, PreparedMesh] = LRU(16)
+        #: Encoded FRAG frames of recent results, for fast cached replays.
+        self.replays: LRU[str, bytes] = LRU(8)
+        #: Results (and their fragments) being written in the background -> the write.
+        self.pending: dict[str, Future[Artifact]] = {}
+        self._writer = ThreadPoolExecutor(1, thread_name_prefix="cleave-store")
         self.on_job_done: Callable[[Job], None] | None = None
         self._spec_ids: dict[str, str] = {}
         self._names: dict[str, str] = {}  # built-in pattern name -> ID
@@ -174,8 +182,45 @@ class Core:
                 progress((i + 1) / len(cp.BUILTINS))
 
     def shutdown(self) -> None:
-        """Stop the workers."""
+        """Stop the workers; finish pending store writes."""
         self.pool.shutdown()
+        self._writer.shutdown(wait=True)
+
+    async def settle(self, id: str) -> None:
+        """Wait until a result or fragment being written in the background is stored."""
+        future = self.pending.get(id)
+        if future is not None:
+            with contextlib.suppress(Exception):
+                await asyncio.wrap_future(future)
+
+    def store_later(
+        self,
+        rid: str,
+        source: str,
+        pattern_id: str,
+        params: backend.FractureParams,
+        run: backend.Run,
+        fragments: list[backend.FragmentOut],
+        timings: dict[str, float],
+    ) -> Future[Artifact]:
+        """Write a finished result in the background; lookups of the result or its
+        fragments wait for it (:meth:`settle`), so none ever sees it half-written."""
+        ids = [rid, *(f.id for f in fragments)]
+
+        def write() -> Artifact:
+            try:
+                return self.store_result(rid, source, pattern_id, params, run, fragments, timings)
+            finally:
+                with self._lock:
+                    for key in ids:
+                        if self.pending.get(key) is future:
+                            del self.pending[key]
+
+        with self._lock:
+            future = self._writer.submit(write)
+            for key in ids:
+                self.pending[key] = future
+        return future
 
     # -- meshes --------------------------------------------------------------------
 
@@ -334,5 +379,5 @@ class Core:
             meta = {
                 k: v for k, v in self.store.info("fragments", fid).meta.items() if k != "result_id"
             }
-            out.append(backend.FragmentOut(fid, meta, self.store.get("fragments", fid)))
+            out.append(backend.FragmentOut.make(fid, meta, self.store.get("fragments", fid)))
         return out

@@ -88,6 +88,7 @@ async def fracture_fragment(
     _json: JsonBody,
 ) -> Response:
     media = negotiate(request, OFFERED)
+    await core.settle(fragment_id)
     core.store.info("fragments", fragment_id)
     return await _fracture(request, core, fragment_id, body, media)
 
@@ -101,6 +102,7 @@ async def _fracture(
     rid = core.result_id(source, pattern_id, params)
     headers = {"Cleave-Result": rid}
     cells = core.pattern_info(pattern_id).meta.get("cells")
+    await core.settle(rid)
     cached = core.store.exists("results", rid)
     if cached:
         metrics.cache_hits.inc()
@@ -126,13 +128,15 @@ async def _fracture(
 
     head = {"mesh": source, "pattern": pattern_id, "result": rid, "cells": cells}
     if cached:
-        stored = await asyncio.to_thread(core.stored_fragments, rid)
+        count = len(core.store.info("results", rid).meta["fragments"])
+        blob = core.replays.get(rid)
+        if blob is None:
+            stored = await asyncio.to_thread(core.stored_fragments, rid)
+            blob = core.replays.put(rid, b"".join(f.frame for f in stored))
 
         async def replay() -> AsyncIterator[bytes]:
-            yield frames.header(**head, fragments=len(stored), cached=True)
-            for f in stored:
-                yield frames.fragment(f.meta, f.glb)
-            yield frames.trailer(fragments=len(stored), cached=True, timings={})
+            yield frames.header(**head, fragments=count, cached=True) + blob
+            yield frames.trailer(fragments=count, cached=True, timings={})
 
         return StreamingResponse(replay(), media_type=frames.MEDIA_TYPE, headers=headers)
 
@@ -161,18 +165,16 @@ async def _fracture(
         try:
             if first is not None:
                 made.append(first)
-                yield frames.fragment(first.meta, first.glb)
+                yield first.frame
                 async for frag in items:
                     made.append(frag)
-                    yield frames.fragment(frag.meta, frag.glb)
+                    yield frag.frame
             total = time.perf_counter() - started
             timings = {"first_fragment": first_at, "last_fragment": total}
             metrics.fracture_seconds.observe(total)
             metrics.fragments.inc(len(made))
-            await asyncio.to_thread(
-                core.store_result, rid, source, pattern_id, params, holder[0], made, timings
-            )
-            timings["stored"] = time.perf_counter() - started
+            core.replays.put(rid, b"".join(f.frame for f in made))
+            core.store_later(rid, source, pattern_id, params, holder[0], made, timings)
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)
         except Exception as exc:
             yield frames.failure(domain_problem(exc, path))
@@ -189,6 +191,7 @@ async def _fracture(
     responses={304: {"description": "not modified"}, 404: {"description": "unknown result"}},
 )
 async def get_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    await core.settle(result_id)
     art = core.store.info("results", result_id)
     return immutable_json(request, f"{art.id}.json", art.meta)
 
@@ -205,6 +208,7 @@ async def get_result(result_id: ArtifactId, request: Request, core: CoreDep) -> 
     },
 )
 async def download_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    await core.settle(result_id)
     art = core.store.info("results", result_id)
     probe = immutable(request, f"{art.id}.glb", b"", GLB)
     if probe.status_code == 304:
@@ -220,6 +224,7 @@ async def download_result(result_id: ArtifactId, request: Request, core: CoreDep
     responses={304: {"description": "not modified"}, 404: {"description": "unknown fragment"}},
 )
 async def get_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    await core.settle(fragment_id)
     art = core.store.info("fragments", fragment_id)
     return immutable_json(request, f"{art.id}.json", art.meta)
 
