@@ -39,8 +39,8 @@ class DecomposeParams:
     """
 
     max_vertices: int = 64
-    tolerance: float = 0.03
-    max_pieces: int = 64
+    tolerance: float = 0.02
+    max_pieces: int = 96
     min_fraction: float = 2e-4
     merge_tolerance: float = 0.001
 
