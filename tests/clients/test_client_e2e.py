@@ -75,6 +75,8 @@ def test_fracture_streams_fragments_as_they_arrive(live: LiveServer, bunny: dict
         assert sum(f.volume for f in fragments) == pytest.approx(bunny["volume"], rel=1e-6)
         timings = stream.trailer["timings"]
         assert timings["first_fragment"] < timings["last_fragment"]
+        # The first fragment reached the client before the server had made the last.
+        assert arrivals[0] < timings["last_fragment"]
         # The whole result, as one GLB, equals the stored one.
         assert stream.result_id is not None
         glb = client.download_result(stream.result_id)

@@ -47,6 +47,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         core = Core(cfg, store if store is not None else open_store(cfg.store))
+        core.on_job_done = lambda job: metrics.jobs.labels(job.kind, job.status).inc()
         app.state.core = core
         try:
             await core.pool.run(startup, core)

@@ -120,6 +120,7 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
                             elif frame.kind == "FAIL":
                                 raise click.ClickException(f"fracture failed: {frame.meta}")
                 http_done.append(time.perf_counter() - t0)
+                core.flush()  # the background store write must not overlap the next timing
                 http_first.append(first_frag or http_done[-1])
                 http_last.append(last_frag or http_done[-1])
                 if got != n:

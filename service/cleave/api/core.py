@@ -186,6 +186,14 @@ class Core:
         self.pool.shutdown()
         self._writer.shutdown(wait=True)
 
+    def flush(self, timeout: float = 60.0) -> None:
+        """Block until every background store write has finished (benchmarks, tests)."""
+        with self._lock:
+            futures = list(set(self.pending.values()))
+        for future in futures:
+            with contextlib.suppress(Exception):
+                future.result(timeout=timeout)
+
     async def settle(self, id: str) -> None:
         """Wait until a result or fragment being written in the background is stored."""
         future = self.pending.get(id)
@@ -202,6 +210,7 @@ class Core:
         run: backend.Run,
         fragments: list[backend.FragmentOut],
         timings: dict[str, float],
+        glb: bytes | None = None,
     ) -> Future[Artifact]:
         """Write a finished result in the background; lookups of the result or its
         fragments wait for it (:meth:`settle`), so none ever sees it half-written."""
@@ -209,7 +218,9 @@ class Core:
 
         def write() -> Artifact:
             try:
-                return self.store_result(rid, source, pattern_id, params, run, fragments, timings)
+                return self.store_result(
+                    rid, source, pattern_id, params, run, fragments, timings, glb
+                )
             finally:
                 with self._lock:
                     for key in ids:
@@ -350,6 +361,7 @@ class Core:
         run: backend.Run,
         fragments: list[backend.FragmentOut],
         timings: dict[str, float],
+        glb: bytes | None = None,
     ) -> Artifact:
         """Store the fragments, their meshes, then the result (last: a result exists only
         when whole). Fragments can be recomputed, so they skip the flush to disk."""
@@ -370,7 +382,7 @@ class Core:
             "engine": {k: summary.get(k) for k in ("id", "triangles", "volume", "mass", "kernel")},
             "timings": {k: round(v, 6) for k, v in timings.items()},
         }
-        return self.store.put("results", rid, run.result_glb(), meta)
+        return self.store.put("results", rid, glb or run.result_glb(), meta)
 
     def stored_fragments(self, rid: str) -> list[backend.FragmentOut]:
         """The fragments of a stored result, from the store."""

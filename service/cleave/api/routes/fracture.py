@@ -107,24 +107,26 @@ async def _fracture(
     if cached:
         metrics.cache_hits.inc()
     if media == GLB:
-        if not cached:
-            started = time.perf_counter()
-
-            def compute() -> None:
-                run = core.run(source, pattern_id, params)
-                made = list(run)
-                seconds = time.perf_counter() - started
-                metrics.fracture_seconds.observe(seconds)
-                metrics.fragments.inc(len(made))
-                core.store_result(rid, source, pattern_id, params, run, made, {"total": seconds})
-
-            await core.pool.run(compute)
         tag = f"{rid}.glb"
-        probe = immutable(request, tag, b"", GLB, headers)
-        if probe.status_code == 304:
-            return probe
-        glb = await asyncio.to_thread(core.store.get, "results", rid)
-        return immutable(request, tag, glb, GLB, headers)
+        if cached:
+            probe = immutable(request, tag, b"", GLB, headers)
+            if probe.status_code == 304:
+                return probe
+            glb = await asyncio.to_thread(core.store.get, "results", rid)
+            return immutable(request, tag, glb, GLB, headers)
+        started = time.perf_counter()
+
+        def compute() -> bytes:
+            run = core.run(source, pattern_id, params)
+            made = list(run)
+            whole = run.result_glb()
+            seconds = time.perf_counter() - started
+            metrics.fracture_seconds.observe(seconds)
+            metrics.fragments.inc(len(made))
+            core.store_later(rid, source, pattern_id, params, run, made, {"total": seconds}, whole)
+            return whole
+
+        return immutable(request, tag, await core.pool.run(compute), GLB, headers)
 
     head = {"mesh": source, "pattern": pattern_id, "result": rid, "cells": cells}
     if cached:
