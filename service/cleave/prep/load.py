@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import struct
 import warnings
 from dataclasses import dataclass
@@ -134,11 +135,18 @@ def load_mesh(data: bytes, name: str | None = None, limits: Limits | None = None
 def _parse(data: bytes, fmt: str) -> Any:
     import trimesh
 
+    resolver = None
+    if fmt == "obj":
+        data, resolver = _obj_materials(data)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return trimesh.load(
-                file_obj=io.BytesIO(data), file_type=fmt, process=False, force="scene"
+                file_obj=io.BytesIO(data),
+                file_type=fmt,
+                process=False,
+                force="scene",
+                resolver=resolver,
             )
     except MeshError:
         raise
@@ -153,6 +161,46 @@ def _parse(data: bytes, fmt: str) -> Any:
         ) from exc
     except Exception as exc:  # trimesh raises many kinds (ValueError, KeyError, …) on bad input
         raise MeshFormatError(f"malformed {fmt.upper()} file: {_short(exc)}") from exc
+
+
+_USEMTL = re.compile(rb"^[ \t]*usemtl[ \t]+([^\r\n]+?)[ \t]*\r?$", re.MULTILINE)
+_MTLLIB = re.compile(rb"^[ \t]*mtllib[^\r\n]*$", re.MULTILINE)
+_MTL_NAME = "__cleave_materials.mtl"
+
+
+def _obj_materials(data: bytes) -> tuple[bytes, Any]:
+    """Keep OBJ ``usemtl`` groups as materials although the .mtl file is not uploaded.
+
+    The file's own ``mtllib`` lines (unresolvable: there is no folder) are replaced by a
+    generated library declaring every ``usemtl`` name, so trimesh splits by material.
+    """
+    names = list(dict.fromkeys(m.strip() for m in _USEMTL.findall(data)))
+    if not names:
+        return data, None
+    from trimesh.resolvers import Resolver
+
+    library = b"".join(b"newmtl " + n + b"\nKd 0.8 0.8 0.8\n" for n in names)
+
+    class _Library(Resolver):  # type: ignore[misc]
+        def __init__(self) -> None:
+            pass
+
+        def get(self, name: str) -> bytes:
+            if name != _MTL_NAME:
+                raise KeyError(name)
+            return library
+
+        def keys(self) -> list[str]:
+            return [_MTL_NAME]
+
+        def write(self, name: str, data: bytes) -> None:
+            raise NotImplementedError
+
+        def namespaced(self, namespace: str) -> Any:
+            return self
+
+    text = b"mtllib " + _MTL_NAME.encode() + b"\n" + _MTLLIB.sub(b"", data)
+    return text, _Library()
 
 
 def _check_gltf_buffers(data: bytes) -> None:
