@@ -25,6 +25,8 @@ from cleave.errors import MeshError
 from cleave.prep import topology as topo
 from cleave.prep.load import RawMesh
 
+#: Loops longer than this skip the O(n^2) simplicity check and go to manifold3d directly.
+MAX_CHECKED_LOOP = 2000
 #: A sheet is flat when |volume| <= FLAT_RELATIVE * (sheet bounding-box diagonal)^3.
 FLAT_RELATIVE = 1e-7
 
@@ -217,7 +219,8 @@ def _fill_loop(
 
     The cap runs opposite to the loop's half-edges so it closes the surface consistently.
     A planar triangulation (manifold3d) is used when the loop projects to a simple polygon
-    in its best-fit plane; otherwise a fan around the loop centroid (one new vertex).
+    in its best-fit plane (or is too long to check); otherwise a fan around the loop
+    centroid (one new vertex).
     """
     import manifold3d
 
@@ -229,7 +232,7 @@ def _fill_loop(
     u, v = _plane_basis(normal)
     centred = pts - pts.mean(axis=0)
     flat = np.stack([centred @ u, centred @ v], axis=1)
-    if _is_simple_polygon(flat):
+    if len(ring) > MAX_CHECKED_LOOP or _is_simple_polygon(flat):
         tri = np.asarray(manifold3d.triangulate([flat]), dtype=np.int64)
         if len(tri) == len(ring) - 2:
             return ring[tri], normal, np.zeros((0, 3))
@@ -268,7 +271,6 @@ def _is_simple_polygon(p: NDArray[np.float64]) -> bool:
     a, b = p, np.roll(p, -1, axis=0)
     if len(np.unique(p, axis=0)) != n:
         return False
-    d = b - a
 
     def orient(
         o: NDArray[np.float64], q: NDArray[np.float64], r: NDArray[np.float64]
@@ -277,7 +279,6 @@ def _is_simple_polygon(p: NDArray[np.float64]) -> bool:
             r[..., 0] - o[..., 0]
         )
 
-    del d
     i, j = np.triu_indices(n, k=2)
     adjacent = (i == 0) & (j == n - 1)
     i, j = i[~adjacent], j[~adjacent]
