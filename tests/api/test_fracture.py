@@ -139,6 +139,14 @@ def test_fracture_errors(seeded: TestClient) -> None:
     assert_problem(
         seeded.post(path, json={**BODY, "options": {"hull_vertices": 300}}), 422, "validation-error"
     )
+    # Values that would overflow the engine's arithmetic are outside the service bounds.
+    assert_problem(
+        seeded.post(path, json={**BODY, "scale": 1e-300}), 422, "validation-error", "scale"
+    )
+    r = seeded.post(path, json={**BODY, "options": {"falloff": 1e-300, "speed": 1e308}})
+    assert_problem(r, 422, "validation-error", "options")
+    r = seeded.post(path, json={**BODY, "impact": [1e300, 0, 0]})
+    assert_problem(r, 422, "validation-error", "impact")
     r = seeded.post(
         path, content=b'{"pattern": "glass",', headers={"content-type": "application/json"}
     )

@@ -11,7 +11,12 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from cleave_patterns.params import KIND_HELP, KINDS, MAX_CELLS, PARAMS, ParamSpec
 
-Vec3 = tuple[float, float, float]
+#: Service bounds on lengths and coordinates (mesh units): generous for any asset, and
+#: far from floating-point overflow in the engine's arithmetic.
+MAX_COORD = 1e9
+MIN_LENGTH = 1e-9
+_Coord = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD)]
+Vec3 = tuple[_Coord, _Coord, _Coord]
 
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 
@@ -199,28 +204,28 @@ class FractureOptions(BaseModel):
 
     model_config = STRICT
 
-    density: Annotated[float | None, Field(gt=0.0)] = Field(
+    density: Annotated[float | None, Field(ge=1e-9, le=1e12)] = Field(
         None, description="mass per unit volume (default 1000)"
     )
-    min_volume: Annotated[float | None, Field(ge=0.0)] = Field(
+    min_volume: Annotated[float | None, Field(ge=0.0, le=1.0)] = Field(
         None, description="islands below this fraction of the volume are merged (1e-5)"
     )
-    interior_uv_scale: Annotated[float | None, Field(gt=0.0)] = Field(
+    interior_uv_scale: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="mesh units per UV unit on cut faces (1)"
     )
     hull_vertices: Annotated[int | None, Field(strict=True, ge=4, le=255)] = Field(
         None, description="vertex budget of each collision hull (64)"
     )
-    speed: Annotated[float | None, Field(ge=0.0)] = Field(
+    speed: Annotated[float | None, Field(ge=0.0, le=1e6)] = Field(
         None, description="initial speed at the impact point, mesh units/s (5)"
     )
-    falloff: Annotated[float | None, Field(gt=0.0)] = Field(
+    falloff: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="distance at which the speed halves (default: the pattern scale)"
     )
     spread: Annotated[float | None, Field(ge=0.0, le=1.0)] = Field(
         None, description="0: along the impact direction, 1: radially (0.5)"
     )
-    spin: Annotated[float | None, Field(ge=0.0)] = Field(
+    spin: Annotated[float | None, Field(ge=0.0, le=1e3)] = Field(
         None, description="factor on the angular velocity (1)"
     )
     kernel: Literal["auto", "manifold"] | None = Field(
@@ -244,10 +249,10 @@ class FractureRequest(BaseModel):
     direction: Vec3 | None = Field(
         None, description="impact direction (into the object); default: the inward normal"
     )
-    radius: Annotated[float | None, Field(gt=0.0)] = Field(
+    radius: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="only cells within this distance of the impact break"
     )
-    scale: Annotated[float | None, Field(gt=0.0)] = Field(
+    scale: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="the pattern's half-size in mesh units; default from the mesh size"
     )
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = Field(
