@@ -86,6 +86,7 @@ def test_format_detection_by_name_media_type_and_content() -> None:
     assert detect_format(b"ply\nformat ascii 1.0\n", None) == "ply"
     assert detect_format(b"solid x\n facet normal 0 0 1\n", None) == "stl"
     assert detect_format(b"# comment\nv 0 0 0\n", "application/octet-stream") == "obj"
+    assert detect_format(b"# a long header\n" * 2000 + b"v 0 0 0\n", None) == "obj"
 
 
 def test_prepare_reports_progress_up_to_one() -> None:

@@ -100,8 +100,11 @@ def sniff_format(data: bytes) -> str:
         (count,) = struct.unpack_from("<I", data, 80)
         if 84 + 50 * count == len(data):
             return "stl"
+    window = data[:65536]
+    if len(data) > len(window):
+        window = window[: window.rfind(b"\n") + 1]
     try:
-        text = head.decode("utf-8")
+        text = window.decode("utf-8")
     except UnicodeDecodeError:
         text = ""
     lines = [ln.strip() for ln in text.splitlines()]
