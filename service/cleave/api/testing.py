@@ -35,8 +35,11 @@ def start_server(settings: Settings, start_timeout: float = 180.0) -> LiveServer
     warms, hence the generous bound)."""
     settings = replace(settings, host="127.0.0.1")
     app = create_app(settings)
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    # IPPROTO_TCP explicitly: asyncio sets TCP_NODELAY on accepted connections only for
+    # sockets whose protocol says TCP (proto 0 would leave Nagle on: ~40 ms per request).
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     sock.bind(("127.0.0.1", 0))
     port = int(sock.getsockname()[1])
     config = uvicorn.Config(app, log_level="warning", lifespan="on", access_log=False)
