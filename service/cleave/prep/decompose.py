@@ -98,6 +98,8 @@ def decompose(
             reported = max(reported, min(0.8, 0.8 * max(count, 1.0 - waste / initial)))
             progress(reported)
     done.extend((p, h) for _, _, p, h in heap)
+    if not done:  # only degenerate components: one hull of everything
+        done.append((manifold, manifold.hull()))
     chosen = [h for _, h in done]
     if params.merge_tolerance > 0:
         chosen = merge_hulls(chosen, params.merge_tolerance * total)

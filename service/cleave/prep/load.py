@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import re
 import struct
+import threading
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -142,7 +146,7 @@ def _parse(data: bytes, fmt: str) -> Any:
     if fmt == "obj":
         data, resolver = _obj_materials(data)
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _quiet_trimesh():
             warnings.simplefilter("ignore")
             return trimesh.load(
                 file_obj=io.BytesIO(data),
@@ -222,6 +226,32 @@ def _check_gltf_buffers(data: bytes) -> None:
             )
 
 
+class _QuietFilter(logging.Filter):
+    """Drops trimesh's log records (warnings with tracebacks) raised while we parse."""
+
+    local = threading.local()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not getattr(self.local, "active", False)
+
+
+_FILTER = _QuietFilter()
+
+
+@contextmanager
+def _quiet_trimesh() -> Iterator[None]:
+    for name in list(logging.Logger.manager.loggerDict):
+        if name == "trimesh" or name.startswith("trimesh."):
+            logger = logging.getLogger(name)
+            if _FILTER not in logger.filters:
+                logger.addFilter(_FILTER)
+    _FILTER.local.active = True
+    try:
+        yield
+    finally:
+        _FILTER.local.active = False
+
+
 def _short(exc: BaseException) -> str:
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text[:160]
@@ -251,6 +281,8 @@ def _collect(scene: Any) -> list[_Part]:
         faces = np.asarray(geom.faces, dtype=np.int64)
         if faces.size == 0:
             continue
+        if vertices.ndim != 2 or vertices.shape[1] != 3:
+            raise MeshFormatError("malformed mesh: vertices do not have three coordinates")
         if faces.ndim != 2 or faces.shape[1] != 3:
             raise MeshFormatError("malformed mesh: faces are not triangles")
         if faces.min() < 0 or faces.max() >= len(vertices):

@@ -87,6 +87,8 @@ def prepare_mesh(
     status = manifold.status().name  # type: ignore[attr-defined]
     if status != "NoError":
         raise MeshError(f"repair did not produce a valid closed manifold (manifold3d: {status})")
+    if not manifold.volume() > 0:  # type: ignore[attr-defined]
+        raise MeshError("the mesh encloses no volume after repair, so it cannot be fractured")
     if diagnosis["self_intersections"].get("crossing_triangle_pairs") and not repaired.unchanged:
         left = crossing_pairs(surface.positions, surface.triangles)
         diagnosis["after_repair"] = {"crossing_triangle_pairs": None if left is None else len(left)}
