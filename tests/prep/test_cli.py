@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner, Result
 
 from cleave.cli import cli
@@ -64,6 +65,16 @@ def test_prepare_writes_the_artifact_and_info_reads_it(tmp_path: Path) -> None:
     assert info["decomposition"]["pieces"] == summary["decomposition"]["pieces"]
     text = run("mesh", "info", str(out)).stdout
     assert summary["id"] in text and "coverage" in text
+
+
+def test_prepare_writes_to_the_current_directory_by_default(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = run("mesh", "prepare", str(mesh_path("suzanne.obj")), "--max-pieces", "4")
+    assert result.exit_code == 0, result.stderr
+    assert (tmp_path / "suzanne.cmesh").is_file()
+    assert result.stdout.startswith(read_artifact(tmp_path / "suzanne.cmesh").id)
 
 
 def test_prepare_refuses_a_flat_mesh_with_one_line(tmp_path: Path) -> None:

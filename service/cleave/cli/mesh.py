@@ -151,7 +151,10 @@ def prepare(
     max_bytes: int,
     max_triangles: int,
 ) -> None:
-    """Import, repair and convex-decompose FILE; write the artifact to OUT (FILE.cmesh)."""
+    """Import, repair and convex-decompose FILE; write the artifact to OUT.
+
+    OUT defaults to FILE's name with the extension .cmesh, in the current directory.
+    """
     limits = Limits(max_file_bytes=max_bytes, max_triangles=max_triangles)
     params = PrepareParams(
         decomposition=DecomposeParams(
@@ -165,7 +168,7 @@ def prepare(
     data = _read(file, limits)
     with progress_bar(f"preparing {Path(file).name}") as bar:
         prepared = prepare_mesh(data, Path(file).name, params, bar)
-    target = Path(out) if out else Path(file).with_suffix(".cmesh")
+    target = Path(out) if out else Path(Path(file).stem + ".cmesh")
     write_artifact(prepared, target)
     if as_json:
         summary = prepared_summary(prepared)
