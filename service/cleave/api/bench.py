@@ -85,6 +85,8 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
             http_first: list[float] = []
             http_last: list[float] = []
             http_done: list[float] = []
+            transport_first: list[float] = []
+            transport_last: list[float] = []
             counts: set[int] = set()
             for i in range(repeats):
                 seed = 1000 + i
@@ -107,6 +109,7 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
                 decoder = frames.FrameDecoder()
                 t0 = time.perf_counter()
                 first_frag = last_frag = None
+                server_timings: dict[str, float] = {}
                 got = 0
                 with http.stream("POST", f"/v1/meshes/{mesh_id}/fracture", json=body(seed)) as resp:
                     resp.raise_for_status()
@@ -117,12 +120,18 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
                                 last_frag = time.perf_counter() - t0
                                 if first_frag is None:
                                     first_frag = last_frag
+                            elif frame.kind == "TAIL":
+                                server_timings = frame.meta["timings"]
                             elif frame.kind == "FAIL":
                                 raise click.ClickException(f"fracture failed: {frame.meta}")
                 http_done.append(time.perf_counter() - t0)
                 core.flush()  # the background store write must not overlap the next timing
                 http_first.append(first_frag or http_done[-1])
                 http_last.append(last_frag or http_done[-1])
+                # The same request timed by the server: the difference is what HTTP adds
+                # (request parsing, routing, framing, loopback transfer, client decoding).
+                transport_first.append(http_first[-1] - server_timings["first_fragment"])
+                transport_last.append(http_last[-1] - server_timings["last_fragment"])
                 if got != n:
                     raise click.ClickException(f"HTTP gave {got} fragments, in process {n}")
 
@@ -164,10 +173,16 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
     }
     eng, web = report["in_process_ms"], report["http_ms"]
     report["http_overhead_ms"] = {
-        "first_fragment": round(web["first_fragment"] - eng["first_fragment"], 3),
-        "last_fragment": round(web["last_fragment"] - eng["last_fragment"], 3),
+        "vs_in_process_first_fragment": round(web["first_fragment"] - eng["first_fragment"], 3),
+        "vs_in_process_last_fragment": round(web["last_fragment"] - eng["last_fragment"], 3),
         "last_fragment_ratio": round(web["last_fragment"] / eng["last_fragment"], 3),
+        "client_minus_server_first_fragment": _median_ms(transport_first),
+        "client_minus_server_last_fragment": _median_ms(transport_last),
     }
+    report["note"] = (
+        "vs_in_process compares medians of separate runs (sensitive to machine load); "
+        "client_minus_server is measured on each request against the server's own timing"
+    )
     return report
 
 
