@@ -28,7 +28,7 @@ from cleave.api.workers import WorkPool
 from cleave.errors import NotFoundError, PatternError
 from cleave.prep.model import PreparedMesh
 from cleave.store import Artifact, Store
-from cleave_patterns import export as cp_export
+from cleave_patterns.export import summary
 from cleave_patterns.format import pattern_id as _pattern_id
 
 K = TypeVar("K")
@@ -109,7 +109,7 @@ class Core:
         pid = _pattern_id(data)
         key = spec_key(pattern.spec)
         existed = self.store.exists("patterns", pid)
-        meta = {**cp_export.summary(pattern, len(data)), "spec_key": key, "name": name}
+        meta = {**summary(pattern, len(data)), "spec_key": key, "name": name}
         art = self.store.put("patterns", pid, data, meta)
         self.patterns.put(pid, pattern)
         with self._lock:

@@ -13,7 +13,7 @@ from cleave.api.deps import CoreDep, PatternId, WriteAccess
 from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
 from cleave.api.http import immutable, immutable_json, media_type, read_body
 from cleave.api.schemas import PatternInfo, PatternList, PatternParams, pattern_spec_args
-from cleave_patterns import export as cp_export
+from cleave_patterns.export import cells_json
 
 PATTERN_MEDIA = "application/vnd.cleave.pattern"
 JSON = "application/json"
@@ -160,6 +160,6 @@ async def get_pattern_cells(pattern_id: PatternId, request: Request, core: CoreD
         return probe
 
     def build() -> dict[str, Any]:
-        return cp_export.cells_json(core.load_pattern(art.id))
+        return cells_json(core.load_pattern(art.id))
 
     return immutable_json(request, tag, await core.pool.run(build))

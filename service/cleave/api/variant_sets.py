@@ -1,0 +1,125 @@
+"""Variant sets in the service: build them as jobs, store them, answer swaps from memory.
+
+Storage (kind ``variants``): each variant's GLB under its ``var_…`` ID, and each set's
+manifest (canonical JSON: sites, normals, IDs, fragment counts) under its ``vset_…`` ID
+with ``{"type": "set", "mesh_id": …, "created": …}`` metadata. A mesh's *current* set
+is the one built last; swaps use it unless a request names another set.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from cleave.api import backend
+from cleave.api.core import Core
+from cleave.api.jobs import Job
+from cleave.errors import NotFoundError
+from cleave.store import Artifact
+from cleave.variants import VariantIndex, build_variants
+
+
+class VariantSets:
+    """The variant sets of every mesh, with an in-memory index per set."""
+
+    def __init__(self, core: Core) -> None:
+        self.core = core
+        self._index: dict[str, VariantIndex] = {}
+        self._current: dict[str, str] = {}  # mesh ID -> set ID built last
+        self._lock = threading.Lock()
+
+    def start_build(
+        self,
+        mesh_id: str,
+        pattern_id: str,
+        count: int,
+        seed: int,
+        radius: float | None,
+        scale: float | None,
+        options: dict[str, Any],
+    ) -> Job:
+        """Queue the build of ``count`` variants of ``mesh_id`` as a job."""
+        engine_options = backend.engine_options(options)  # refuse bad options now (422)
+        core = self.core
+
+        def run(progress: Callable[[float], None]) -> dict[str, Any]:
+            prepared = core.load_mesh(mesh_id)
+            pattern = core.load_pattern(pattern_id)
+            vset = build_variants(
+                prepared, pattern, count, seed, radius, scale, engine_options, progress
+            )
+            for v in vset.variants:
+                meta = {"type": "variant", "set_id": vset.id, "mesh_id": mesh_id, **v.to_json()}
+                core.store.put("variants", v.id, v.glb, meta)
+            manifest = vset.to_json()
+            data = json.dumps(manifest, sort_keys=True, separators=(",", ":"), allow_nan=False)
+            meta = {
+                "type": "set",
+                "mesh_id": mesh_id,
+                "created": time.time(),
+                "count": count,
+                "pattern_id": pattern_id,
+            }
+            core.store.put("variants", vset.id, data.encode(), meta)
+            with self._lock:
+                self._index[vset.id] = VariantIndex.from_manifest(manifest)
+                self._current[mesh_id] = vset.id
+            return {
+                "set_id": vset.id,
+                "mesh_id": mesh_id,
+                "location": f"/v1/meshes/{mesh_id}/variants",
+            }
+
+        return core.jobs.submit("build-variants", run, core._count_job)
+
+    def sets(self, mesh_id: str) -> list[Artifact]:
+        """The stored sets of ``mesh_id``, oldest first."""
+        found = [
+            a
+            for a in self.core.store.list("variants")
+            if a.meta.get("type") == "set" and a.meta.get("mesh_id") == mesh_id
+        ]
+        return sorted(found, key=lambda a: (a.meta.get("created", 0.0), a.id))
+
+    def manifest(self, set_id: str) -> dict[str, Any]:
+        """A stored set's manifest."""
+        data: dict[str, Any] = json.loads(self.core.store.get("variants", set_id))
+        return data
+
+    def current_set(self, mesh_id: str) -> str:
+        """The set swaps use by default: the one built last."""
+        with self._lock:
+            known = self._current.get(mesh_id)
+        if known is not None:
+            return known
+        sets = self.sets(mesh_id)
+        if not sets:
+            raise NotFoundError(
+                f"mesh {mesh_id} has no variant set yet; build one with "
+                f"POST /v1/meshes/{mesh_id}/variants"
+            )
+        with self._lock:
+            self._current.setdefault(mesh_id, sets[-1].id)
+            return self._current[mesh_id]
+
+    def index(self, mesh_id: str, set_id: str | None = None) -> tuple[str, VariantIndex]:
+        """``(set ID, index)`` for a swap on ``mesh_id`` (``set_id``: that set, checked)."""
+        sid = self.current_set(mesh_id) if set_id is None else set_id
+        with self._lock:
+            hit = self._index.get(sid)
+        if hit is not None and (set_id is None or self._belongs(sid, mesh_id)):
+            return sid, hit
+        info = self.core.store.info("variants", sid)
+        if info.meta.get("type") != "set" or info.meta.get("mesh_id") != mesh_id:
+            raise NotFoundError(f"{sid} is not a variant set of mesh {mesh_id}")
+        index = VariantIndex.from_manifest(self.manifest(sid))
+        with self._lock:
+            self._index[sid] = index
+        return sid, index
+
+    def _belongs(self, set_id: str, mesh_id: str) -> bool:
+        info = self.core.store.info("variants", set_id)
+        return bool(info.meta.get("type") == "set" and info.meta.get("mesh_id") == mesh_id)
