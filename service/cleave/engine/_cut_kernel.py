@@ -4,17 +4,19 @@ Points are named by symbolic keys so that every piece sharing a point uses the s
 vertex (closed fragments by construction), and each key's position is computed once:
 
 * ``(0, v, 0, 0, 0)`` mesh vertex ``v``;
-* ``(1, u, v, a, b)`` mesh edge ``u < v`` on the plane of generators ``a < b``
-  (two sites: their bisector; ``b = -1`` and ``a = n + k``: region plane ``k``);
+* ``(1, u, v, r, 0)`` mesh edge ``u < v`` on the face plane of row ``r`` (the lower
+  cell's row of a shared face), ``(1, u, v, k, 1)`` on region plane ``k``;
 * ``(2, t, g0, g1, g2)`` triangle ``t`` on the Voronoi edge of generators ``g0 < g1 < g2``
   (sites ``0..n-1`` and region planes ``n + k``).
 
-Side tests use the same expressions everywhere (squared distances to sites, ties to the
-lower site index), so neighbouring cells agree on which side of a face a point lies.
+Side tests use one plane per face for both of its cells (exactly negated; ties go to the
+lower cell index), so neighbouring cells agree on which side of a face a point lies.
 This module is private; :mod:`cleave.engine.kernel_fast` is its entry point.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -23,19 +25,55 @@ MAXP = 96
 
 
 @nb.njit(cache=True, inline="always")
-def _d2(x0: float, x1: float, x2: float, s: np.ndarray, i: int) -> float:
-    a = x0 - s[i, 0]
-    b = x1 - s[i, 1]
-    c = x2 - s[i, 2]
-    return (a * a + b * b) + c * c
+def _side(
+    x0: float, x1: float, x2: float, f: int, c: int, g: int, pn: np.ndarray, pd: np.ndarray
+) -> tuple[bool, float]:
+    """Whether the point is on cell ``c``'s side of its face row ``f`` (towards generator
+    ``g``), and the signed plane value. Both cells of a shared face use the same plane
+    (exactly negated), ties go to the lower cell index; region planes include the plane."""
+    s = pn[f, 0] * x0 + pn[f, 1] * x1 + pn[f, 2] * x2 - pd[f]
+    if s < 0.0:
+        return True, s
+    if s > 0.0:
+        return False, s
+    return c < g, s
+
+
+@nb.njit(cache=True)
+def _in_cell(
+    x0: float,
+    x1: float,
+    x2: float,
+    c: int,
+    n: int,
+    cfo: np.ndarray,
+    fnb: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+) -> bool:
+    for f in range(cfo[c], cfo[c + 1]):
+        nbl = fnb[f]
+        g = nbl if nbl >= 0 else n + (-1 - nbl)
+        ins, _ = _side(x0, x1, x2, f, c, g, pn, pd)
+        if not ins:
+            return False
+    return True
 
 
 @nb.njit(cache=True)
 def vertex_labels(
-    p: np.ndarray, sites: np.ndarray, cand: np.ndarray, rn: np.ndarray, rd: np.ndarray
+    p: np.ndarray,
+    cand: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+    cfo: np.ndarray,
+    fnb: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
 ) -> np.ndarray:
-    """Nearest site among candidates (ties: lower index) or -1 outside the region."""
+    """The cell containing each vertex (candidates first, then every cell), -1 outside."""
     n_v = p.shape[0]
+    n = cfo.shape[0] - 1
     out = np.empty(n_v, dtype=np.int64)
     for v in range(n_v):
         x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
@@ -44,73 +82,35 @@ def vertex_labels(
             if rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k] > 0.0:
                 inside = False
                 break
+        out[v] = -1
         if not inside:
-            out[v] = -1
             continue
-        best = -1
-        bd = 0.0
+        found = False
         for j in range(cand.shape[1]):
-            i = cand[v, j]
-            if i < 0 or i >= sites.shape[0]:
+            c = cand[v, j]
+            if c < 0 or c >= n:
                 continue
-            d = _d2(x0, x1, x2, sites, i)
-            if best < 0 or d < bd or (d == bd and i < best):
-                best = i
-                bd = d
-        out[v] = best
+            if _in_cell(x0, x1, x2, c, n, cfo, fnb, pn, pd):
+                out[v] = c
+                found = True
+                break
+        if not found:
+            for c in range(n):
+                if _in_cell(x0, x1, x2, c, n, cfo, fnb, pn, pd):
+                    out[v] = c
+                    break
     return out
 
 
-@nb.njit(cache=True, inline="always")
-def _side(
-    x0: float,
-    x1: float,
-    x2: float,
-    c: int,
-    g: int,
-    n: int,
-    sites: np.ndarray,
-    rn: np.ndarray,
-    rd: np.ndarray,
-) -> tuple[bool, float]:
-    """Whether the point is on cell ``c``'s side of its face towards generator ``g``, and
-    the signed plane value (negative inside)."""
-    if g >= n:
-        k = g - n
-        s = rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k]
-        return s <= 0.0, s
-    s = _d2(x0, x1, x2, sites, c) - _d2(x0, x1, x2, sites, g)
-    if s < 0.0:
-        return True, s
-    if s > 0.0:
-        return False, s
-    return c < g, s
-
-
-@nb.njit(cache=True, inline="always")
-def _plane_value(x0: float, x1: float, x2: float, a: int, b: int, n: int, sites, rn, rd) -> float:
-    """Canonical plane value for key planes (a < b sites: bisector; b < 0: region a - n)."""
-    if b < 0:
-        k = a - n
-        return rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k]
-    return _d2(x0, x1, x2, sites, a) - _d2(x0, x1, x2, sites, b)
-
-
-@nb.njit(cache=True, inline="always")
-def _plane_coeffs(a: int, b: int, n: int, sites: np.ndarray, rn: np.ndarray, rd: np.ndarray):
-    """(normal, rhs) of the plane of generators a < b (normal·x = rhs)."""
-    if a >= n:
-        k = a - n
-        return rn[k, 0], rn[k, 1], rn[k, 2], rd[k]
-    if b >= n:
-        k = b - n
-        return rn[k, 0], rn[k, 1], rn[k, 2], rd[k]
-    n0 = 2.0 * (sites[b, 0] - sites[a, 0])
-    n1 = 2.0 * (sites[b, 1] - sites[a, 1])
-    n2 = 2.0 * (sites[b, 2] - sites[a, 2])
-    sa = sites[a, 0] ** 2 + sites[a, 1] ** 2 + sites[a, 2] ** 2
-    sb = sites[b, 0] ** 2 + sites[b, 1] ** 2 + sites[b, 2] ** 2
-    return n0, n1, n2, sb - sa
+@nb.njit(cache=True)
+def _row(c: int, g: int, n: int, cfo: np.ndarray, fnb: np.ndarray) -> int:
+    """Face row of cell ``c`` towards generator ``g`` (-1 if none)."""
+    for f in range(cfo[c], cfo[c + 1]):
+        nbl = fnb[f]
+        gg = nbl if nbl >= 0 else n + (-1 - nbl)
+        if gg == g:
+            return f
+    return -1
 
 
 @nb.njit(cache=True)
@@ -118,7 +118,9 @@ def cut_triangles(
     p: np.ndarray,
     tris: np.ndarray,
     labels: np.ndarray,
-    sites: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    crow: np.ndarray,
     rn: np.ndarray,
     rd: np.ndarray,
     cell_face_off: np.ndarray,
@@ -128,7 +130,7 @@ def cut_triangles(
     broken: np.ndarray,
     rlo: np.ndarray,
     rhi: np.ndarray,
-):
+) -> tuple[Any, ...]:
     """Split every triangle among the broken cells.
 
     Returns ``(keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to,
@@ -137,9 +139,9 @@ def cut_triangles(
     reversed: the cap of cell ``e_cell`` towards generator ``e_gen``) with their source
     triangle; per triangle whether it was split; status 0, or 1 on a buffer overflow.
     """
-    n = sites.shape[0]
+    n = cell_face_off.shape[0] - 1
     n_t = tris.shape[0]
-    keymap = dict()
+    keymap = dict()  # noqa: C408 (numba infers the typed dict from its first use)
     keys = np.empty((max(16, 2 * p.shape[0]), 5), dtype=np.int64)
     kpos = np.empty((max(16, 2 * p.shape[0]), 3))
     nk = 0
@@ -233,9 +235,7 @@ def cut_triangles(
                     n_in = 0
                     for i in range(m):
                         k = poly_k[i]
-                        ins, val = _side(
-                            kpos[k, 0], kpos[k, 1], kpos[k, 2], cell, g, n, sites, rn, rd
-                        )
+                        ins, val = _side(kpos[k, 0], kpos[k, 1], kpos[k, 2], f, cell, g, pn, pd)
                         poly_in[i] = ins
                         poly_v[i] = val
                         if ins:
@@ -263,11 +263,7 @@ def cut_triangles(
                                 w = tris[t, (jj + 1) % 3]
                                 if u > w:
                                     u, w = w, u
-                                if g >= n:
-                                    pa, pb = g, -1
-                                else:
-                                    pa, pb = min(cell, g), max(cell, g)
-                                key = (1, u, w, pa, pb)
+                                key = (1, u, w, g - n, 1) if g >= n else (1, u, w, crow[f], 0)
                             else:
                                 g0 = cell
                                 g1 = sup
@@ -299,12 +295,13 @@ def cut_triangles(
                                 if key[0] == 1:
                                     u = key[1]
                                     w = key[2]
-                                    su = _plane_value(
-                                        p[u, 0], p[u, 1], p[u, 2], key[3], key[4], n, sites, rn, rd
-                                    )
-                                    sw = _plane_value(
-                                        p[w, 0], p[w, 1], p[w, 2], key[3], key[4], n, sites, rn, rd
-                                    )
+                                    r3 = key[3]
+                                    if key[4] == 1:
+                                        P0, P1, P2, Pd = rn[r3, 0], rn[r3, 1], rn[r3, 2], rd[r3]
+                                    else:
+                                        P0, P1, P2, Pd = pn[r3, 0], pn[r3, 1], pn[r3, 2], pd[r3]
+                                    su = P0 * p[u, 0] + P1 * p[u, 1] + P2 * p[u, 2] - Pd
+                                    sw = P0 * p[w, 0] + P1 * p[w, 1] + P2 * p[w, 2] - Pd
                                     tt = su / (su - sw) if su != sw else 0.5
                                     x0 = p[u, 0] + tt * (p[w, 0] - p[u, 0])
                                     x1 = p[u, 1] + tt * (p[w, 1] - p[u, 1])
@@ -322,15 +319,13 @@ def cut_triangles(
                                     tn2 = e10 * e21 - e11 * e20
                                     td = tn0 * p[a, 0] + tn1 * p[a, 1] + tn2 * p[a, 2]
                                     q0, q1, q2 = key[2], key[3], key[4]
-                                    if q1 >= n:
-                                        A0, A1, A2, Ad = _plane_coeffs(q1, -1, n, sites, rn, rd)
-                                        B0, B1, B2, Bd = _plane_coeffs(q2, -1, n, sites, rn, rd)
-                                    elif q2 >= n:
-                                        A0, A1, A2, Ad = _plane_coeffs(q0, q1, n, sites, rn, rd)
-                                        B0, B1, B2, Bd = _plane_coeffs(q2, -1, n, sites, rn, rd)
-                                    else:
-                                        A0, A1, A2, Ad = _plane_coeffs(q0, q1, n, sites, rn, rd)
-                                        B0, B1, B2, Bd = _plane_coeffs(q0, q2, n, sites, rn, rd)
+                                    ra = _row(q0, q1, n, cell_face_off, face_nb)
+                                    rb = _row(q0, q2, n, cell_face_off, face_nb)
+                                    if ra < 0 or rb < 0:
+                                        ra = f
+                                        rb = f
+                                    A0, A1, A2, Ad = pn[ra, 0], pn[ra, 1], pn[ra, 2], pd[ra]
+                                    B0, B1, B2, Bd = pn[rb, 0], pn[rb, 1], pn[rb, 2], pd[rb]
                                     det = (
                                         tn0 * (A1 * B2 - A2 * B1)
                                         - tn1 * (A0 * B2 - A2 * B0)

@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 from cleave.errors import FractureError
 
 FloatArray = NDArray[np.float64]
-Manifold = m3.Manifold
+#: manifold3d ships no type stubs: its objects are typed as Any here.
+Manifold = Any
 
 
 def _buf(a: NDArray[Any], dtype: Any = None) -> NDArray[Any]:
@@ -46,7 +47,7 @@ def mesh_manifold(positions: FloatArray, triangles: NDArray[np.integer], what: s
         tri,
         face_id=np.arange(len(tri), dtype=np.uint64),
     )
-    man = m3.Manifold(mesh)
+    man: Manifold = m3.Manifold(mesh)
     if man.status() != m3.Error.NoError:
         raise FractureError(f"{what} is not a closed 2-manifold ({man.status().name})")
     return man
@@ -73,7 +74,8 @@ def convex_manifold(
         tri,
         face_id=_buf(np.concatenate(ids), dtype=np.uint64),
     )
-    return m3.Manifold(mesh)
+    out: Manifold = m3.Manifold(mesh)
+    return out
 
 
 def pieces(man: Manifold, mesh_triangles: int, split: bool = True) -> list[Piece]:
@@ -101,19 +103,28 @@ def to_piece(man: Manifold, mesh_triangles: int) -> Piece:
 
 def intersect(a: Manifold, b: Manifold) -> Manifold:
     """``a ∩ b``."""
-    return a ^ b
+    out: Manifold = a ^ b
+    return out
+
+
+def hull_points(points: FloatArray) -> Manifold:
+    """The convex hull of ``points``."""
+    out: Manifold = m3.Manifold.hull_points(_buf(points, np.float64))
+    return out
 
 
 def subtract(a: Manifold, others: Sequence[Manifold]) -> Manifold:
     """``a`` minus the union of ``others``."""
     if not others:
         return a
-    return m3.Manifold.batch_boolean([a, *others], m3.OpType.Subtract)
+    out: Manifold = m3.Manifold.batch_boolean([a, *others], m3.OpType.Subtract)
+    return out
 
 
 def union(parts: Sequence[Manifold]) -> Manifold:
     """The union of ``parts``."""
-    return m3.Manifold.batch_boolean(list(parts), m3.OpType.Add)
+    out: Manifold = m3.Manifold.batch_boolean(list(parts), m3.OpType.Add)
+    return out
 
 
 def from_piece(piece: Piece) -> Manifold:
@@ -124,28 +135,3 @@ def from_piece(piece: Piece) -> Manifold:
 def volume(man: Manifold) -> float:
     """Volume (forces evaluation)."""
     return float(man.volume())
-
-
-def merge(a: Piece, b: Piece) -> Piece:
-    """The union of two touching pieces (their shared faces vanish), attributes kept."""
-    n_a = len(a.triangles)
-    pa = m3.Mesh64(
-        _buf(a.positions),
-        _buf(a.triangles, dtype=np.uint64),
-        face_id=np.arange(n_a, dtype=np.uint64),
-    )
-    pb = m3.Mesh64(
-        _buf(b.positions),
-        _buf(b.triangles, dtype=np.uint64),
-        face_id=np.arange(n_a, n_a + len(b.triangles), dtype=np.uint64),
-    )
-    ma, mb = m3.Manifold(pa), m3.Manifold(pb)
-    if ma.status() != m3.Error.NoError or mb.status() != m3.Error.NoError:
-        raise FractureError("cannot merge a tiny piece: it is not a closed 2-manifold")
-    out = (ma + mb).to_mesh64()
-    pos = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64, order="C")
-    tri = np.asarray(out.tri_verts, dtype=np.int64).reshape(-1, 3)
-    src = np.asarray(out.face_id, dtype=np.int64)
-    fid = np.concatenate([a.face_id, b.face_id])[src]
-    fm = np.concatenate([a.from_mesh, b.from_mesh])[src]
-    return Piece(_buf(pos), tri, fid, fm)

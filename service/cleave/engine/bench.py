@@ -34,7 +34,7 @@ def naive(prepared: PreparedMesh, cells: AlignedCells) -> int:
     man = source_manifold(src)
     count = 0
     for c in range(cells.count):
-        hull = mf.Manifold.hull_points(cells.cell_vertices(c))
+        hull = mf.hull_points(cells.cell_vertices(c))
         if (man ^ hull).num_tri() > 0:
             count += 1
     return count

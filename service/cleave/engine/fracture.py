@@ -193,6 +193,7 @@ class FractureStream:
                 exterior_area=float(areas[~cut].sum()),
                 interior_area=float(areas[cut].sum()),
                 interior_material=self.source.interior_material,
+                merged_cells=tuple(sorted(set(isl.merged))),
             )
             self.timings["physics"] += time.perf_counter() - t
             self.fragments_done.append(frag)

@@ -10,12 +10,50 @@ from scipy.spatial import cKDTree
 from cleave.engine._manifold import Piece
 
 
+def merge(a: Piece, b: Piece) -> Piece:
+    """Two touching closed pieces as one: where their cut faces coincide exactly (the
+    same triangles, opposite orientation — as the fast kernel makes them) those faces
+    cancel and the pieces fuse; otherwise both shells are kept side by side."""
+    pos = np.vstack([a.positions, b.positions])
+    tri = np.vstack([a.triangles, b.triangles + len(a.positions)])
+    fid = np.concatenate([a.face_id, b.face_id])
+    fm = np.concatenate([a.from_mesh, b.from_mesh])
+    uniq, inv = np.unique(pos, axis=0, return_inverse=True)
+    wt = inv.reshape(-1)[tri]
+    srt = np.sort(wt, axis=1)
+    # orientation parity: a cyclic rotation keeps it, a reversal flips it
+    even = (
+        (wt[:, 0] == srt[:, 0]) & (wt[:, 1] == srt[:, 1])
+        | ((wt[:, 1] == srt[:, 0]) & (wt[:, 2] == srt[:, 1]))
+        | ((wt[:, 2] == srt[:, 0]) & (wt[:, 0] == srt[:, 1]))
+    )
+    n = len(uniq)
+    key = (srt[:, 0] * n + srt[:, 1]) * n + srt[:, 2]
+    order = np.lexsort((even, key))
+    ks, ev = key[order], even[order]
+    drop = np.zeros(len(tri), dtype=bool)
+    pair = (ks[:-1] == ks[1:]) & (ev[:-1] != ev[1:])
+    for i in np.flatnonzero(pair):
+        if not drop[order[i]] and not drop[order[i + 1]]:
+            drop[order[i]] = drop[order[i + 1]] = True
+    keep = ~drop
+    fused = wt[keep]
+    e = np.concatenate([fused[:, [0, 1]], fused[:, [1, 2]], fused[:, [2, 0]]])
+    code = e[:, 0] * n + e[:, 1]
+    twin = e[:, 1] * n + e[:, 0]
+    if drop.any() and len(np.unique(code)) == len(code) and np.isin(twin, code).all():
+        used, remap = np.unique(fused.reshape(-1), return_inverse=True)
+        return Piece(uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep])
+    return Piece(pos, tri, fid, fm)
+
+
 @dataclass(eq=False)
 class RawIsland:
     """One connected closed piece: the cell it came from (``-1``: the remainder)."""
 
     cell: int
     piece: Piece
+    merged: tuple[int, ...] = ()
 
     @property
     def remainder(self) -> bool:
@@ -37,8 +75,6 @@ def order(islands: list[RawIsland]) -> list[RawIsland]:
 def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[RawIsland]:
     """Merge every island below ``threshold`` volume into the island it touches most
     (most vertices within ``tol``); an island touching none is kept as it is."""
-    from cleave.engine._manifold import merge
-
     live = list(islands)
     while True:
         vols = [isl.piece.volume for isl in live]
@@ -52,6 +88,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
                 continue
             keep = live[target]
             keep.piece = merge(keep.piece, live[i].piece)
+            keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
             del live[i]
             merged = True
             break

@@ -50,24 +50,15 @@ def cut(
     mlo, mhi = p.min(axis=0), p.max(axis=0)
     touch = np.all(hi >= mlo, axis=1) & np.all(lo <= mhi, axis=1)
     brk = np.ascontiguousarray(broken & touch)
+    pn, pd, crow = canonical_planes(cells, rn, rd, ref)
+    cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
+    fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
     k = min(8, n)
     _, cand = cKDTree(sites).query(p, k=k)
     cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(len(p), k))
-    labels = ck.vertex_labels(p, sites, cand, rn, rd)
+    labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
     out = ck.cut_triangles(
-        p,
-        tris,
-        labels,
-        sites,
-        rn,
-        rd,
-        np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64),
-        np.ascontiguousarray(cells.face_neighbors, dtype=np.int64),
-        lo,
-        hi,
-        brk,
-        rv.min(axis=0),
-        rv.max(axis=0),
+        p, tris, labels, pn, pd, crow, rn, rd, cfo, fnb, lo, hi, brk, rv.min(axis=0), rv.max(axis=0)
     )
     keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to, crossing, status = out
     if status != 0:
@@ -86,6 +77,39 @@ def cut(
     if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
         raise FastCutError(f"volume mismatch {total!r} vs {source.volume!r}")
     return islands
+
+
+def canonical_planes(
+    cells: AlignedCells, rn: FloatArray, rd: FloatArray, ref: FloatArray
+) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
+    """Per face row, the plane both cells of the face use (the lower cell's, negated for
+    the upper one; region faces: the region plane), relative to ``ref``; and the row of
+    the lower cell (the plane's identity)."""
+    n = cells.count
+    nb = cells.face_neighbors.astype(np.int64)
+    owner = np.repeat(np.arange(n), np.diff(cells.cell_face_offsets))
+    rows = np.arange(len(nb))
+    inner = nb >= 0
+    key_self = owner * n + np.where(inner, nb, 0)
+    key_other = np.where(inner, nb, 0) * n + owner
+    order = np.argsort(key_self)
+    pos = np.searchsorted(key_self[order], key_other)
+    pos = np.minimum(pos, len(order) - 1)
+    partner = order[pos]
+    ok = inner & (key_self[partner] == key_other)
+    if not np.all(ok[inner]):
+        raise FastCutError("the pattern has a face without its twin")
+    lower = owner < np.where(inner, nb, n)
+    crow = np.where(inner & ~lower, partner, rows)
+    nrm = cells.face_normals
+    off = cells.face_offsets - nrm @ ref
+    pn = np.where(lower[:, None], nrm, -nrm[crow])
+    pd = np.where(lower, off, -off[crow])
+    reg = ~inner
+    k = -1 - nb[reg]
+    pn[reg] = rn[k]
+    pd[reg] = rd[k]
+    return np.ascontiguousarray(pn), np.ascontiguousarray(pd), crow.astype(np.int64)
 
 
 class _Builder:
@@ -155,7 +179,7 @@ class _Builder:
         lab = self.labels
         tris = self.tris
         vert_rem = (lab < 0) | ~self.broken[np.maximum(lab, 0)]
-        tri_rem_vertex = vert_rem[tris].any(axis=1)
+        tri_rem_vertex: NDArray[np.bool_] = np.asarray(vert_rem[tris].any(axis=1))
         by_tri: dict[int, list[int]] = defaultdict(list)
         for i in np.flatnonzero(rem_edge).tolist():
             by_tri[int(e_tri[i])].append(i)
@@ -289,8 +313,22 @@ class _Builder:
         self.finish_keys()
 
     def _cap(
-        self, c, g, f, idx, vgen, vkey, verts, gens, faces, rows, e_from, e_to, row_of, inside
-    ):  # type: ignore[no-untyped-def]
+        self,
+        c: int,
+        g: int,
+        f: int,
+        idx: list[int],
+        vgen: list[set[int]],
+        vkey: list[int],
+        verts: FloatArray,
+        gens: list[int],
+        faces: list[NDArray[np.int32]],
+        rows: list[int],
+        e_from: NDArray[np.int64],
+        e_to: NDArray[np.int64],
+        row_of: dict[tuple[int, int], int],
+        inside: bool,
+    ) -> None:
         n = self.n
         self.finish_keys()
         corner = [vkey[v] for v in idx]

@@ -43,6 +43,7 @@ class Fragment:
     exterior_area: float
     interior_area: float
     interior_material: int
+    merged_cells: tuple[int, ...] = ()
 
     def metadata(self) -> dict[str, Any]:
         """The fragment's JSON metadata (also its GLB node ``extras``); hull vertices are
@@ -55,6 +56,7 @@ class Fragment:
             "cell": self.cell,
             "island": self.island,
             "remainder": self.remainder,
+            "merged_cells": list(self.merged_cells),
             "triangles": int(self.mesh.triangle_count),
             "volume": float(self.volume),
             "mass": float(self.mass),

@@ -1,0 +1,57 @@
+"""Alignment: pattern frame → mesh frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cleave.engine import align
+from cleave.engine.inside import inside_mesh
+from cleave.engine.source import source_from_prepared
+from cleave.errors import FractureError
+from tests.engine.conftest import prepared
+
+
+def test_alignment_maps_the_pattern_frame() -> None:
+    pm = prepared("cow.obj")
+    a = align(pm.surface, (0.1, 0.2, 0.3), (0, 0, 2), 1.5, 7)
+    assert np.allclose(a.direction, [0, 0, 1])
+    assert np.allclose(a.rotation.T @ a.rotation, np.eye(3))
+    assert np.isclose(np.linalg.det(a.rotation), 1.0)
+    assert np.allclose(a.to_mesh(np.zeros((1, 3))), [[0.1, 0.2, 0.3]])
+    assert np.allclose(a.to_mesh(np.array([[0, 0, 1.0]])), [[0.1, 0.2, 1.8]])
+    b = align(pm.surface, (0.1, 0.2, 0.3), (0, 0, 2), 1.5, 7)
+    assert np.array_equal(a.rotation, b.rotation)
+    c = align(pm.surface, (0.1, 0.2, 0.3), (0, 0, 2), 1.5, 8)
+    assert not np.allclose(a.rotation, c.rotation)  # another seed, another spin
+    assert np.allclose(c.direction, a.direction)
+
+
+def test_default_direction_points_into_the_mesh_and_default_scale() -> None:
+    pm = prepared("spot.obj")
+    src = source_from_prepared(pm)
+    p = pm.surface.positions
+    ext = p.max(axis=0) - p.min(axis=0)
+    for v in (int(np.argmax(p[:, 0])), int(np.argmin(p[:, 1])), 17):
+        a = align(pm.surface, p[v], None, None, 0)
+        assert np.isclose(a.scale, 0.5 * ext.max())
+        probe = p[v] + 1e-3 * ext.max() * a.direction
+        assert inside_mesh(src, probe[None])[0]
+
+
+@pytest.mark.parametrize(
+    ("impact", "direction", "scale", "seed"),
+    [
+        ((0, 0), None, None, 0),
+        ((0, 0, float("nan")), None, None, 0),
+        ((0, 0, 0), (0, 0, 0), None, 0),
+        ((0, 0, 0), None, -1.0, 0),
+        ((0, 0, 0), None, None, -3),
+    ],
+)
+def test_bad_requests_are_refused(
+    impact: object, direction: object, scale: object, seed: object
+) -> None:
+    pm = prepared("cow.obj")
+    with pytest.raises(FractureError):
+        align(pm.surface, impact, direction, scale, seed)  # type: ignore[arg-type]

@@ -1,0 +1,233 @@
+"""Fracture invariants on real meshes and several pattern kinds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import cleave_patterns
+from cleave.engine import FractureOptions, as_source, fracture, fracture_stream
+from tests.engine.conftest import centre, covering_scale, prepared
+from tests.engine.invariants import (
+    check_closed,
+    check_in_cells,
+    check_interior_faces,
+    check_volume_and_area,
+)
+
+CLOSED = [
+    ("cow.obj", "uniform-64"),
+    ("fandisk.obj", "glass"),
+    ("spot.obj", "splinters"),
+    ("homer.obj", "bricks"),
+    ("rocker-arm.obj", "impact-200"),
+    ("cheburashka.obj", "uniform-200"),
+]
+
+
+@pytest.mark.parametrize(("name", "pattern"), CLOSED)
+def test_closed_meshes_keep_every_invariant(name: str, pattern: str) -> None:
+    pm = prepared(name)
+    pat = cleave_patterns.build(pattern)
+    stream = fracture_stream(pm, pat, centre(pm), (0.3, -0.2, 1.0), None, covering_scale(pm) / 2, 3)
+    result = stream.result()
+    assert not result.fallback, stream.fallback_reason
+    assert len(result.fragments) > 5
+    check_closed(result)
+    check_volume_and_area(result, pm)
+    check_in_cells(stream, result)
+    check_interior_faces(stream, result)
+
+
+def test_fast_kernel_matches_manifold_reference() -> None:
+    pm = prepared("cow.obj")
+    pat = cleave_patterns.build("uniform-64")
+    args = (pm, pat, centre(pm), (0.0, 0.0, 1.0), None, covering_scale(pm) / 2, 1)
+    fast = fracture(*args)
+    ref = fracture(*args, options=FractureOptions(kernel="manifold"))
+    assert not fast.fallback
+    vol = as_source(pm).volume
+
+    def per_cell(r: object) -> dict[int, float]:
+        out: dict[int, float] = {}
+        for f in r.fragments:  # type: ignore[attr-defined]
+            out[f.cell] = out.get(f.cell, 0.0) + f.volume
+        return out
+
+    a, b = per_cell(fast), per_cell(ref)
+    check_closed(ref)
+    check_volume_and_area(ref, pm)
+    assert a.keys() == b.keys()
+    for c in a:
+        assert abs(a[c] - b[c]) <= 1e-9 * vol
+
+
+def test_exterior_uvs_match_the_input() -> None:
+    pm = prepared("spot.obj")
+    src = as_source(pm)
+    r = fracture(
+        pm,
+        cleave_patterns.build("uniform-64"),
+        centre(pm),
+        (0, 0, 1),
+        None,
+        covering_scale(pm) / 2,
+        0,
+    )
+    stri = src.surface.positions[src.surface.triangles]
+    checked = 0
+    for f in r.fragments[:12]:
+        ext = np.flatnonzero(~np.asarray(f.mesh.generated))[:40]
+        cent = f.mesh.positions[f.mesh.triangles[ext]].mean(axis=1)
+        uv = np.asarray(f.mesh.corner_uvs)[ext].mean(axis=1)
+        for q, got in zip(cent, uv, strict=True):
+            # the source triangle containing the point, found geometrically
+            tid, bary = _locate(stri, q)
+            want = bary @ src.corner_uvs[tid].astype(np.float64)
+            assert np.allclose(got, want, atol=1e-4)
+            checked += 1
+    assert checked > 100
+
+
+def _locate(tri: np.ndarray, q: np.ndarray) -> tuple[int, np.ndarray]:
+    """The triangle of ``tri`` (n, 3, 3) that contains point ``q``, and its barycentrics."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    area2 = np.einsum("ij,ij->i", n, n)
+    dist = np.abs(np.einsum("ij,ij->i", q - a, n)) / np.sqrt(area2)
+    wa = np.einsum("ij,ij->i", np.cross(c - b, q - b), n) / area2
+    wb = np.einsum("ij,ij->i", np.cross(a - c, q - c), n) / area2
+    wc = 1.0 - wa - wb
+    score = dist + np.maximum(0, -np.minimum(np.minimum(wa, wb), wc))
+    i = int(np.argmin(score))
+    return i, np.array([wa[i], wb[i], wc[i]])
+
+
+def test_local_fracture_breaks_only_cells_within_the_radius() -> None:
+    pm = prepared("cow.obj")
+    pat = cleave_patterns.build("uniform-200")
+    pos = pm.surface.positions
+    impact = pos[int(np.argmax(pos[:, 0]))]
+    scale = covering_scale(pm) / 2
+    radius = 0.25 * scale
+    stream = fracture_stream(pm, pat, impact, None, radius, scale, 0)
+    r = stream.result()
+    assert not r.fallback, stream.fallback_reason
+    d = np.linalg.norm(stream.cells.sites - impact, axis=1)
+    broken = {f.cell for f in r.fragments if not f.remainder}
+    assert broken and all(d[c] <= radius for c in broken)
+    rem = [f for f in r.fragments if f.remainder]
+    assert rem and all(f.cell == -1 for f in rem)
+    assert max(f.volume for f in rem) > 0.5 * pm.volume
+    check_closed(r)
+    check_volume_and_area(r, pm)
+    check_in_cells(stream, r)
+
+
+def test_mesh_outside_the_pattern_stays_with_the_remainder() -> None:
+    pm = prepared("fandisk.obj")
+    pat = cleave_patterns.build("uniform-64")
+    stream = fracture_stream(pm, pat, centre(pm), (1, 0, 0), None, covering_scale(pm) / 6, 0)
+    r = stream.result()
+    rem = [f for f in r.fragments if f.remainder]
+    assert rem and len(rem) < len(r.fragments)
+    check_closed(r)
+    check_volume_and_area(r, pm)
+    check_in_cells(stream, r)
+
+
+def test_tiny_pieces_are_merged_without_losing_mass() -> None:
+    pm = prepared("cow.obj")
+    pat = cleave_patterns.build("uniform-200")
+    args = (pm, pat, centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 1)
+    plain = fracture(*args)
+    assert not plain.fallback
+    threshold = 0.004
+    merged = fracture(*args, options=FractureOptions(min_volume=threshold))
+    small = [f for f in plain.fragments if f.volume < threshold * pm.volume]
+    assert small, "the test needs tiny pieces to merge"
+    assert len(merged.fragments) < len(plain.fragments)
+    assert all(f.volume >= threshold * pm.volume for f in merged.fragments)
+    check_closed(merged)
+    check_volume_and_area(merged, pm)
+
+
+def test_a_cell_that_falls_apart_gives_one_fragment_per_island() -> None:
+    pm = prepared("rocker-arm.obj")
+    r = fracture(
+        pm,
+        cleave_patterns.build("uniform-64"),
+        centre(pm),
+        (0, 0, 1),
+        None,
+        covering_scale(pm) / 2,
+        2,
+    )
+    by_cell: dict[int, list[int]] = {}
+    for f in r.fragments:
+        by_cell.setdefault(f.cell, []).append(f.island)
+    split = [c for c, isl in by_cell.items() if len(isl) > 1 and c >= 0]
+    assert split, "expected a cell whose piece falls apart"
+    for c in split:
+        assert sorted(by_cell[c]) == list(range(len(by_cell[c])))
+    check_closed(r)  # each island is one connected piece
+
+
+@pytest.mark.parametrize("name", ["stanford-bunny.obj", "teapot.obj", "suzanne.obj"])
+def test_open_meshes_fracture_after_repair(name: str) -> None:
+    pm = prepared(name)
+    stream = fracture_stream(
+        pm,
+        cleave_patterns.build("uniform-64"),
+        centre(pm),
+        (0, 0, 1),
+        None,
+        covering_scale(pm) / 2,
+        0,
+    )
+    r = stream.result()
+    check_closed(r)
+    check_volume_and_area(r, pm)
+    check_in_cells(stream, r)
+    # repair-added triangles are interior: they carry the interior material
+    gen_area = sum(f.interior_area for f in r.fragments)
+    assert gen_area > 0
+
+
+def test_repeated_fracture_of_a_fragment() -> None:
+    pm = prepared("cow.obj")
+    first = fracture(
+        pm,
+        cleave_patterns.build("uniform-64"),
+        centre(pm),
+        (0, 0, 1),
+        None,
+        covering_scale(pm) / 2,
+        0,
+    )
+    big = max(first.fragments, key=lambda f: f.volume)
+    c = big.center_of_mass
+    second = fracture(big, cleave_patterns.build("uniform-64"), c, (1, 0, 0), None, None, 5)
+    assert all(f.parent_id == big.id for f in second.fragments)
+    assert len(second.fragments) > 1
+    total = sum(f.volume for f in second.fragments)
+    assert abs(total - big.volume) <= 1e-6 * big.volume
+    ext = sum(f.exterior_area for f in second.fragments)
+    assert abs(ext - big.exterior_area) <= 1e-6 * big.exterior_area
+    check_closed(second)
+    assert len({f.id for f in second.fragments} | {f.id for f in first.fragments}) == len(
+        second.fragments
+    ) + len(first.fragments)
+
+
+def test_results_are_deterministic() -> None:
+    pm = prepared("spot.obj")
+    pat = cleave_patterns.build("impact-200")
+    a = fracture(pm, pat, centre(pm), None, None, None, 9)
+    b = fracture(pm, pat, centre(pm), None, None, None, 9)
+    assert a.id == b.id
+    assert [f.id for f in a.fragments] == [f.id for f in b.fragments]
+    assert a.to_glb() == b.to_glb()
+    assert all(fa.to_glb() == fb.to_glb() for fa, fb in zip(a.fragments, b.fragments, strict=True))
+    c = fracture(pm, pat, centre(pm), None, None, None, 10)
+    assert c.id != a.id
