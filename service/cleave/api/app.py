@@ -15,7 +15,7 @@ from cleave.api.config import Settings
 from cleave.api.core import Core
 from cleave.api.http import BodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
-from cleave.api.routes import fracture, health, jobs, meshes, patterns
+from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants
 from cleave.api.schemas import PatternCells, PatternParams, Problem
 from cleave.store import Store, open_store
 
@@ -67,7 +67,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     app.state.metrics = metrics
     app.state.settings = cfg
     errors.install(app)
-    for module in (patterns, meshes, fracture, jobs, health):
+    for module in (patterns, meshes, fracture, variants, jobs, health):
         app.include_router(module.router)
     app.add_middleware(BodyLimitMiddleware, limit=cfg.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
@@ -99,6 +99,7 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
             {"name": "patterns", "description": "Voronoi fracture patterns"},
             {"name": "meshes", "description": "prepared meshes (upload runs a job)"},
             {"name": "fracture", "description": "fracture requests and their results"},
+            {"name": "variants", "description": "swap variants: pre-fractured versions by site"},
             {"name": "jobs", "description": "background jobs"},
             {"name": "health", "description": "liveness, readiness, metrics"},
         ],
