@@ -125,6 +125,18 @@ def test_prepared_surface_is_a_closed_manifold_manifold3d_accepts(name: str) -> 
     assert not s.positions.flags.writeable
 
 
+@pytest.mark.parametrize("name", REPAIRED)
+def test_generated_caps_face_outward_and_carry_a_valid_material(name: str) -> None:
+    s = prepared(name).surface
+    gen = s.generated
+    assert gen.any()
+    p = s.positions[s.triangles[gen]]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    facing = np.einsum("ij,ij->i", face, s.corner_normals[gen].mean(axis=1))
+    assert np.all(facing > 0)
+    assert np.all((s.materials >= 0) & (s.materials < len(s.material_names)))
+
+
 @pytest.mark.parametrize("name", FLAT)
 def test_flat_meshes_are_refused_naming_the_reason(name: str) -> None:
     report = diagnose(raw(name))

@@ -94,7 +94,9 @@ def repair(mesh: RawMesh) -> Repaired:
     if flips.any():
         repairs.append(f"re-wound {int(np.count_nonzero(flips))} triangles consistently")
     tris = np.where(flips[:, None], tris[:, ::-1], tris)
-    sheets = [_make_sheet(mesh, tris, np.flatnonzero(labels == s)) for s in range(count)]
+    sheets = [
+        _make_sheet(mesh, tris, source.materials, np.flatnonzero(labels == s)) for s in range(count)
+    ]
     loops = sum(s.loops for s in sheets)
     if loops:
         caps = sum(len(s.tri) - int(np.count_nonzero(s.tri >= 0)) for s in sheets)
@@ -121,6 +123,7 @@ def repair(mesh: RawMesh) -> Repaired:
     for s in solid:
         if s.volume < 0:
             s.local = s.local[:, ::-1].copy()
+            s.cap_normals = -s.cap_normals
             s.volume = -s.volume
             inverted += 1
     if inverted:
@@ -173,7 +176,13 @@ def _overlapping_groups(point_sets: list[NDArray[np.float64]]) -> bool:
     return bool(overlap.any())
 
 
-def _make_sheet(mesh: RawMesh, tris: NDArray[np.int64], members: NDArray[np.int64]) -> _Sheet:
+def _make_sheet(
+    mesh: RawMesh,
+    tris: NDArray[np.int64],
+    materials: NDArray[np.int32],
+    members: NDArray[np.int64],
+) -> _Sheet:
+    """The sheet of triangles ``members`` (rows of ``tris``) with its holes capped."""
     sub = tris[members]
     used, local = np.unique(sub, return_inverse=True)
     local = local.reshape(-1, 3)
@@ -184,7 +193,7 @@ def _make_sheet(mesh: RawMesh, tris: NDArray[np.int64], members: NDArray[np.int6
     cap_mats: list[NDArray[np.int32]] = []
     extra: list[NDArray[np.float64]] = []
     next_vertex = len(verts)
-    material = mesh.materials[members[0]] if len(members) else np.int32(0)
+    material = materials[members[0]] if len(members) else np.int32(0)
     for loop in loops:
         tri, normal, new_pts = _fill_loop(verts, loop, next_vertex)
         next_vertex += len(new_pts)
