@@ -149,3 +149,24 @@ def test_ten_prepare_and_two_are_refused() -> None:
     outcomes = {n: diagnose(raw(n))["preparable"] for n in PREPARED + FLAT}
     assert sum(outcomes.values()) == 10
     assert [n for n, ok in outcomes.items() if not ok] == FLAT
+
+
+def _obj(positions: np.ndarray, triangles: np.ndarray) -> bytes:
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in positions.tolist()]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in triangles.tolist()]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def test_inside_out_and_inconsistently_wound_meshes_are_turned_outward() -> None:
+    r = raw("cow")
+    reference = prepared("cow").volume
+    inside_out = prepare_mesh(_obj(r.positions, r.triangles[:, ::-1]), "cow.obj", CHEAP)
+    assert any("inside-out" in x for x in inside_out.repairs)
+    assert inside_out.volume == pytest.approx(reference, rel=1e-12)
+    mixed = r.triangles.copy()
+    mixed[::3] = mixed[::3, ::-1]
+    rewound = prepare_mesh(_obj(r.positions, mixed), "cow.obj", CHEAP)
+    assert any("re-wound" in x for x in rewound.repairs)
+    assert rewound.volume == pytest.approx(reference, rel=1e-12)
+    s = rewound.surface
+    assert manifold_status(s.positions, s.triangles) == "NoError"
