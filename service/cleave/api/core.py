@@ -99,9 +99,6 @@ class Core:
                 self._spec_ids[art.meta["spec_key"]] = art.id
             if art.meta.get("name"):
                 self._names[art.meta["name"]] = art.id
-        for art in store.list("meshes"):
-            if art.meta.get("name"):
-                self.mesh_aliases[art.meta["name"]] = art.id
 
     # -- patterns ------------------------------------------------------------------
 
@@ -265,11 +262,16 @@ class Core:
     def prepare_now(
         self, data: bytes, *, filename: str | None, fmt: str | None, name: str | None
     ) -> str:
-        """Prepare synchronously (start-up seeding); the mesh ID."""
+        """Prepare synchronously (start-up seeding) and make ``name`` an alias usable in
+        place of the ID (``sample``); the mesh ID."""
         s = self.settings
         found = backend.check_upload(data, filename, fmt, s.max_body_bytes, s.max_triangles)
         params = backend.prepare_params(s.max_body_bytes, s.max_triangles, None)
-        return self._prepare(data, found, name, params, lambda _f: None)
+        mid = self._prepare(data, found, name, params, lambda _f: None)
+        if name:
+            with self._lock:
+                self.mesh_aliases[name] = mid
+        return mid
 
     def _prepare(
         self,
@@ -286,9 +288,6 @@ class Core:
             meta = backend.mesh_meta(prepared.mesh, len(prepared.data), name)
             self.store.put("meshes", mid, prepared.data, meta)
             self.meshes.put(mid, prepared.mesh)
-        if name:
-            with self._lock:
-                self.mesh_aliases.setdefault(name, mid)
         return mid
 
     def _count_job(self, job: Job) -> None:
