@@ -40,6 +40,8 @@ def test_info_json_reports_the_diagnosis_and_the_plan() -> None:
     assert info["triangles"] == 69451 and info["boundary_loops"] == 5
     assert info["closed"] is False and info["volume"] is None
     assert info["plan"][0].startswith("filled 5 holes")
+    assert set(info["actions"]) == {"boundary_loops"}
+    assert "capped" in info["actions"]["boundary_loops"]
 
 
 def test_info_text_on_a_flat_mesh_says_it_will_be_refused() -> None:

@@ -141,6 +141,7 @@ def test_generated_caps_face_outward_and_carry_a_valid_material(name: str) -> No
 def test_flat_meshes_are_refused_naming_the_reason(name: str) -> None:
     report = diagnose(raw(name))
     assert not report["preparable"] and "flat" in report["refusal"]
+    assert report["actions"]["mesh"].startswith("refused: the mesh encloses no volume")
     with pytest.raises(MeshError, match="encloses no volume: it is flat"):
         prepare_mesh(mesh_bytes(name), f"{name}.obj", CHEAP)
 

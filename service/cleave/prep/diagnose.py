@@ -76,7 +76,44 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
                 "is (manifold3d accepts it), so parts that pass through each other stay so"
             )
         report["repaired_volume"] = outcome.volume
+    report["actions"] = _actions(report, outcome)
     return report
+
+
+def _actions(report: dict[str, Any], outcome: Repaired | MeshError) -> dict[str, str]:
+    """What preparation does about each defect found (keyed like the report's counts)."""
+    if isinstance(outcome, MeshError):
+        return {"mesh": f"refused: {outcome}"}
+    done = " ".join(outcome.repairs)
+    actions: dict[str, str] = {}
+    if report["boundary_loops"]:
+        actions["boundary_loops"] = "each loop is capped with generated triangles (interior)"
+    if report["non_manifold_edges"]:
+        actions["non_manifold_edges"] = (
+            "split into sheets, each capped; parts with no volume are dropped"
+        )
+    if report["degenerate_triangles"]:
+        actions["degenerate_triangles"] = (
+            "repeated-vertex ones removed"
+            if "degenerate" in done
+            else "kept (zero area, topologically needed)"
+        )
+    if not report["winding_consistent"]:
+        actions["winding"] = "re-wound consistently, outward"
+    if report["bodies"] > 1 or report["sheets"] > 1:
+        actions["bodies"] = (
+            "overlapping parts united with manifold3d" if "united" in done else "kept as parts"
+        )
+    crossing = report["self_intersections"]["crossing_triangle_pairs"]
+    if crossing:
+        actions["self_intersections"] = (
+            "kept: the closed mesh is used as is"
+            if outcome.unchanged
+            else "crossings between parts resolved by the union; within a part they are kept"
+        )
+    if not actions:
+        actions["mesh"] = "used as is"
+    return actions
 
 
 def _inconsistent_edges(tris: topo.IntArray, table: topo.EdgeTable) -> int:
