@@ -41,9 +41,7 @@ def _request(method: str, path: str, body: bytes = b"") -> bytes:
     return (head + "\r\n").encode() + body
 
 
-async def _roundtrip(
-    reader: asyncio.StreamReader, writer: asyncio.StreamWriter, raw: bytes
-) -> int:
+async def _roundtrip(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, raw: bytes) -> int:
     writer.write(raw)
     head = await reader.readuntil(b"\r\n\r\n")
     status = int(head[9:12])

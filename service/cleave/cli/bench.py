@@ -64,3 +64,27 @@ def bench_fracture(repeats: int, mesh_path: str | None, as_json: bool) -> None:
 
 
 bench.add_command(service)
+
+
+@bench.command("swap")
+@click.option(
+    "--count",
+    default=16,
+    show_default=True,
+    type=click.IntRange(1, 256),
+    help="variants of the sample mesh",
+)
+@click.option(
+    "--requests",
+    default=2000,
+    show_default=True,
+    type=click.IntRange(10, 10**6),
+    help="sequential requests per latency series",
+)
+@click.option("--connections", default=32, show_default=True, type=click.IntRange(1, 1024))
+@click.option("--seconds", default=5.0, show_default=True, type=click.FloatRange(0.5, 600))
+def bench_swap(count: int, requests: int, connections: int, seconds: float) -> None:
+    """Swap lookups over loopback HTTP vs GET /healthz: p50/p99 and requests/s."""
+    from cleave.api.bench_swap import run
+
+    emit_json(run(count, requests, connections, seconds))

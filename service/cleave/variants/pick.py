@@ -48,11 +48,14 @@ class SwapAnswer:
         }
 
 
-def _unit(v: Any, what: str) -> FloatArray:
-    a = np.asarray(v, dtype=np.float64).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
+def _vec3(v: Any, what: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(c) for c in v)
+    except (TypeError, ValueError):
+        raise FractureError(f"{what} must be three finite numbers") from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise FractureError(f"{what} must be three finite numbers")
-    return a
+    return (x, y, z)
 
 
 class VariantIndex:
@@ -64,6 +67,8 @@ class VariantIndex:
         self.ids = list(ids)
         if not (len(self.sites) == len(self.normals) == len(self.ids) > 0):
             raise FractureError("a variant set needs as many sites, normals and IDs, at least one")
+        self._site_tuples = [(float(a), float(b), float(c)) for a, b, c in self.sites]
+        self._normal_tuples = [(float(a), float(b), float(c)) for a, b, c in self.normals]
 
     @classmethod
     def from_manifest(cls, manifest: dict[str, Any]) -> VariantIndex:
@@ -77,30 +82,40 @@ class VariantIndex:
 
     def pick(self, point: Any, direction: Any | None = None) -> SwapAnswer:
         """The nearest variant to ``point``; ``direction`` only shapes ``transform``."""
-        p = _unit(point, "impact")
-        d = self.sites - p
-        dist2 = np.einsum("ij,ij->i", d, d)
-        k = int(np.argmin(dist2))
-        site = self.sites[k]
-        normal = self.normals[k]
-        rot = np.eye(3)
-        if direction is not None:
-            want = _unit(direction, "direction")
+        p = _vec3(point, "impact")
+        # Plain floats: for at most 256 sites this beats numpy's per-call overhead, and it
+        # runs on every hit a game reports.
+        px, py, pz = p
+        best = 0
+        best_d = math.inf
+        for k, (sx, sy, sz) in enumerate(self._site_tuples):
+            d = (sx - px) ** 2 + (sy - py) ** 2 + (sz - pz) ** 2
+            if d < best_d:
+                best, best_d = k, d
+        site = self._site_tuples[best]
+        normal = self._normal_tuples[best]
+        if direction is None:
+            rot = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        else:
+            want = np.asarray(_vec3(direction, "direction"))
             norm = float(np.linalg.norm(want))
             if norm == 0.0:
                 raise FractureError("direction must not be the zero vector")
-            rot = _rotation_between(normal, want / norm)
-        t = p - rot @ site
-        m = np.eye(4)
-        m[:3, :3] = rot
-        m[:3, 3] = t
+            r = _rotation_between(np.asarray(normal), want / norm)
+            rot = tuple(tuple(float(x) for x in row) for row in r)  # type: ignore[assignment]
+        t = [p[i] - sum(rot[i][j] * site[j] for j in range(3)) for i in range(3)]
         return SwapAnswer(
-            index=k,
-            variant_id=self.ids[k],
-            site=(float(site[0]), float(site[1]), float(site[2])),
-            normal=(float(normal[0]), float(normal[1]), float(normal[2])),
-            distance=math.sqrt(float(dist2[k])),
-            transform=tuple(tuple(float(x) for x in row) for row in m),
+            index=best,
+            variant_id=self.ids[best],
+            site=site,
+            normal=normal,
+            distance=math.sqrt(best_d),
+            transform=(
+                (*rot[0], t[0]),
+                (*rot[1], t[1]),
+                (*rot[2], t[2]),
+                (0.0, 0.0, 0.0, 1.0),
+            ),
         )
 
 

@@ -6,10 +6,11 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Path, Request, Response
-from pydantic import BaseModel, Field
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, Field, ValidationError
 from starlette.responses import JSONResponse
 
-from cleave.api.deps import CoreDep, JsonBody, MeshId, WriteAccess
+from cleave.api.deps import CoreDep, JsonBody, MeshId, WriteAccess, get_core, require_json
 from cleave.api.http import immutable
 from cleave.api.schemas import (
     MAX_COORD,
@@ -179,13 +180,30 @@ async def list_variants(mesh_id: MeshId, core: CoreDep, sets: SetsDep) -> dict[s
     operation_id="swapVariant",
     summary="The best variant for an impact: nearest site, distance, frame transform",
     response_model=SwapAnswer,
-    responses={404: {"description": "unknown mesh or set, or no variant set yet"}},
+    responses={
+        404: {"description": "unknown mesh or set, or no variant set yet"},
+        415: {"description": "the body is not application/json"},
+    },
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {"application/json": {"schema": SwapRequest.model_json_schema()}},
+        }
+    },
 )
-async def swap(
-    mesh_id: MeshId, body: SwapRequest, core: CoreDep, sets: SetsDep, _json: JsonBody
-) -> Response:
+async def swap(mesh_id: MeshId, request: Request) -> Response:
+    # Called on every hit in a game: no dependency injection and a hand-read body keep the
+    # per-request overhead close to the cheapest route's (see ``cleave bench swap``).
+    core = get_core(request)
+    require_json(request)
+    try:
+        body = SwapRequest.model_validate_json(await request.body())
+    except ValidationError as exc:
+        raise RequestValidationError(
+            [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False)]
+        ) from None
     mid = core.resolve_mesh(mesh_id)
-    sid, index = sets.index(mid, body.set)
+    sid, index = get_sets(request, core).index(mid, body.set)
     answer = index.pick(body.impact, body.direction).to_json()
     answer["set_id"] = sid
     answer["href"] = f"/v1/variants/{answer['variant_id']}"
