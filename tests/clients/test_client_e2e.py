@@ -207,3 +207,36 @@ def test_async_client(live: LiveServer) -> None:
 
     count, volume, mesh = asyncio.run(main())
     assert count > 10 and volume == pytest.approx(mesh["volume"], rel=1e-6)
+
+
+def test_concurrent_requests_over_capacity_get_503(tmp_path: Any) -> None:
+    from cleave.api.config import Settings
+    from cleave.api.testing import start_server
+    from cleave_client import OverloadedError
+
+    server = start_server(
+        Settings(store=str(tmp_path / "store"), warm=False, workers=1, queue_size=1, retry_after=3)
+    )
+
+    async def one(client: AsyncClient, seed: int) -> str:
+        try:
+            stream = await client.fracture("sample", "uniform-200", [0, 0, 0.7], seed=seed)
+            async with stream:
+                async for _ in stream:
+                    pass
+            return "ok"
+        except OverloadedError as exc:
+            ok = exc.status == 503 and exc.retry_after == 3.0 and "busy" in exc.detail
+            return "busy" if ok else f"wrong problem: {exc.problem}"
+
+    async def main() -> list[str]:
+        async with AsyncClient(server.url) as client:
+            return await asyncio.gather(*(one(client, s) for s in range(8)))
+
+    try:
+        outcomes = asyncio.run(main())
+        assert "ok" in outcomes and "busy" in outcomes, outcomes
+        with Client(server.url) as client:  # and the service recovers
+            assert len(list(client.fracture("sample", "uniform-64", [0, 0, 0.7]))) > 1
+    finally:
+        server.stop()

@@ -1,0 +1,59 @@
+"""Settings from the environment and flags; ``cleave serve`` wiring (uvicorn patched)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from click.testing import CliRunner
+
+from cleave.api.config import Settings
+from cleave.cli import cli
+
+
+def test_settings_from_env_and_overrides() -> None:
+    env = {
+        "CLEAVE_PORT": "9001",
+        "CLEAVE_API_KEY": "k",
+        "CLEAVE_WARM": "no",
+        "CLEAVE_MAX_TRIANGLES": "5",
+        "CLEAVE_STORE": "/tmp/x",
+    }
+    s = Settings.from_env(env, port=9002, host=None)
+    assert s.port == 9002 and s.host == "127.0.0.1"  # flag wins; None is "not given"
+    assert s.api_key == "k" and s.warm is False and s.max_triangles == 5
+    assert str(s.store_path) == "/tmp/x"
+    assert Settings.from_env({}).worker_count >= 1
+    assert Settings.from_env({"CLEAVE_API_KEY": ""}).api_key is None
+    with pytest.raises(ValueError, match="CLEAVE_PORT"):
+        Settings.from_env({"CLEAVE_PORT": "eighty"})
+    with pytest.raises(ValueError, match="CLEAVE_SEED"):
+        Settings.from_env({"CLEAVE_SEED": "maybe"})
+
+
+def test_serve_builds_the_app_from_flags(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[dict[str, Any]] = []
+
+    def fake_run(app: Any, **kwargs: Any) -> None:
+        calls.append({"settings": app.state.settings, **kwargs})
+
+    monkeypatch.setattr("uvicorn.run", fake_run)
+    runner = CliRunner()
+    result = runner.invoke(
+        cli,
+        ["serve", "--port", "8123", "--api-key", "s", "--max-body-bytes", "1000", "--no-warm"],
+        env={"CLEAVE_HOST": "127.0.0.2", "CLEAVE_QUEUE_SIZE": "3"},
+    )
+    assert result.exit_code == 0, result.output
+    (call,) = calls
+    s = call["settings"]
+    assert (call["host"], call["port"]) == ("127.0.0.2", 8123)
+    assert s.api_key == "s" and s.max_body_bytes == 1000 and s.queue_size == 3
+    assert s.warm is False and s.seed is True
+
+
+def test_serve_refuses_a_bad_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("uvicorn.run", lambda *a, **k: None)
+    result = CliRunner().invoke(cli, ["serve"], env={"CLEAVE_WORKERS": "many"})
+    assert result.exit_code != 0
+    assert "CLEAVE_WORKERS" in result.output
