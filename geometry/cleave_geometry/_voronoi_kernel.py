@@ -29,6 +29,37 @@ INCOMPLETE = 4
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _cut_vertex(
+    vx: np.ndarray,
+    side: np.ndarray,
+    a: int,
+    b: int,
+    vx2: np.ndarray,
+    nv2: int,
+    cut_a: np.ndarray,
+    cut_b: np.ndarray,
+    cut_v: np.ndarray,
+    ncut: int,
+) -> tuple[int, int, int]:
+    """The vertex where edge ``a`` (inside) → ``b`` (outside) crosses the plane, made once
+    per edge (both faces of the edge share it). Returns ``(index in B, nv2, ncut)``;
+    index -1 on overflow."""
+    for c in range(ncut):
+        if cut_a[c] == a and cut_b[c] == b:
+            return cut_v[c], nv2, ncut
+    if nv2 >= MAX_V or ncut >= MAX_CUT:
+        return -1, nv2, ncut
+    t = side[a] / (side[a] - side[b])
+    vx2[nv2, 0] = vx[a, 0] + t * (vx[b, 0] - vx[a, 0])
+    vx2[nv2, 1] = vx[a, 1] + t * (vx[b, 1] - vx[a, 1])
+    vx2[nv2, 2] = vx[a, 2] + t * (vx[b, 2] - vx[a, 2])
+    cut_a[ncut] = a
+    cut_b[ncut] = b
+    cut_v[ncut] = nv2
+    return nv2, nv2 + 1, ncut + 1
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _clip(
     vx: np.ndarray,
     nv: int,
@@ -111,27 +142,10 @@ def _clip(
                 if side[cur] >= -eps:
                     exit_v = newidx[cur]
                 else:
-                    a = cur
-                    b = nxt
-                    found = -1
-                    for c in range(ncut):
-                        if cut_a[c] == a and cut_b[c] == b:
-                            found = cut_v[c]
-                            break
-                    if found < 0:
-                        if nv2 >= MAX_V or ncut >= MAX_CUT:
-                            return ERR_OVERFLOW, 0, 0, 0
-                        t = side[a] / (side[a] - side[b])
-                        vx2[nv2, 0] = vx[a, 0] + t * (vx[b, 0] - vx[a, 0])
-                        vx2[nv2, 1] = vx[a, 1] + t * (vx[b, 1] - vx[a, 1])
-                        vx2[nv2, 2] = vx[a, 2] + t * (vx[b, 2] - vx[a, 2])
-                        found = nv2
-                        nv2 += 1
-                        cut_a[ncut] = a
-                        cut_b[ncut] = b
-                        cut_v[ncut] = found
-                        ncut += 1
-                    if wp >= MAX_FV:
+                    found, nv2, ncut = _cut_vertex(
+                        vx, side, cur, nxt, vx2, nv2, cut_a, cut_b, cut_v, ncut
+                    )
+                    if found < 0 or wp >= MAX_FV:
                         return ERR_OVERFLOW, 0, 0, 0
                     fvert2[wp] = found
                     wp += 1
@@ -140,27 +154,10 @@ def _clip(
                 if side[nxt] >= -eps:
                     enter_v = newidx[nxt]
                 else:
-                    a = nxt
-                    b = cur
-                    found = -1
-                    for c in range(ncut):
-                        if cut_a[c] == a and cut_b[c] == b:
-                            found = cut_v[c]
-                            break
-                    if found < 0:
-                        if nv2 >= MAX_V or ncut >= MAX_CUT:
-                            return ERR_OVERFLOW, 0, 0, 0
-                        t = side[a] / (side[a] - side[b])
-                        vx2[nv2, 0] = vx[a, 0] + t * (vx[b, 0] - vx[a, 0])
-                        vx2[nv2, 1] = vx[a, 1] + t * (vx[b, 1] - vx[a, 1])
-                        vx2[nv2, 2] = vx[a, 2] + t * (vx[b, 2] - vx[a, 2])
-                        found = nv2
-                        nv2 += 1
-                        cut_a[ncut] = a
-                        cut_b[ncut] = b
-                        cut_v[ncut] = found
-                        ncut += 1
-                    if wp >= MAX_FV:
+                    found, nv2, ncut = _cut_vertex(
+                        vx, side, nxt, cur, vx2, nv2, cut_a, cut_b, cut_v, ncut
+                    )
+                    if found < 0 or wp >= MAX_FV:
                         return ERR_OVERFLOW, 0, 0, 0
                     fvert2[wp] = found
                     wp += 1
