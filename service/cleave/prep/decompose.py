@@ -2,10 +2,11 @@
 piece, so the hulls cover the volume exactly (coverage 100 % up to floating point).
 
 A piece (a closed manifold3d ``Manifold``) is accepted when its convex hull exceeds its
-volume by at most ``tolerance`` (relative); otherwise it is cut by the best of three
-axis-aligned planes through its centroid (the one whose two halves' hulls are smallest),
-and each half is split into its connected components. Neighbouring hulls are then
-merged, cheapest first, while a merge adds at most ``merge_tolerance`` of the mesh
+volume by at most ``tolerance`` (relative); otherwise it is cut by the best of nine
+axis-aligned planes (through its centroid, and at 30 % and 70 % of its box, on each
+axis: the one whose two halves' hulls are smallest, scored without booleans), and each
+half is split into its connected components. Neighbouring hulls are then merged,
+cheapest first, while a merge adds at most ``merge_tolerance`` of the mesh
 volume. Hulls over the vertex budget are replaced by the intersection of at most
 ``(max_vertices + 4) // 2`` of their own support half-spaces (normals clustered from the
 hull's faces, pushed out to the support values), a polytope that still contains the
@@ -166,26 +167,56 @@ def merge_hulls(hulls: list[Any], max_added: float) -> list[Any]:
     return [items[k] for k in sorted(alive)]
 
 
+#: Candidate cut positions along each axis: the centroid (0.5) and these fractions of
+#: the bounding box.
+CUT_FRACTIONS = (0.3, 0.5, 0.7)
+
+
 def _best_split(piece: Any) -> tuple[Any, Any]:
-    """Cut ``piece`` by the axis plane through its centroid that leaves the smallest hulls."""
-    box = np.asarray(piece.bounding_box(), dtype=np.float64).reshape(2, 3)
-    extent = box[1] - box[0]
-    best: tuple[float, Any, Any] | None = None
+    """Cut ``piece`` by the axis-aligned plane that leaves the smallest hulls.
+
+    Candidates: on each axis, the plane through the centroid and planes at 30 % and
+    70 % of the bounding box. Each candidate is scored without a boolean: the hull of one
+    side of a plane is the hull of the vertices on that side plus the points where edges
+    cross the plane. Only the winner is cut (manifold3d ``split_by_plane``).
+    """
+    import manifold3d
+
     mesh = piece.to_mesh64()
     pts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    tri = np.asarray(mesh.tri_verts, dtype=np.int64)
+    edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    edges = edges[edges[:, 0] < edges[:, 1]]
+    p0, p1 = pts[edges[:, 0]], pts[edges[:, 1]]
     centre = pts.mean(axis=0)
-    for axis in np.argsort(-extent):
+    low = pts.min(axis=0)
+    extent = np.ptp(pts, axis=0)
+    hull_points = manifold3d.Manifold.hull_points
+    best: tuple[float, int, float] | None = None
+    for axis in range(3):
         if extent[axis] <= 0:
             continue
-        normal = np.zeros(3)
-        normal[axis] = 1.0
-        offset = float(centre[axis])
-        a, b = piece.split_by_plane(tuple(normal), offset)
-        cost = float(a.hull().volume()) + float(b.hull().volume())
-        if best is None or cost < best[0]:
-            best = (cost, a, b)
-    assert best is not None
-    return best[1], best[2]
+        for fraction in CUT_FRACTIONS:
+            at = float(centre[axis] if fraction == 0.5 else low[axis] + fraction * extent[axis])
+            d0, d1 = p0[:, axis] - at, p1[:, axis] - at
+            crossing = (d0 < 0) != (d1 < 0)
+            t = d0[crossing] / (d0[crossing] - d1[crossing])
+            cut = p0[crossing] + t[:, None] * (p1[crossing] - p0[crossing])
+            below = pts[:, axis] < at
+            a, b = np.concatenate([pts[below], cut]), np.concatenate([pts[~below], cut])
+            if len(cut) < 3 or len(a) < 4 or len(b) < 4:
+                continue
+            cost = float(hull_points(a).volume()) + float(hull_points(b).volume())
+            if best is None or cost < best[0]:
+                best = (cost, axis, at)
+    if best is None:
+        axis = int(np.argmax(extent))
+        best = (0.0, axis, float(centre[axis]))
+    _, axis, at = best
+    normal = [0.0, 0.0, 0.0]
+    normal[axis] = 1.0
+    first, second = piece.split_by_plane(tuple(normal), at)
+    return first, second
 
 
 def _budget(hull: Any, max_vertices: int) -> ConvexPiece:

@@ -26,7 +26,7 @@ from cleave.prep.union import to_manifold
 ProgressCallback = Callable[[float], None]
 
 #: Bumped when preparation would produce different output for the same input.
-PIPELINE_VERSION = 1
+PIPELINE_VERSION = 2
 
 
 @dataclass(frozen=True)
