@@ -29,7 +29,7 @@ def region_triangles(
     kpos: FloatArray,
     normal: FloatArray,
     boundary_inside: bool,
-) -> list[tuple[int, int, int]]:
+) -> NDArray[np.int64]:
     """Triangles (key triples, CCW about ``normal``) covering the region.
 
     ``corner_keys``/``corner_pos``: the convex polygon, CCW about ``normal``;
@@ -110,26 +110,25 @@ def region_triangles(
     if not starts and boundary_inside:
         loops.append(list(corner_keys))
     if not loops:
-        return []
+        return np.zeros((0, 3), dtype=np.int64)
     return triangulate(loops, kpos, normal)
 
 
-def triangulate(
-    loops: list[list[int]], kpos: FloatArray, normal: FloatArray
-) -> list[tuple[int, int, int]]:
-    """Triangles of the region bounded by ``loops`` (outer CCW, holes CW about ``normal``)."""
+def triangulate(loops: list[list[int]], kpos: FloatArray, normal: FloatArray) -> NDArray[np.int64]:
+    """Triangles (key triples) of the region bounded by ``loops`` (outer CCW, holes CW
+    about ``normal``)."""
     n = normal / np.linalg.norm(normal)
     axis = np.zeros(3)
     axis[int(np.argmin(np.abs(n)))] = 1.0
     u = np.cross(n, axis)
     u /= np.linalg.norm(u)
     v = np.cross(n, u)
-    flat = [k for loop in loops for k in loop]
+    flat = np.asarray([k for loop in loops for k in loop], dtype=np.int64)
     if len(loops) == 1 and len(flat) == 3:
-        return [(flat[0], flat[1], flat[2])]
+        return flat.reshape(1, 3)
     polys = []
     for loop in loops:
         pts = kpos[np.asarray(loop, dtype=np.int64)]
         polys.append(np.column_stack([pts @ u, pts @ v]))
     tri = np.asarray(m3.triangulate(polys), dtype=np.int64).reshape(-1, 3)
-    return [(flat[a], flat[b], flat[c]) for a, b, c in tri]
+    return flat[tri]

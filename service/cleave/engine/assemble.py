@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine._attr_kernel import interpolate
 from cleave.engine._manifold import Piece
 from cleave.engine.cells import AlignedCells
 from cleave.engine.source import Source
@@ -54,48 +55,88 @@ def barycentric(points: FloatArray, tri: FloatArray) -> FloatArray:
     return np.column_stack([1.0 - v - w, v, w])
 
 
-def assemble(source: Source, cells: AlignedCells, piece: Piece, uv_scale: float) -> Assembled:
-    """The render mesh of ``piece``."""
-    pos = piece.positions
-    tri = piece.triangles
+Attributes = tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int32], NDArray[np.bool_]]
+
+
+def attributes(
+    source: Source,
+    cells: AlignedCells,
+    pos: FloatArray,
+    tri: NDArray[np.int64],
+    face_id: NDArray[np.int64],
+    from_mesh: NDArray[np.bool_],
+    uv_scale: float,
+) -> Attributes:
+    """Corner UVs, corner normals, materials and the generated flag of every triangle
+    (exterior: interpolated from its source triangle; cut: interior, planar UVs)."""
     n = len(tri)
     corners = pos[tri]  # (n, 3, 3)
     uvs = np.empty((n, 3, 2), dtype=np.float32)
     nrm = np.empty((n, 3, 3), dtype=np.float32)
     mats = np.empty(n, dtype=np.int32)
     gen = np.empty(n, dtype=bool)
-    ext = piece.from_mesh
+    ext = from_mesh
     if ext.any():
-        src = piece.face_id[ext]
-        stri = source.surface.positions[source.surface.triangles[src]]
-        bary = barycentric(corners[ext].reshape(-1, 3), np.repeat(stri, 3, axis=0))
-        bary = bary.reshape(-1, 3, 3)  # (m, corner, weight)
-        uvs[ext] = np.einsum("mkw,mwd->mkd", bary, source.corner_uvs[src].astype(np.float64))
-        nn = np.einsum("mkw,mwd->mkd", bary, source.corner_normals[src].astype(np.float64))
-        nn /= np.maximum(np.linalg.norm(nn, axis=2), 1e-300)[:, :, None]
-        nrm[ext] = nn
-        mats[ext] = source.materials[src]
-        gen[ext] = source.generated[src]
+        rows = np.flatnonzero(ext)
+        src = face_id[rows]
+        surf = source.surface
+        interpolate(
+            np.ascontiguousarray(pos, dtype=np.float64),
+            np.ascontiguousarray(tri, dtype=np.int64),
+            rows,
+            np.ascontiguousarray(src, dtype=np.int64),
+            np.ascontiguousarray(surf.positions, dtype=np.float64),
+            source._cache_tris(),
+            source.corner_uvs,
+            source.corner_normals,
+            uvs,
+            nrm,
+        )
+        mats[rows] = source.materials[src]
+        gen[rows] = source.generated[src]
     cut = ~ext
-    code = np.where(cut, piece.face_id, -1)
     if cut.any():
-        plane_n = cutter_normals(cells, piece.face_id[cut])
-        geo = np.cross(corners[cut, 1] - corners[cut, 0], corners[cut, 2] - corners[cut, 0])
+        plane_n = cutter_normals(cells, face_id[cut])
+        c = corners[cut]
+        geo = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
         sign = np.where(np.einsum("ij,ij->i", geo, plane_n) < 0, -1.0, 1.0)
         flat = plane_n * sign[:, None]
         nrm[cut] = np.repeat(flat[:, None, :], 3, axis=1)
-        uvs[cut] = planar_uvs(
-            corners[cut].reshape(-1, 3), np.repeat(plane_n, 3, axis=0), uv_scale
-        ).reshape(-1, 3, 2)
+        uvs[cut] = planar_uvs(c.reshape(-1, 3), np.repeat(plane_n, 3, axis=0), uv_scale).reshape(
+            -1, 3, 2
+        )
         mats[cut] = source.interior_material
         gen[cut] = True
+    return uvs, nrm, mats, gen
+
+
+def assemble(
+    source: Source,
+    cells: AlignedCells,
+    piece: Piece,
+    uv_scale: float,
+    attrs: Attributes | None = None,
+) -> Assembled:
+    """The render mesh of ``piece`` (``attrs``: precomputed :func:`attributes`)."""
+    if attrs is None:
+        attrs = attributes(
+            source,
+            cells,
+            piece.positions,
+            piece.triangles,
+            piece.face_id,
+            piece.from_mesh,
+            uv_scale,
+        )
+    uvs, nrm, mats, gen = attrs
     mesh = SurfaceMesh(
-        positions=pos,
-        triangles=tri.astype(np.int32),
+        positions=piece.positions,
+        triangles=piece.triangles.astype(np.int32),
         corner_uvs=uvs,
         corner_normals=nrm,
         materials=mats,
         generated=gen,
         material_names=source.material_names,
     )
-    return Assembled(mesh=mesh, cut=cut, code=code)
+    code = np.where(piece.from_mesh, -1, piece.face_id)
+    return Assembled(mesh=mesh, cut=~piece.from_mesh, code=code)

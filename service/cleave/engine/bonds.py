@@ -36,6 +36,30 @@ def contact_keys(
     return out
 
 
+def _key_codes(
+    cells: AlignedCells, codes: NDArray[np.int64], broken: NDArray[np.bool_]
+) -> NDArray[np.int64]:
+    """:func:`contact_keys` as integers (vectorised)."""
+    n = cells.count
+    n_faces = len(cells.face_neighbors)
+    span = np.int64(max(n * n, n_faces) + len(cells.region_normals) + 1)
+    is_region = codes >= n_faces
+    safe = np.where(is_region, 0, codes)
+    nb = cells.face_neighbors[safe].astype(np.int64)
+    owner = np.searchsorted(cells.cell_face_offsets, safe, side="right") - 1
+    out = np.empty(len(codes), dtype=np.int64)
+    reg = is_region | (nb < 0)
+    k = np.where(is_region, codes - n_faces, -1 - nb)
+    out[reg] = span + k[reg]
+    pair = ~reg & broken[np.maximum(nb, 0)]
+    lo = np.minimum(owner, nb)
+    hi = np.maximum(owner, nb)
+    out[pair] = 2 * span + (lo * n + hi)[pair]
+    rest = ~reg & ~pair
+    out[rest] = 3 * span + codes[rest]
+    return out
+
+
 def bond_graph(
     parts: list[Assembled], cells: AlignedCells, broken: NDArray[np.bool_], tol: float
 ) -> list[dict[int, float]]:
@@ -45,33 +69,37 @@ def bond_graph(
     triangles there overlap; the area is the smaller of the two sides (exact when each
     side is one island).
     """
-    groups: dict[ContactKey, list[tuple[int, float, NDArray[np.float64], NDArray[np.float64]]]]
-    groups = defaultdict(list)
+    out: list[dict[int, float]] = [{} for _ in parts]
+    owner_l, code_l, corner_l = [], [], []
     for i, part in enumerate(parts):
         cut = np.flatnonzero(part.cut)
         if len(cut) == 0:
             continue
-        mesh = part.mesh
-        c = mesh.positions[mesh.triangles[cut]]
-        area = 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
-        keys = contact_keys(cells, part.code[cut], broken)
-        by: dict[ContactKey, list[int]] = defaultdict(list)
-        for j, k in enumerate(keys):
-            by[k].append(j)
-        for k, rows in by.items():
-            sel = c[rows].reshape(-1, 3)
-            groups[k].append((i, float(area[rows].sum()), sel.min(axis=0), sel.max(axis=0)))
-    out: list[dict[int, float]] = [{} for _ in parts]
-    for entries in groups.values():
-        for x in range(len(entries)):
-            i, ai, lo_i, hi_i = entries[x]
-            for y in range(x + 1, len(entries)):
-                j, aj, lo_j, hi_j = entries[y]
-                if i == j:
+        owner_l.append(np.full(len(cut), i, dtype=np.int64))
+        code_l.append(part.code[cut])
+        corner_l.append(part.mesh.positions[part.mesh.triangles[cut]])
+    if not owner_l:
+        return out
+    owner = np.concatenate(owner_l)
+    c = np.concatenate(corner_l)
+    key = _key_codes(cells, np.concatenate(code_l), broken)
+    area = 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
+    order = np.lexsort((owner, key))
+    key, owner, area, c = key[order], owner[order], area[order], c[order]
+    start = np.flatnonzero(np.r_[True, (key[1:] != key[:-1]) | (owner[1:] != owner[:-1])])
+    g_key, g_owner = key[start], owner[start]
+    g_area = np.add.reduceat(area, start)
+    g_lo = np.minimum.reduceat(c.min(axis=1), start)
+    g_hi = np.maximum.reduceat(c.max(axis=1), start)
+    kstart = np.flatnonzero(np.r_[True, g_key[1:] != g_key[:-1]])
+    kend = np.r_[kstart[1:], len(g_key)]
+    for s0, s1 in zip(kstart.tolist(), kend.tolist(), strict=True):
+        for x in range(s0, s1):
+            for y in range(x + 1, s1):
+                if np.any(g_hi[x] < g_lo[y] - tol) or np.any(g_hi[y] < g_lo[x] - tol):
                     continue
-                if np.any(hi_i < lo_j - tol) or np.any(hi_j < lo_i - tol):
-                    continue
-                a = min(ai, aj)
+                i, j = int(g_owner[x]), int(g_owner[y])
+                a = float(min(g_area[x], g_area[y]))
                 out[i][j] = out[i].get(j, 0.0) + a
                 out[j][i] = out[j].get(i, 0.0) + a
     return out

@@ -113,7 +113,7 @@ class FractureStream:
         raw = merge_tiny(order(raw), opts.min_volume * src.volume, 1e3 * tol)
         self._raw: list[RawIsland] = raw
         self._parts: list[Assembled] = [
-            assemble(src, self.cells, isl.piece, opts.interior_uv_scale) for isl in raw
+            assemble(src, self.cells, isl.piece, opts.interior_uv_scale, isl.attrs) for isl in raw
         ]
         island_no: dict[int, int] = {}
         self._ids: list[str] = []
@@ -131,7 +131,9 @@ class FractureStream:
     def _cut(self) -> list[RawIsland]:
         if self.options.kernel == "auto":
             try:
-                return kernel_fast.cut(self.source, self.cells, self.broken, self.local)
+                return kernel_fast.cut(
+                    self.source, self.cells, self.broken, self.options.interior_uv_scale
+                )
             except FastCutError as exc:
                 self.fallback = True
                 self.fallback_reason = str(exc)

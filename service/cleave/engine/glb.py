@@ -55,18 +55,26 @@ def render_arrays(
         uv = np.zeros((3 * n, 2), dtype=np.float32)
     else:
         uv = np.asarray(mesh.corner_uvs, dtype=np.float32).reshape(-1, 2)
-    pidx = tri.reshape(-1).astype(np.uint32)
-    rec = np.empty(3 * n, dtype=[("p", "<u4"), ("n", "<f4", 3), ("t", "<f4", 2)])
-    rec["p"] = pidx
-    rec["n"] = nrm
-    rec["t"] = uv
-    keys = rec.view(np.dtype((np.void, rec.dtype.itemsize)))
-    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
-    rank = np.empty(len(order), dtype=np.int64)
-    rank[order] = np.arange(len(order))
-    corner_vertex = rank[inverse.reshape(-1)]
-    src = first[order]
+    pidx = tri.reshape(-1).astype(np.int64)
+    attrs = np.ascontiguousarray(np.column_stack([nrm, uv]))  # (3n, 5) float32
+    bits = attrs.view(np.uint32).astype(np.uint64)
+    h = np.zeros(len(bits), dtype=np.uint64)
+    for col in range(bits.shape[1]):  # a 64-bit mix of the attribute bits, for grouping only
+        h = (h ^ bits[:, col]) * np.uint64(0x100000001B3)
+    order = np.lexsort((h, pidx))
+    ps, at = pidx[order], attrs[order]
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = (ps[1:] != ps[:-1]) | np.any(at[1:] != at[:-1], axis=1)
+    group = np.cumsum(new) - 1
+    # number the vertices by first appearance (stable, deterministic)
+    first_pos = np.minimum.reduceat(order, np.flatnonzero(new)) if len(order) else order
+    rank_order = np.argsort(first_pos, kind="stable")
+    rank = np.empty(len(rank_order), dtype=np.int64)
+    rank[rank_order] = np.arange(len(rank_order))
+    corner_vertex = np.empty(len(order), dtype=np.int64)
+    corner_vertex[order] = rank[group]
+    first = first_pos[rank_order]
+    src = first
     pos = (mesh.positions[pidx[src]] - origin).astype(np.float32)
     return pos, nrm[src], uv[src], corner_vertex.reshape(-1, 3).astype(np.uint32)
 

@@ -8,6 +8,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from cleave.engine._manifold import Piece
+from cleave.engine.assemble import Attributes
 
 
 def merge(a: Piece, b: Piece) -> Piece:
@@ -54,6 +55,7 @@ class RawIsland:
     cell: int
     piece: Piece
     merged: tuple[int, ...] = ()
+    attrs: Attributes | None = None
 
     @property
     def remainder(self) -> bool:
@@ -88,6 +90,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
                 continue
             keep = live[target]
             keep.piece = merge(keep.piece, live[i].piece)
+            keep.attrs = None
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
             del live[i]
             merged = True

@@ -8,6 +8,7 @@ manifold3d path.
 
 from __future__ import annotations
 
+import gc
 from collections import defaultdict
 
 import numpy as np
@@ -19,6 +20,7 @@ from scipy.spatial import cKDTree
 from cleave.engine import _cut_kernel as ck
 from cleave.engine._manifold import Piece
 from cleave.engine._walk import WalkError, region_triangles
+from cleave.engine.assemble import Attributes, attributes
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
 from cleave.engine.islands import RawIsland
@@ -32,10 +34,22 @@ class FastCutError(Exception):
 
 
 def cut(
-    source: Source, cells: AlignedCells, broken: NDArray[np.bool_], local: bool
+    source: Source, cells: AlignedCells, broken: NDArray[np.bool_], uv_scale: float
 ) -> list[RawIsland]:
-    """Every island of ``mesh ∩ cell`` for the broken cells, and of the remainder."""
-    del local  # the remainder is whatever no broken cell takes
+    """Every island of ``mesh ∩ cell`` for the broken cells, and of the remainder (what
+    no broken cell takes), with render attributes."""
+    enabled = gc.isenabled()
+    gc.disable()  # many small containers: collections would only rescan them
+    try:
+        return _cut(source, cells, broken, uv_scale)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _cut(
+    source: Source, cells: AlignedCells, broken: NDArray[np.bool_], uv_scale: float
+) -> list[RawIsland]:
     surf = source.surface
     ref = 0.5 * (surf.positions.min(axis=0) + surf.positions.max(axis=0))
     p = np.ascontiguousarray(surf.positions - ref)
@@ -53,8 +67,8 @@ def cut(
     pn, pd, crow = canonical_planes(cells, rn, rd, ref)
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
-    k = min(8, n)
-    _, cand = cKDTree(sites).query(p, k=k)
+    k = min(4, n)
+    _, cand = cKDTree(sites).query(p, k=k, workers=-1)
     cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(len(p), k))
     labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
     out = ck.cut_triangles(
@@ -66,13 +80,13 @@ def cut(
     builder = _Builder(keys, kpos, n, cells, brk, labels, tris)
     builder.rem_pieces(p, e_tri, e_cell, e_gen, e_from, e_to, crossing)
     builder.caps(source, p, ref, e_cell, e_gen, e_from, e_to)
-    lab = np.concatenate([s_lab, np.asarray(builder.t_lab, dtype=np.int64)])
-    fid = np.concatenate([s_tri, np.asarray(builder.t_code, dtype=np.int64)])
-    mesh_flag = np.concatenate(
-        [np.ones(len(s_lab), dtype=bool), np.asarray(builder.t_mesh, dtype=bool)]
-    )
-    tk = np.concatenate([s_key, np.asarray(builder.t_key, dtype=np.int64).reshape(-1, 3)])
-    islands = _islands(lab, fid, mesh_flag, tk, builder.kpos + ref)
+    lab = np.concatenate([s_lab, *builder.t_lab])
+    fid = np.concatenate([s_tri, *builder.t_code])
+    mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), *builder.t_mesh])
+    tk = np.concatenate([s_key, *builder.t_key])
+    kpos = builder.kpos + ref
+    attrs = attributes(source, cells, kpos, tk, fid, mesh_flag, uv_scale)
+    islands = _islands(lab, fid, mesh_flag, tk, kpos, attrs)
     total = sum(isl.piece.volume for isl in islands)
     if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
         raise FastCutError(f"volume mismatch {total!r} vs {source.volume!r}")
@@ -135,20 +149,21 @@ class _Builder:
         self.broken = broken
         self.labels = labels
         self.tris = tris
-        self.t_lab: list[int] = []
-        self.t_code: list[int] = []
-        self.t_key: list[tuple[int, int, int]] = []
-        self.t_mesh: list[bool] = []
+        self.t_lab: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)]
+        self.t_code: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)]
+        self.t_key: list[NDArray[np.int64]] = [np.zeros((0, 3), dtype=np.int64)]
+        self.t_mesh: list[NDArray[np.bool_]] = [np.zeros(0, dtype=bool)]
 
     def _rem_side(self, g: int) -> bool:
         return g >= self.n or not bool(self.broken[g])
 
-    def add(self, label: int, code: int, tri: list[tuple[int, int, int]], flip: bool) -> None:
-        for a, b, c in tri:
-            self.t_lab.append(label)
-            self.t_code.append(code)
-            self.t_key.append((a, c, b) if flip else (a, b, c))
-            self.t_mesh.append(False)
+    def add(self, label: int, code: int, tri: NDArray[np.int64], flip: bool) -> None:
+        if len(tri) == 0:
+            return
+        self.t_lab.append(np.full(len(tri), label, dtype=np.int64))
+        self.t_code.append(np.full(len(tri), code, dtype=np.int64))
+        self.t_key.append(tri[:, [0, 2, 1]] if flip else tri)
+        self.t_mesh.append(np.zeros(len(tri), dtype=bool))
 
     def key_id(self, key: tuple[int, ...], pos: FloatArray) -> int:
         kid = self.extra.get(key)
@@ -213,12 +228,13 @@ class _Builder:
                 raise FastCutError(f"triangle {t}: {exc}") from exc
             self.add_surface(t, tri)
 
-    def add_surface(self, t: int, tri: list[tuple[int, int, int]]) -> None:
-        for k in tri:
-            self.t_lab.append(-1)
-            self.t_code.append(t)
-            self.t_key.append(k)
-            self.t_mesh.append(True)
+    def add_surface(self, t: int, tri: NDArray[np.int64]) -> None:
+        if len(tri) == 0:
+            return
+        self.t_lab.append(np.full(len(tri), -1, dtype=np.int64))
+        self.t_code.append(np.full(len(tri), t, dtype=np.int64))
+        self.t_key.append(tri)
+        self.t_mesh.append(np.ones(len(tri), dtype=bool))
 
     def caps(
         self,
@@ -381,6 +397,7 @@ def _islands(
     from_mesh: NDArray[np.bool_],
     tk: NDArray[np.int64],
     kpos: FloatArray,
+    attrs: Attributes,
 ) -> list[RawIsland]:
     """Split the labelled triangle soup into edge-connected closed islands."""
     n_tri = len(tk)
@@ -406,15 +423,22 @@ def _islands(
     out: list[RawIsland] = []
     order_c = np.argsort(comp, kind="stable")
     bounds = np.searchsorted(comp[order_c], np.arange(ncomp + 1))
+    # one global renumbering: (component, key) pairs in order
+    tri_sorted = tk[order_c]
+    ckey = comp[order_c].repeat(3) * np.int64(n_keys) + tri_sorted.reshape(-1)
+    uniq, inv = np.unique(ckey, return_inverse=True)
+    vstart = np.searchsorted(uniq, np.arange(ncomp + 1, dtype=np.int64) * np.int64(n_keys))
+    local = (inv.reshape(-1) - np.repeat(vstart[:-1], np.diff(bounds) * 3)).reshape(-1, 3)
+    vpos = kpos[uniq % n_keys]
     for ci in range(ncomp):
-        rows = order_c[bounds[ci] : bounds[ci + 1]]
-        t = tk[rows]
-        used, inv = np.unique(t.reshape(-1), return_inverse=True)
+        t0, t1 = int(bounds[ci]), int(bounds[ci + 1])
+        rows = order_c[t0:t1]
         piece = Piece(
-            np.ascontiguousarray(kpos[used]),
-            inv.reshape(-1, 3).astype(np.int64),
+            vpos[vstart[ci] : vstart[ci + 1]],
+            local[t0:t1].astype(np.int64),
             fid[rows],
             from_mesh[rows],
         )
-        out.append(RawIsland(int(lab[rows[0]]), piece))
+        sub = (attrs[0][rows], attrs[1][rows], attrs[2][rows], attrs[3][rows])
+        out.append(RawIsland(int(lab[rows[0]]), piece, (), sub))
     return out

@@ -101,23 +101,52 @@ def _hull_piece(points: FloatArray) -> ConvexPiece | None:
 
 def collision_hull(points: FloatArray, budget: int) -> ConvexPiece | None:
     """A convex hull covering ``points`` with at most ``budget`` vertices: the exact hull
-    when small enough, else a covering k-DOP (support planes along Fibonacci directions)."""
-    piece = _hull_piece(points)
-    if piece is None or len(piece.vertices) <= budget:
-        return piece
-    for count in range(max(3, (budget + 4) // 2), 2, -2):
-        dirs = _directions(count)
-        dirs = np.vstack([dirs, np.eye(3), -np.eye(3)]) if count >= 8 else dirs
-        support = (piece.vertices @ dirs.T).max(axis=0)
-        inner = piece.vertices.mean(axis=0)
-        try:
-            hs = HalfspaceIntersection(np.column_stack([dirs, -support]), inner)
-        except (QhullError, ValueError):
-            continue
-        candidate = _hull_piece(hs.intersections)
-        if candidate is not None and len(candidate.vertices) <= budget:
-            return candidate
+    when there are few points, else the k-DOP of the points (their support planes along
+    ``(budget + 4) // 2`` fixed directions, at most ``budget`` vertices)."""
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) <= budget:
+        return _hull_piece(pts)
+    dirs = _kdop_directions(max(4, min(26, (budget + 4) // 2)))
+    proj = pts @ dirs.T
+    support = proj.max(axis=0)
+    inner = pts.mean(axis=0)
+    # tiny outward slack keeps the interior point strictly inside
+    slack = 1e-12 * float(np.max(np.abs(pts - inner))) + 1e-300
+    try:
+        hs = HalfspaceIntersection(np.column_stack([dirs, -(support + slack)]), inner)
+    except (QhullError, ValueError):
+        return _hull_piece(pts)
+    piece = _hull_piece(hs.intersections)
+    if piece is None or len(piece.vertices) > budget:
+        return _hull_piece(pts)
     return piece
+
+
+def _kdop_directions(count: int) -> FloatArray:
+    """``count`` fixed unit directions: the 13 axes of the 26-DOP (both signs), or fewer
+    from a Fibonacci sphere."""
+    if count >= 26:
+        axes = []
+        for v in (
+            (1, 0, 0),
+            (0, 1, 0),
+            (0, 0, 1),
+            (1, 1, 0),
+            (1, -1, 0),
+            (1, 0, 1),
+            (1, 0, -1),
+            (0, 1, 1),
+            (0, 1, -1),
+            (1, 1, 1),
+            (1, 1, -1),
+            (1, -1, 1),
+            (-1, 1, 1),
+        ):
+            a = np.asarray(v, dtype=np.float64)
+            axes.append(a / np.linalg.norm(a))
+        d = np.asarray(axes)
+        return np.vstack([d, -d])
+    return _directions(count)
 
 
 def initial_velocity(

@@ -42,6 +42,14 @@ class Source:
     exterior_area: float
     _cache: dict[str, Any] = field(default_factory=dict)
 
+    def _cache_tris(self) -> NDArray[np.int64]:
+        """The triangles as a contiguous int64 array (cached)."""
+        t = self._cache.get("tris64")
+        if t is None:
+            t = np.ascontiguousarray(self.surface.triangles, dtype=np.int64)
+            self._cache["tris64"] = t
+        return t  # type: ignore[no-any-return]
+
     @property
     def bounds(self) -> FloatArray:
         """(2, 3) min and max corner."""
