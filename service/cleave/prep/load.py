@@ -188,7 +188,7 @@ def _obj_materials(data: bytes) -> tuple[bytes, Any]:
 
     library = b"".join(b"newmtl " + n + b"\nKd 0.8 0.8 0.8\n" for n in names)
 
-    class _Library(Resolver):  # type: ignore[misc]
+    class _Library(Resolver):
         def __init__(self) -> None:
             pass
 
