@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import heapq
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +26,8 @@ from numpy.typing import NDArray
 
 from cleave.prep.model import ConvexPiece
 
-ProgressCallback = Any  # Callable[[float], None]
+#: Called with the fraction of the work done, 0.0 … 1.0.
+ProgressCallback = Callable[[float], None]
 
 
 @dataclass(frozen=True)
