@@ -89,6 +89,7 @@ def test_write_is_atomic_and_leaves_no_temporary_files(tmp_path: Path) -> None:
     target.write_bytes(b"old")
     write_artifact(prepared("cow"), target)
     assert [p.name for p in tmp_path.iterdir()] == ["cow.cmesh"]
+    assert target.stat().st_mode & 0o777 == 0o644
     assert read_artifact(target).id == prepared("cow").id
 
 

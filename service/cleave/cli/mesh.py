@@ -78,6 +78,7 @@ def info(file: str, as_json: bool, max_bytes: int, max_triangles: int) -> None:
         f"non-manifold  {report['non_manifold_edges']} edges",
         f"degenerate    {report['degenerate_triangles']} triangles",
         f"winding       {'consistent' if report['winding_consistent'] else 'inconsistent'}",
+        f"crossings     {_crossings(report['self_intersections'])}",
         f"closed        {'yes' if report['closed'] else 'no'}",
     ]
     if report["volume"] is not None:
@@ -87,6 +88,12 @@ def info(file: str, as_json: bool, max_bytes: int, max_triangles: int) -> None:
     else:
         lines.append(f"preparation:  refused: {report['refusal']}")
     click.echo("\n".join(lines))
+
+
+def _crossings(block: dict[str, Any]) -> str:
+    if not block["checked"]:
+        return "not checked (too many candidate pairs)"
+    return f"{block['crossing_triangle_pairs']} triangle pairs"
 
 
 def _vec(v: list[float]) -> str:

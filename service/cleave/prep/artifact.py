@@ -253,6 +253,7 @@ def write_artifact(prepared: PreparedMesh, path: str | os.PathLike[str]) -> Path
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
