@@ -152,6 +152,18 @@ def test_bad_input_is_refused_with_a_clear_message(case: str) -> None:
     assert "\n" not in str(info.value)
 
 
+def test_a_triangle_soup_is_refused_quickly() -> None:
+    import time
+
+    rng = np.random.default_rng(5)
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in rng.random((36_000, 3))]
+    lines += [f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}" for i in range(12_000)]
+    start = time.perf_counter()
+    with pytest.raises(MeshError, match="falls apart into 12000 separate sheets"):
+        prepare_mesh(("\n".join(lines) + "\n").encode(), "soup.obj", CHEAP)
+    assert time.perf_counter() - start < 10
+
+
 def test_file_size_limit_is_checked_first() -> None:
     with pytest.raises(MeshLimitError, match="over the limit of 100 bytes"):
         prepare_mesh(GARBAGE, None, type(CHEAP)(CHEAP.decomposition, Limits(max_file_bytes=100)))

@@ -134,6 +134,5 @@ def _overlaps(mesh: RawMesh, labels: topo.IntArray, count: int) -> dict[str, Any
     pts = mesh.positions[mesh.triangles]
     np.minimum.at(lo, labels, pts.min(axis=1))
     np.maximum.at(hi, labels, pts.max(axis=1))
-    overlap = np.all((lo[:, None] < hi[None]) & (lo[None] < hi[:, None]), axis=2)
-    np.fill_diagonal(overlap, False)
-    return {"overlapping_sheet_pairs": int(np.count_nonzero(overlap) // 2)}
+    pairs = topo.box_overlap_pairs(lo, hi)
+    return {"overlapping_sheet_pairs": None if pairs is None else len(pairs)}

@@ -25,6 +25,8 @@ from cleave.errors import MeshError
 from cleave.prep import topology as topo
 from cleave.prep.load import RawMesh
 
+#: Refuse meshes that fall apart into more sheets than this (triangle soups).
+MAX_SHEETS = 10_000
 #: Loops longer than this skip the O(n^2) simplicity check and go to manifold3d directly.
 MAX_CHECKED_LOOP = 2000
 #: A sheet is flat when |volume| <= FLAT_RELATIVE * (sheet bounding-box diagonal)^3.
@@ -87,6 +89,11 @@ def repair(mesh: RawMesh) -> Repaired:
     if nm:
         repairs.append(f"split {nm} non-manifold edges into separate sheets")
     count, labels = topo.sheets(tris, table)
+    if count > MAX_SHEETS:
+        raise MeshError(
+            f"the mesh falls apart into {count} separate sheets (over the limit of "
+            f"{MAX_SHEETS}): it looks like a triangle soup, not a surface"
+        )
     if conflicts:
         raise MeshError(
             f"the mesh is non-orientable ({conflicts} edges cannot be wound consistently)"
@@ -170,10 +177,8 @@ def _single_or_disjoint(positions: NDArray[np.float64], tris: NDArray[np.int64])
 
 def _overlapping_groups(point_sets: list[NDArray[np.float64]]) -> bool:
     boxes = np.array([[p.min(axis=0), p.max(axis=0)] for p in point_sets])
-    lo, hi = boxes[:, 0], boxes[:, 1]
-    overlap = np.all((lo[:, None, :] < hi[None, :, :]) & (lo[None, :, :] < hi[:, None, :]), axis=2)
-    np.fill_diagonal(overlap, False)
-    return bool(overlap.any())
+    pairs = topo.box_overlap_pairs(boxes[:, 0], boxes[:, 1])
+    return pairs is None or len(pairs) > 0
 
 
 def _make_sheet(

@@ -128,6 +128,8 @@ def orientation_flips(
     used twice in the same direction after flipping (non-orientable sheets).
     """
     n = len(triangles)
+    if n == 0:
+        return np.zeros(0, bool), 0
     table = edge_table(triangles) if table is None else table
     ha, hb = _manifold_pairs(table)
     he = half_edges(triangles)
@@ -140,26 +142,32 @@ def orientation_flips(
         ),
         shape=(n, n),
     ).tocsr()
-    flip = np.zeros(n, bool)
-    seen = np.zeros(n, bool)
-    for root in range(n):
-        if seen[root]:
-            continue
-        order, pred = breadth_first_order(graph, root, directed=False, return_predecessors=True)
-        seen[order] = True
-        if len(order) == 1:
-            continue
-        nodes = order[1:]
-        # graph data is 1 (consistent) or 2 (inconsistent) for the tree edge pred -> node
-        par = np.asarray(graph[pred[nodes], nodes]).reshape(-1) == 2
-        parity = np.zeros(n, bool)
-        parity[nodes] = par
-        flip_list = flip.tolist()
-        par_list = parity.tolist()
-        pred_list = pred.tolist()
-        for node in nodes.tolist():
-            flip_list[node] = flip_list[pred_list[node]] ^ par_list[node]
-        flip = np.asarray(flip_list, bool)
+    # One breadth-first traversal over all sheets: a virtual node n links to the first
+    # triangle of every sheet, so the cost is linear in the mesh, however many sheets.
+    _, labels = connected_components(graph, directed=False)
+    _, roots = np.unique(labels, return_index=True)
+    links = np.ones(len(roots), np.int8)
+    augmented = coo_matrix(
+        (
+            np.concatenate([graph.tocoo().data, links, links]),
+            (
+                np.concatenate([graph.tocoo().row, np.full(len(roots), n), roots]),
+                np.concatenate([graph.tocoo().col, roots, np.full(len(roots), n)]),
+            ),
+        ),
+        shape=(n + 1, n + 1),
+    ).tocsr()
+    order, pred = breadth_first_order(augmented, n, directed=False, return_predecessors=True)
+    nodes = order[1:]
+    # edge data is 1 (consistent) or 2 (inconsistent) for the tree edge pred -> node
+    parity = np.zeros(n + 1, bool)
+    parity[nodes] = np.asarray(augmented[pred[nodes], nodes]).reshape(-1) == 2
+    flip_list = [False] * (n + 1)
+    par_list = parity.tolist()
+    pred_list = pred.tolist()
+    for node in nodes.tolist():
+        flip_list[node] = flip_list[pred_list[node]] ^ par_list[node]
+    flip = np.asarray(flip_list[:n], bool)
     conflicts = int(np.count_nonzero(same ^ flip[a] ^ flip[b]))
     return flip, conflicts
 
@@ -216,3 +224,25 @@ def signed_volume(positions: NDArray[np.float64], triangles: NDArray[np.integer]
     centre = positions.mean(axis=0) if len(positions) else np.zeros(3)
     a, b, c = p[:, 0] - centre, p[:, 1] - centre, p[:, 2] - centre
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def box_overlap_pairs(
+    lo: NDArray[np.float64], hi: NDArray[np.float64], limit: int = 1_000_000
+) -> NDArray[np.int64] | None:
+    """Pairs (i, j), i < j, of boxes ``[lo, hi]`` whose interiors overlap (sort and sweep on
+    x); ``None`` when more than ``limit`` candidate pairs would have to be tested."""
+    n = len(lo)
+    if n < 2:
+        return np.zeros((0, 2), np.int64)
+    order = np.argsort(lo[:, 0], kind="stable")
+    los, his = lo[order], hi[order]
+    ends = np.searchsorted(los[:, 0], his[:, 0], side="left")
+    counts = np.maximum(ends - np.arange(n) - 1, 0)
+    total = int(counts.sum())
+    if total > limit:
+        return None
+    i = np.repeat(np.arange(n), counts)
+    j = i + 1 + (np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts))
+    hit = np.all((los[i] < his[j]) & (los[j] < his[i]), axis=1)
+    pairs = np.sort(np.stack([order[i[hit]], order[j[hit]]], axis=1), axis=1)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].astype(np.int64)
