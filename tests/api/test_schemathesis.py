@@ -24,7 +24,7 @@ with warnings.catch_warnings():
 from cleave.api.app import create_app
 from cleave.api.config import Settings
 
-MAX_EXAMPLES = 25
+MAX_EXAMPLES = 40
 API_KEY = "schemathesis-key"
 #: Every check runs except ``positive_data_acceptance``: some domain rules cannot be
 #: written in JSON Schema (a zero impact direction, pattern points outside the region, grid
