@@ -68,8 +68,13 @@ def test_bunny_has_five_boundary_loops_filled_and_marked_generated() -> None:
     assert any("filled 5 holes" in r for r in p.repairs)
     gen = p.surface.generated
     assert 0 < gen.sum() < 0.01 * len(gen)
-    # every original triangle survives as visible surface
-    assert (~gen).sum() == len(raw("stanford-bunny").triangles)
+    # every original triangle survives as visible surface, with its corner attributes
+    r = raw("stanford-bunny")
+    assert (~gen).sum() == len(r.triangles)
+    s = p.surface
+    np.testing.assert_array_equal(s.positions[s.triangles[~gen]], r.positions[r.triangles])
+    np.testing.assert_array_equal(s.corner_normals[~gen], r.corner_normals)
+    np.testing.assert_array_equal(s.materials[~gen], r.materials)
     assert (p.surface.materials[gen] >= 0).all()
 
 

@@ -351,7 +351,8 @@ def _assemble(source: _Source, sheets: list[_Sheet], repairs: list[str]) -> Repa
     origin = np.concatenate([s.tri for s in sheets])
     cap_normals = np.concatenate([s.cap_normals for s in sheets])
     cap_material = np.concatenate([s.cap_material for s in sheets])
-    attrs = _attributes(source, triangles, positions, origin, cap_normals, cap_material)
+    vertex_ids = np.concatenate([s.global_ids for s in sheets if s.global_ids is not None])
+    attrs = _attributes(source, triangles, vertex_ids, origin, cap_normals, cap_material)
     if len(sheets) > 1 and _overlapping_groups([s.verts for s in sheets]):
         result = union.unite_overlapping(positions, triangles, offsets, attrs)
         if result is not None:
@@ -380,21 +381,21 @@ Attributes = tuple[
 def _attributes(
     source: _Source,
     triangles: NDArray[np.int64],
-    positions: NDArray[np.float64],
+    vertex_ids: NDArray[np.int64],
     origin: NDArray[np.int64],
     cap_normals: NDArray[np.float64],
     cap_material: NDArray[np.int32],
 ) -> Attributes:
-    """Corner attributes of the sheet triangles (flipped sheets reorder corners)."""
+    """Corner attributes of the sheet triangles (flipped sheets reorder corners).
+
+    ``vertex_ids`` maps each assembled vertex to its welded source vertex (-1: new).
+    """
     generated = origin < 0
     src = np.maximum(origin, 0)
     tri_src = source.triangles[src]
-    # Map each corner to the source corner with the same welded vertex position.
-    corner_pos = positions[triangles]
-    src_pos = source.mesh.positions[tri_src]
-    match = np.argmin(
-        np.linalg.norm(corner_pos[:, :, None, :] - src_pos[:, None, :, :], axis=3), axis=2
-    )
+    # Map each corner to the source corner with the same welded vertex.
+    corner_ids = vertex_ids[triangles]
+    match = np.argmax(corner_ids[:, :, None] == tri_src[:, None, :], axis=2)
     rows = np.arange(len(triangles))[:, None]
     normals = source.normals[src][rows, match]
     normals = np.where(generated[:, None, None], cap_normals[:, None, :], normals)
