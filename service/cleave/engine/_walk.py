@@ -13,6 +13,8 @@ import manifold3d as m3
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine.uv import plane_basis
+
 FloatArray = NDArray[np.float64]
 
 
@@ -117,12 +119,9 @@ def region_triangles(
 def triangulate(loops: list[list[int]], kpos: FloatArray, normal: FloatArray) -> NDArray[np.int64]:
     """Triangles (key triples) of the region bounded by ``loops`` (outer CCW, holes CW
     about ``normal``)."""
-    n = normal / np.linalg.norm(normal)
-    axis = np.zeros(3)
-    axis[int(np.argmin(np.abs(n)))] = 1.0
-    u = np.cross(n, axis)
-    u /= np.linalg.norm(u)
-    v = np.cross(n, u)
+    nn = np.asarray(normal, dtype=np.float64)
+    u, v = plane_basis((nn / np.sqrt(nn @ nn))[None, :])
+    u, v = u[0], v[0]
     flat = np.asarray([k for loop in loops for k in loop], dtype=np.int64)
     if len(loops) == 1 and len(flat) == 3:
         return flat.reshape(1, 3)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine._dedupe_kernel import dedupe
 from cleave.prep.model import SurfaceMesh
 
 _ARRAY_BUFFER = 34962
@@ -57,24 +58,7 @@ def render_arrays(
         uv = np.asarray(mesh.corner_uvs, dtype=np.float32).reshape(-1, 2)
     pidx = tri.reshape(-1).astype(np.int64)
     attrs = np.ascontiguousarray(np.column_stack([nrm, uv]))  # (3n, 5) float32
-    bits = attrs.view(np.uint32).astype(np.uint64)
-    h = np.zeros(len(bits), dtype=np.uint64)
-    for col in range(bits.shape[1]):  # a 64-bit mix of the attribute bits, for grouping only
-        h = (h ^ bits[:, col]) * np.uint64(0x100000001B3)
-    order = np.lexsort((h, pidx))
-    ps, at = pidx[order], attrs[order]
-    new = np.ones(len(order), dtype=bool)
-    new[1:] = (ps[1:] != ps[:-1]) | np.any(at[1:] != at[:-1], axis=1)
-    group = np.cumsum(new) - 1
-    # number the vertices by first appearance (stable, deterministic)
-    first_pos = np.minimum.reduceat(order, np.flatnonzero(new)) if len(order) else order
-    rank_order = np.argsort(first_pos, kind="stable")
-    rank = np.empty(len(rank_order), dtype=np.int64)
-    rank[rank_order] = np.arange(len(rank_order))
-    corner_vertex = np.empty(len(order), dtype=np.int64)
-    corner_vertex[order] = rank[group]
-    first = first_pos[rank_order]
-    src = first
+    src, corner_vertex = dedupe(pidx, attrs.view(np.uint32))
     pos = (mesh.positions[pidx[src]] - origin).astype(np.float32)
     return pos, nrm[src], uv[src], corner_vertex.reshape(-1, 3).astype(np.uint32)
 

@@ -13,11 +13,10 @@ from collections import defaultdict
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from cleave.engine import _cut_kernel as ck
+from cleave.engine._islands_kernel import components, split
 from cleave.engine._manifold import Piece
 from cleave.engine._walk import WalkError, region_triangles
 from cleave.engine.assemble import Attributes, attributes
@@ -236,6 +235,32 @@ class _Builder:
         self.t_key.append(tri)
         self.t_mesh.append(np.ones(len(tri), dtype=bool))
 
+    def _cell_info(
+        self, c: int, ref: FloatArray
+    ) -> tuple[FloatArray, list[int], list[set[int]], list[int]]:
+        """Cell ``c``'s vertices (relative to ``ref``), face generators, vertex generator
+        sets and vertex key IDs (``-1`` for a vertex of degree > 3)."""
+        got = self._cells.get(c)
+        if got is not None:
+            return got
+        cells = self.cells
+        n = self.n
+        vo, fo = cells.cell_vertex_offsets, cells.cell_face_offsets
+        verts = cells.vertices[vo[c] : vo[c + 1]] - ref
+        nb = cells.face_neighbors[fo[c] : fo[c + 1]].tolist()
+        gens = [g if g >= 0 else n + (-1 - g) for g in nb]
+        vgen: list[set[int]] = [{c} for _ in range(len(verts))]
+        for fi, face in enumerate(cells.cell_faces(c)):
+            for v in face.tolist():
+                vgen[v].add(gens[fi])
+        vkey = [
+            self.key_id((3, *sorted(st)), verts[v]) if len(st) == 4 else -1
+            for v, st in enumerate(vgen)
+        ]
+        info = (verts, gens, vgen, vkey)
+        self._cells[c] = info
+        return info
+
     def caps(
         self,
         source: Source,
@@ -249,83 +274,46 @@ class _Builder:
         """Every cap of a broken cell, built once and given (reversed) to the other side."""
         cells = self.cells
         n = self.n
-        groups: dict[tuple[int, int], list[int]] = defaultdict(list)
-        for i, (c, g) in enumerate(zip(e_cell.tolist(), e_gen.tolist(), strict=True)):
-            groups[(c, g)].append(i)
-        row_of: dict[tuple[int, int], int] = {}
+        self._cells: dict[int, tuple[FloatArray, list[int], list[set[int]], list[int]]] = {}
+        span = n + len(cells.region_normals) + 1
+        gkey = e_cell * span + e_gen
+        order = np.argsort(gkey, kind="stable")
+        gs = gkey[order]
+        starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]]) if len(gs) else gs
+        ends = np.r_[starts[1:], len(gs)]
+        groups = {int(gs[a]): (int(a), int(b)) for a, b in zip(starts, ends, strict=True)}
         fo = cells.cell_face_offsets
-        nb = cells.face_neighbors
-        vo = cells.cell_vertex_offsets
+        nbr = cells.face_neighbors
+        owner = np.repeat(np.arange(n), np.diff(fo))
+        gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
+        row_of = {(int(c), int(g)): f for f, (c, g) in enumerate(zip(owner, gen_all, strict=True))}
         mlo, mhi = p.min(axis=0), p.max(axis=0)
-        queries: list[tuple[int, int, int]] = []
-        for c in np.flatnonzero(self.broken).tolist():
-            for f in range(int(fo[c]), int(fo[c + 1])):
-                g = int(nb[f])
-                gen = g if g >= 0 else n + (-1 - g)
-                row_of[(c, gen)] = f
-        for c in np.flatnonzero(self.broken).tolist():
-            verts = cells.vertices[vo[c] : vo[c + 1]] - ref
-            faces = cells.cell_faces(c)
-            f0 = int(fo[c])
-            gens = []
-            for f in range(f0, int(fo[c + 1])):
-                g = int(nb[f])
-                gens.append(g if g >= 0 else n + (-1 - g))
-            vgen: list[set[int]] = [{c} for _ in range(len(verts))]
-            for fi, face in enumerate(faces):
-                for v in face.tolist():
-                    vgen[v].add(gens[fi])
-            vkey = [
-                self.key_id((3, *sorted(s)), verts[v]) if len(s) == 4 else -1
-                for v, s in enumerate(vgen)
-            ]
-            for fi, face in enumerate(faces):
-                g = gens[fi]
-                if g < n and self.broken[g] and g < c:
-                    continue  # built by the lower-indexed cell
-                f = f0 + fi
-                idx = face.tolist()
-                rows = groups.get((c, g), [])
-                if not rows:
-                    fv = verts[idx]
-                    if np.any(fv.max(axis=0) < mlo) or np.any(fv.min(axis=0) > mhi):
-                        continue
-                    queries.append((c, fi, f))
-                    continue
-                if any(vkey[v] < 0 for v in idx):
-                    raise FastCutError(f"cell {c} has a vertex of degree > 3")
-                self._cap(
-                    c, g, f, idx, vgen, vkey, verts, gens, faces, rows, e_from, e_to, row_of, False
-                )
-        # faces with no chain: inside the mesh or not (one query per cell without surface)
+        fv_lo, fv_hi = _face_boxes(cells)
+        fv_lo -= ref
+        fv_hi -= ref
+        queries: list[int] = []
+        brk = self.broken
+        for f in np.flatnonzero(brk[owner]).tolist():
+            c = int(owner[f])
+            g = int(gen_all[f])
+            if g < n and brk[g] and g < c:
+                continue  # built by the lower-indexed cell
+            grp = groups.get(c * span + g)
+            if grp is None:
+                if np.all(fv_hi[f] >= mlo) and np.all(fv_lo[f] <= mhi):
+                    queries.append(f)
+                continue
+            rows = order[grp[0] : grp[1]]
+            self._cap(c, g, f, ref, e_from[rows], e_to[rows], row_of, False)
         self.finish_keys()
         if queries:
-            pts = []
-            for c, fi, _ in queries:
-                face = cells.cell_faces(c)[fi]
-                pts.append(cells.vertices[vo[c] : vo[c + 1]][face].mean(axis=0))
-            inside = inside_mesh(source, np.asarray(pts))
-            for (c, fi, f), ins in zip(queries, inside.tolist(), strict=True):
-                if not ins:
-                    continue
-                verts = cells.vertices[vo[c] : vo[c + 1]] - ref
-                faces = cells.cell_faces(c)
-                gens = []
-                for ff in range(int(fo[c]), int(fo[c + 1])):
-                    g = int(nb[ff])
-                    gens.append(g if g >= 0 else n + (-1 - g))
-                vgen = [{c} for _ in range(len(verts))]
-                for fj, face in enumerate(faces):
-                    for v in face.tolist():
-                        vgen[v].add(gens[fj])
-                if any(len(s) != 4 for s in vgen):
-                    raise FastCutError(f"cell {c} has a vertex of degree > 3")
-                vkey = [self.key_id((3, *sorted(s)), verts[v]) for v, s in enumerate(vgen)]
-                idx = faces[fi].tolist()
-                g = gens[fi]
-                self._cap(
-                    c, g, f, idx, vgen, vkey, verts, gens, faces, [], e_from, e_to, row_of, True
-                )
+            pts = np.asarray([_face_centre(cells, f) for f in queries])
+            inside = inside_mesh(source, pts)
+            empty = np.zeros(0, dtype=np.int64)
+            for f, ins in zip(queries, inside.tolist(), strict=True):
+                if ins:
+                    c = int(owner[f])
+                    self._cap(c, int(gen_all[f]), f, ref, empty, empty, row_of, True)
         self.finish_keys()
 
     def _cap(
@@ -333,50 +321,50 @@ class _Builder:
         c: int,
         g: int,
         f: int,
-        idx: list[int],
-        vgen: list[set[int]],
-        vkey: list[int],
-        verts: FloatArray,
-        gens: list[int],
-        faces: list[NDArray[np.int32]],
-        rows: list[int],
-        e_from: NDArray[np.int64],
-        e_to: NDArray[np.int64],
+        ref: FloatArray,
+        cf: NDArray[np.int64],
+        ct: NDArray[np.int64],
         row_of: dict[tuple[int, int], int],
         inside: bool,
     ) -> None:
         n = self.n
+        verts, _, vgen, vkey = self._cell_info(c, ref)
         self.finish_keys()
+        fo = self.cells.face_vertex_offsets
+        idx = self.cells.face_vertices[fo[f] : fo[f + 1]].tolist()
+        if any(vkey[v] < 0 for v in idx):
+            raise FastCutError(f"cell {c} has a vertex of degree > 3")
         corner = [vkey[v] for v in idx]
         m = len(idx)
-        bedge: dict[int, int] = {}
-        # the polygon edge i (idx[i] -> idx[i+1]) lies on the face of the generator shared
-        # by both corners besides c and g
-        edge_gen = []
+        # polygon edge i (idx[i] -> idx[i+1]) lies on the face of the one generator its
+        # corners share besides c and g
+        edge_of: dict[int, int] = {}
         for i in range(m):
             common = (vgen[idx[i]] & vgen[idx[(i + 1) % m]]) - {c, g}
             if len(common) != 1:
                 raise FastCutError("a face edge without a unique neighbour face")
-            edge_gen.append(next(iter(common)))
-        for r in rows:
-            for k in (int(e_from[r]), int(e_to[r])):
-                key = self.keys[k] if k < len(self.keys) else None
-                if key is not None and key[0] == 2:
-                    trip = {int(key[2]), int(key[3]), int(key[4])}
-                    if c in trip and g in trip:
-                        h = next(iter(trip - {c, g}))
-                        if h in edge_gen:
-                            bedge[k] = edge_gen.index(h)
-        normal = self.cells_normal(f)
+            edge_of[next(iter(common))] = i
+        bedge: dict[int, int] = {}
+        if len(cf):
+            ends = np.unique(np.concatenate([cf, ct]))
+            kk = self.keys[ends]
+            t2 = kk[:, 0] == 2
+            for k, row in zip(ends[t2].tolist(), kk[t2].tolist(), strict=True):
+                trip = row[2:]
+                if c in trip and g in trip:
+                    h = trip[0] + trip[1] + trip[2] - c - g
+                    i = edge_of.get(h)
+                    if i is not None:
+                        bedge[k] = i
         try:
             tri = region_triangles(
                 corner,
                 verts[idx],
-                [int(e_from[r]) for r in rows],
-                [int(e_to[r]) for r in rows],
+                cf.tolist(),
+                ct.tolist(),
                 bedge,
                 self.kpos,
-                normal,
+                self.cells.face_normals[f],
                 inside,
             )
         except WalkError as exc:
@@ -391,6 +379,25 @@ class _Builder:
         return np.asarray(self.cells.face_normals[f])
 
 
+def _face_boxes(cells: AlignedCells) -> tuple[FloatArray, FloatArray]:
+    """Bounding box of every face polygon."""
+    owner = np.repeat(np.arange(cells.count), np.diff(cells.cell_face_offsets))
+    lens = np.diff(cells.face_vertex_offsets)
+    base = np.repeat(cells.cell_vertex_offsets[owner], lens)
+    pts = cells.vertices[cells.face_vertices.astype(np.int64) + base]
+    st = cells.face_vertex_offsets[:-1]
+    return np.minimum.reduceat(pts, st), np.maximum.reduceat(pts, st)
+
+
+def _face_centre(cells: AlignedCells, f: int) -> FloatArray:
+    """Mean of face ``f``'s vertices (mesh coordinates)."""
+    owner = int(np.searchsorted(cells.cell_face_offsets, f, side="right") - 1)
+    fo = cells.face_vertex_offsets
+    idx = cells.face_vertices[fo[f] : fo[f + 1]]
+    v = cells.vertices[cells.cell_vertex_offsets[owner] + idx.astype(np.int64)]
+    return np.asarray(v.mean(axis=0))
+
+
 def _islands(
     lab: NDArray[np.int64],
     fid: NDArray[np.int64],
@@ -400,45 +407,24 @@ def _islands(
     attrs: Attributes,
 ) -> list[RawIsland]:
     """Split the labelled triangle soup into edge-connected closed islands."""
-    n_tri = len(tk)
     n_keys = len(kpos)
-    a = tk.reshape(-1)
-    b = tk[:, [1, 2, 0]].reshape(-1)
-    owner = np.repeat(np.arange(n_tri), 3)
-    tl = lab[owner] + 1
-    lo_ = np.minimum(a, b)
-    hi_ = np.maximum(a, b)
-    key = (tl * n_keys + lo_) * n_keys + hi_
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    if len(ks) % 2 or not np.all(ks[0::2] == ks[1::2]):
-        raise FastCutError("a fragment is not closed (an edge is not shared by two triangles)")
-    if len(ks) > 2 and np.any(ks[2::2] == ks[1:-1:2]):
-        raise FastCutError("a fragment has an edge shared by more than two triangles")
-    first, second = order[0::2], order[1::2]
-    if np.any(a[first] == a[second]):
-        raise FastCutError("a fragment has inconsistently oriented triangles")
-    adj = coo_matrix((np.ones(len(first)), (owner[first], owner[second])), shape=(n_tri, n_tri))
-    ncomp, comp = connected_components(adj, directed=False)
+    status, comp, ncomp = components(
+        np.ascontiguousarray(tk, dtype=np.int64), np.ascontiguousarray(lab, dtype=np.int64)
+    )
+    if status == 1:
+        raise FastCutError("a fragment has an edge used twice in one direction")
+    if status == 2:
+        raise FastCutError("a fragment is not closed (an edge without its twin)")
     out: list[RawIsland] = []
-    order_c = np.argsort(comp, kind="stable")
-    bounds = np.searchsorted(comp[order_c], np.arange(ncomp + 1))
-    # one global renumbering: (component, key) pairs in order
-    tri_sorted = tk[order_c]
-    ckey = comp[order_c].repeat(3) * np.int64(n_keys) + tri_sorted.reshape(-1)
-    uniq, inv = np.unique(ckey, return_inverse=True)
-    vstart = np.searchsorted(uniq, np.arange(ncomp + 1, dtype=np.int64) * np.int64(n_keys))
-    local = (inv.reshape(-1) - np.repeat(vstart[:-1], np.diff(bounds) * 3)).reshape(-1, 3)
-    vpos = kpos[uniq % n_keys]
-    for ci in range(ncomp):
-        t0, t1 = int(bounds[ci]), int(bounds[ci + 1])
-        rows = order_c[t0:t1]
-        piece = Piece(
-            vpos[vstart[ci] : vstart[ci + 1]],
-            local[t0:t1].astype(np.int64),
-            fid[rows],
-            from_mesh[rows],
-        )
-        sub = (attrs[0][rows], attrs[1][rows], attrs[2][rows], attrs[3][rows])
-        out.append(RawIsland(int(lab[rows[0]]), piece, (), sub))
+    order_c, tstart, local, vkeys, vstart = split(
+        np.ascontiguousarray(tk, dtype=np.int64), comp, int(ncomp), n_keys
+    )
+    vpos = kpos[vkeys]
+    uvs, nrm, mats, gen = (a[order_c] for a in attrs)
+    fid_s, fm_s, lab_s = fid[order_c], from_mesh[order_c], lab[order_c]
+    for ci in range(int(ncomp)):
+        t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
+        piece = Piece(vpos[vstart[ci] : vstart[ci + 1]], local[t0:t1], fid_s[t0:t1], fm_s[t0:t1])
+        sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
+        out.append(RawIsland(int(lab_s[t0]), piece, (), sub))
     return out

@@ -19,7 +19,8 @@ SCHEMA_VERSION = 1
 
 
 def _vec(a: FloatArray) -> list[float]:
-    return [float(x) for x in np.asarray(a).reshape(-1)]
+    out: list[float] = np.asarray(a, dtype=np.float64).reshape(-1).tolist()
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,7 +62,7 @@ class Fragment:
             "volume": float(self.volume),
             "mass": float(self.mass),
             "center_of_mass": _vec(com),
-            "inertia": [_vec(row) for row in self.inertia],
+            "inertia": np.asarray(self.inertia, dtype=np.float64).tolist(),
             "exterior_area": float(self.exterior_area),
             "interior_area": float(self.interior_area),
             "linear_velocity": _vec(self.linear_velocity),
@@ -69,8 +70,8 @@ class Fragment:
             "bonds": [{"fragment": fid, "area": float(a)} for fid, a in self.bonds],
             "hulls": [
                 {
-                    "vertices": [_vec(v) for v in (h.vertices - com)],
-                    "triangles": [[int(i) for i in t] for t in h.triangles],
+                    "vertices": (h.vertices - com).tolist(),
+                    "triangles": np.asarray(h.triangles, dtype=np.int64).tolist(),
                 }
                 for h in self.hulls
             ],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -122,6 +123,7 @@ def collision_hull(points: FloatArray, budget: int) -> ConvexPiece | None:
     return piece
 
 
+@cache
 def _kdop_directions(count: int) -> FloatArray:
     """``count`` fixed unit directions: the 13 axes of the 26-DOP (both signs), or fewer
     from a Fibonacci sphere."""

@@ -1,0 +1,122 @@
+"""Numba kernel: closedness check and edge-connected components of a labelled soup."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def _hash(lab: int, a: int, b: int, mask: int) -> int:
+    h = np.uint64(lab) * np.uint64(0x9E3779B97F4A7C15)
+    h = (h ^ np.uint64(a)) * np.uint64(0x100000001B3)
+    h = (h ^ np.uint64(b)) * np.uint64(0xC2B2AE3D27D4EB4F)
+    return np.int64(h & np.uint64(mask))
+
+
+@nb.njit(cache=True)
+def _find(parent: np.ndarray, i: int) -> int:
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@nb.njit(cache=True)
+def components(tk: np.ndarray, lab: np.ndarray) -> Any:
+    """``(status, comp, count)``: status 0 when every directed edge of every label occurs
+    once and its reverse once (closed, consistently oriented, edge-manifold), 1 for a
+    repeated directed edge, 2 for an edge without its twin; ``comp`` numbers the
+    edge-connected components of the triangles in order of first appearance."""
+    n = tk.shape[0]
+    size = 1
+    while size < 6 * n + 2:
+        size *= 2
+    mask = size - 1
+    tl = np.full(size, -1, dtype=np.int64)
+    ta = np.empty(size, dtype=np.int64)
+    tb = np.empty(size, dtype=np.int64)
+    tt = np.empty(size, dtype=np.int64)
+    comp = np.empty(n, dtype=np.int64)
+    for t in range(n):
+        for k in range(3):
+            a = tk[t, k]
+            b = tk[t, (k + 1) % 3]
+            s = _hash(lab[t], a, b, mask)
+            while tl[s] >= 0:
+                if tl[s] == lab[t] + 1 and ta[s] == a and tb[s] == b:
+                    return 1, comp, 0
+                s = (s + 1) & mask
+            tl[s] = lab[t] + 1
+            ta[s] = a
+            tb[s] = b
+            tt[s] = t
+    parent = np.arange(n)
+    for t in range(n):
+        for k in range(3):
+            a = tk[t, k]
+            b = tk[t, (k + 1) % 3]
+            s = _hash(lab[t], b, a, mask)
+            found = -1
+            while tl[s] >= 0:
+                if tl[s] == lab[t] + 1 and ta[s] == b and tb[s] == a:
+                    found = tt[s]
+                    break
+                s = (s + 1) & mask
+            if found < 0:
+                return 2, comp, 0
+            ra = _find(parent, t)
+            rb = _find(parent, found)
+            if ra != rb:
+                if ra < rb:
+                    parent[rb] = ra
+                else:
+                    parent[ra] = rb
+    ids = np.full(n, -1, dtype=np.int64)
+    count = 0
+    for t in range(n):
+        r = _find(parent, t)
+        if ids[r] < 0:
+            ids[r] = count
+            count += 1
+        comp[t] = ids[r]
+    return 0, comp, count
+
+
+@nb.njit(cache=True)
+def split(tk: np.ndarray, comp: np.ndarray, count: int, n_keys: int) -> Any:
+    """Group triangles by component (stable) and renumber each component's keys in order
+    of first use: ``(order, tstart, local, vkeys, vstart)``."""
+    n = tk.shape[0]
+    tstart = np.zeros(count + 1, dtype=np.int64)
+    for t in range(n):
+        tstart[comp[t] + 1] += 1
+    for c in range(count):
+        tstart[c + 1] += tstart[c]
+    fill = tstart[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for t in range(n):
+        order[fill[comp[t]]] = t
+        fill[comp[t]] += 1
+    mark = np.full(n_keys, -1, dtype=np.int64)
+    lid = np.empty(n_keys, dtype=np.int64)
+    local = np.empty((n, 3), dtype=np.int64)
+    vkeys = np.empty(3 * n, dtype=np.int64)
+    vstart = np.zeros(count + 1, dtype=np.int64)
+    nv = 0
+    for c in range(count):
+        base = nv
+        for j in range(tstart[c], tstart[c + 1]):
+            t = order[j]
+            for k in range(3):
+                key = tk[t, k]
+                if mark[key] != c:
+                    mark[key] = c
+                    lid[key] = nv - base
+                    vkeys[nv] = key
+                    nv += 1
+                local[j, k] = lid[key]
+        vstart[c + 1] = nv
+    return order, tstart, local, vkeys[:nv], vstart
