@@ -1,7 +1,8 @@
 """``cleave bench service``: the HTTP layer's overhead, over loopback, in one run.
 
-A server (uvicorn, 127.0.0.1, a temporary store) is started in this process; the bunny
-is uploaded and prepared through the API. For the built-in ``uniform-200`` pattern at
+A server (``cleave serve`` in a child process: 127.0.0.1, a free port, a temporary
+store) is started, so client and server do not share an interpreter; the bunny is
+uploaded and prepared through the API. For the built-in ``uniform-200`` pattern at
 the bounding-box centre (the same case as ``cleave bench fracture``), each repeat uses
 a new seed (so nothing is cached) and measures
 
@@ -15,9 +16,14 @@ then requests/s for a cached result (GLB and replayed stream) on one connection.
 
 from __future__ import annotations
 
+import contextlib
+import socket
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,131 +34,182 @@ def _median_ms(values: list[float]) -> float:
     return round(1e3 * statistics.median(values), 3)
 
 
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+@contextlib.contextmanager
+def _server(store: Path) -> Iterator[str]:
+    """``cleave serve`` in a child process; yields its base URL once it is ready."""
+    import httpx
+
+    port = _free_port()
+    cmd = [
+        sys.executable,
+        "-c",
+        "from cleave.cli import main; main()",
+        "serve",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--store",
+        str(store),
+        "--log-level",
+        "warning",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 180
+        while True:
+            if proc.poll() is not None:
+                err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
+                raise click.ClickException(f"the server exited during start-up: {err[-500:]}")
+            try:
+                if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            if time.monotonic() > deadline:
+                raise click.ClickException("the server did not become ready within 180 s")
+            time.sleep(0.2)
+        yield url
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
 def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
     """Every figure of ``cleave bench service``."""
     import httpx
     import numpy as np
 
     from cleave.api import frames
-    from cleave.api.config import Settings
-    from cleave.api.testing import start_server
     from cleave.engine import FractureOptions, fracture_stream
+    from cleave.prep import from_bytes
+    from cleave_patterns import build
 
-    with tempfile.TemporaryDirectory(prefix="cleave-bench-") as tmp:
-        server = start_server(Settings(store=str(Path(tmp) / "store"), port=0))
-        try:
-            http = httpx.Client(base_url=server.url, timeout=300)
-            t = time.perf_counter()
-            r = http.post(
-                "/v1/meshes", content=mesh.read_bytes(), headers={"content-type": "model/obj"}
+    with (
+        tempfile.TemporaryDirectory(prefix="cleave-bench-") as tmp,
+        _server(Path(tmp) / "store") as url,
+    ):
+        http = httpx.Client(base_url=url, timeout=300)
+        t = time.perf_counter()
+        r = http.post(
+            "/v1/meshes", content=mesh.read_bytes(), headers={"content-type": "model/obj"}
+        )
+        r.raise_for_status()
+        location = r.headers["location"]
+        deadline = time.monotonic() + 600
+        while True:
+            job = http.get(location).json()
+            if job["status"] in ("succeeded", "failed") or time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        if job["status"] != "succeeded":
+            raise click.ClickException(f"preparing {mesh.name} failed: {job.get('error')}")
+        prepare_s = time.perf_counter() - t
+        mesh_id = job["result"]["mesh_id"]
+        # The in-process side cuts the very artifact the server stored.
+        prepared = from_bytes(http.get(f"/v1/meshes/{mesh_id}/file").content)
+        pattern = build("uniform-200")
+        lo, hi = (np.asarray(b) for b in prepared.bounds)
+        centre = [float(x) for x in 0.5 * (lo + hi)]
+        scale = 0.75 * float(np.max(hi - lo))
+        direction = [0.0, 0.0, 1.0]
+        url_fracture = f"/v1/meshes/{mesh_id}/fracture"
+
+        def body(seed: int) -> dict[str, Any]:
+            return {
+                "pattern": "uniform-200",
+                "impact": centre,
+                "direction": direction,
+                "scale": scale,
+                "seed": seed,
+            }
+
+        # Warm both sides once (seed 0), then measure repeats with fresh seeds.
+        list(fracture_stream(prepared, pattern, centre, direction, None, scale, 0).fragments())
+        warm = http.post(url_fracture, json=body(0))
+        warm.raise_for_status()
+        http.get(f"/v1/results/{warm.headers['cleave-result']}")  # waits for the store write
+
+        eng_first: list[float] = []
+        eng_last: list[float] = []
+        http_first: list[float] = []
+        http_last: list[float] = []
+        http_done: list[float] = []
+        transport_first: list[float] = []
+        transport_last: list[float] = []
+        counts: set[int] = set()
+        for i in range(repeats):
+            seed = 1000 + i
+            t0 = time.perf_counter()
+            stream = fracture_stream(
+                prepared, pattern, centre, direction, None, scale, seed, FractureOptions()
             )
-            r.raise_for_status()
-            location = r.headers["location"]
-            deadline = time.monotonic() + 600
-            while True:
-                job = http.get(location).json()
-                if job["status"] in ("succeeded", "failed") or time.monotonic() > deadline:
-                    break
-                time.sleep(0.05)
-            if job["status"] != "succeeded":
-                raise click.ClickException(f"preparing {mesh.name} failed: {job.get('error')}")
-            prepare_s = time.perf_counter() - t
-            mesh_id = job["result"]["mesh_id"]
-            core = server.app.state.core
-            prepared = core.load_mesh(mesh_id)
-            pattern_id = core.resolve_pattern("uniform-200")
-            pattern = core.load_pattern(pattern_id)
-            lo, hi = (np.asarray(b) for b in prepared.bounds)
-            centre = [float(x) for x in 0.5 * (lo + hi)]
-            scale = 0.75 * float(np.max(hi - lo))
-            direction = [0.0, 0.0, 1.0]
+            first = None
+            n = 0
+            for frag in stream.fragments():
+                frag.to_glb()
+                frag.metadata()
+                n += 1
+                if first is None:
+                    first = time.perf_counter() - t0
+            eng_last.append(time.perf_counter() - t0)
+            eng_first.append(first or eng_last[-1])
+            counts.add(n)
 
-            def body(seed: int) -> dict[str, Any]:
-                return {
-                    "pattern": "uniform-200",
-                    "impact": centre,
-                    "direction": direction,
-                    "scale": scale,
-                    "seed": seed,
-                }
+            decoder = frames.FrameDecoder()
+            t0 = time.perf_counter()
+            first_frag = last_frag = None
+            server_timings: dict[str, float] = {}
+            got = 0
+            with http.stream("POST", url_fracture, json=body(seed)) as resp:
+                resp.raise_for_status()
+                rid = resp.headers["cleave-result"]
+                for chunk in resp.iter_bytes():
+                    for frame in decoder.feed(chunk):
+                        if frame.kind == "FRAG":
+                            got += 1
+                            last_frag = time.perf_counter() - t0
+                            if first_frag is None:
+                                first_frag = last_frag
+                        elif frame.kind == "TAIL":
+                            server_timings = frame.meta["timings"]
+                        elif frame.kind == "FAIL":
+                            raise click.ClickException(f"fracture failed: {frame.meta}")
+            http_done.append(time.perf_counter() - t0)
+            http_first.append(first_frag or http_done[-1])
+            http_last.append(last_frag or http_done[-1])
+            # The same request timed by the server: the difference is what HTTP adds
+            # (request parsing, routing, framing, loopback transfer, client decoding).
+            transport_first.append(http_first[-1] - server_timings["first_fragment"])
+            transport_last.append(http_last[-1] - server_timings["last_fragment"])
+            if got != n:
+                raise click.ClickException(f"HTTP gave {got} fragments, in process {n}")
+            # The background store write must not overlap the next timing.
+            http.get(f"/v1/results/{rid}").raise_for_status()
 
-            # Warm both paths once (seed 0), then measure repeats with fresh seeds.
-            list(fracture_stream(prepared, pattern, centre, direction, None, scale, 0).fragments())
-            http.post(f"/v1/meshes/{mesh_id}/fracture", json=body(0)).raise_for_status()
-
-            eng_first: list[float] = []
-            eng_last: list[float] = []
-            http_first: list[float] = []
-            http_last: list[float] = []
-            http_done: list[float] = []
-            transport_first: list[float] = []
-            transport_last: list[float] = []
-            counts: set[int] = set()
-            for i in range(repeats):
-                seed = 1000 + i
-                t0 = time.perf_counter()
-                stream = fracture_stream(
-                    prepared, pattern, centre, direction, None, scale, seed, FractureOptions()
-                )
-                first = None
-                n = 0
-                for frag in stream.fragments():
-                    frag.to_glb()
-                    frag.metadata()
-                    n += 1
-                    if first is None:
-                        first = time.perf_counter() - t0
-                eng_last.append(time.perf_counter() - t0)
-                eng_first.append(first or eng_last[-1])
-                counts.add(n)
-
-                decoder = frames.FrameDecoder()
-                t0 = time.perf_counter()
-                first_frag = last_frag = None
-                server_timings: dict[str, float] = {}
-                got = 0
-                with http.stream("POST", f"/v1/meshes/{mesh_id}/fracture", json=body(seed)) as resp:
-                    resp.raise_for_status()
-                    for chunk in resp.iter_bytes():
-                        for frame in decoder.feed(chunk):
-                            if frame.kind == "FRAG":
-                                got += 1
-                                last_frag = time.perf_counter() - t0
-                                if first_frag is None:
-                                    first_frag = last_frag
-                            elif frame.kind == "TAIL":
-                                server_timings = frame.meta["timings"]
-                            elif frame.kind == "FAIL":
-                                raise click.ClickException(f"fracture failed: {frame.meta}")
-                http_done.append(time.perf_counter() - t0)
-                core.flush()  # the background store write must not overlap the next timing
-                http_first.append(first_frag or http_done[-1])
-                http_last.append(last_frag or http_done[-1])
-                # The same request timed by the server: the difference is what HTTP adds
-                # (request parsing, routing, framing, loopback transfer, client decoding).
-                transport_first.append(http_first[-1] - server_timings["first_fragment"])
-                transport_last.append(http_last[-1] - server_timings["last_fragment"])
-                if got != n:
-                    raise click.ClickException(f"HTTP gave {got} fragments, in process {n}")
-
-            cached: dict[str, Any] = {}
-            for label, accept in (("glb", "model/gltf-binary"), ("stream", frames.MEDIA_TYPE)):
-                url = f"/v1/meshes/{mesh_id}/fracture"
-                http.post(url, json=body(1000), headers={"accept": accept}).raise_for_status()
-                done = 0
-                t0 = time.perf_counter()
-                while time.perf_counter() - t0 < cached_seconds:
-                    r = http.post(url, json=body(1000), headers={"accept": accept})
-                    r.raise_for_status()
-                    done += 1
-                elapsed = time.perf_counter() - t0
-                cached[label] = {
-                    "requests_per_s": round(done / elapsed, 1),
-                    "bytes": len(r.content),
-                }
-            http.close()
-        finally:
-            server.stop()
+        cached: dict[str, Any] = {}
+        for label, accept in (("glb", "model/gltf-binary"), ("stream", frames.MEDIA_TYPE)):
+            http.post(url_fracture, json=body(1000), headers={"accept": accept}).raise_for_status()
+            done = 0
+            t0 = time.perf_counter()
+            while time.perf_counter() - t0 < cached_seconds:
+                r = http.post(url_fracture, json=body(1000), headers={"accept": accept})
+                r.raise_for_status()
+                done += 1
+            elapsed = time.perf_counter() - t0
+            cached[label] = {"requests_per_s": round(done / elapsed, 1), "bytes": len(r.content)}
+        http.close()
 
     report: dict[str, Any] = {
         "mesh": mesh.name,

@@ -136,11 +136,12 @@ async def _fracture(
             stored = await asyncio.to_thread(core.stored_fragments, rid)
             blob = core.replays.put(rid, b"".join(f.frame for f in stored))
 
-        async def replay() -> AsyncIterator[bytes]:
-            yield frames.header(**head, fragments=count, cached=True) + blob
-            yield frames.trailer(fragments=count, cached=True, timings={})
-
-        return StreamingResponse(replay(), media_type=frames.MEDIA_TYPE, headers=headers)
+        body = (
+            frames.header(**head, fragments=count, cached=True)
+            + blob
+            + frames.trailer(fragments=count, cached=True, timings={})
+        )
+        return Response(body, media_type=frames.MEDIA_TYPE, headers=headers)
 
     started = time.perf_counter()
     holder: list[backend.Run] = []
