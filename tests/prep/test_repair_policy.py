@@ -88,6 +88,7 @@ def test_teapot_holes_filled_and_parts_united() -> None:
 def test_suzanne_non_manifold_edge_and_eyes_are_made_valid() -> None:
     report = diagnose(raw("suzanne"))
     assert report["non_manifold_edges"] == 1 and report["bodies"] == 3
+    assert report["file_parts"] == 3  # head and two eyes
     p = prepared("suzanne")
     assert any("non-manifold" in r for r in p.repairs)
     assert any("united" in r for r in p.repairs)
@@ -96,6 +97,10 @@ def test_suzanne_non_manifold_edge_and_eyes_are_made_valid() -> None:
 def test_beetle_several_bodies_are_made_valid() -> None:
     report = diagnose(raw("beetle"))
     assert report["sheets"] >= 32 and report["non_manifold_edges"] == 47
+    # separate in the file (by normal seams; trimesh, merging within 1e-8, counts 32) ...
+    assert report["file_parts"] == 33
+    # ... but touching along non-manifold edges once welded by position
+    assert report["bodies"] == 2
     p = prepared("beetle")
     assert any("united" in r for r in p.repairs)
 

@@ -40,6 +40,7 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
         "has_uvs": mesh.corner_uvs is not None,
         "bounds": [mesh.positions.min(axis=0).tolist(), mesh.positions.max(axis=0).tolist()],
         "bodies": n_bodies,
+        "file_parts": mesh.file_parts,
         "sheets": n_sheets,
         "boundary_edges": boundary,
         "boundary_loops": len(loops),

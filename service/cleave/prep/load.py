@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from cleave.errors import MeshError, MeshFormatError
 from cleave.prep.limits import Limits, check_triangle_estimate
+from cleave.prep.topology import vertex_components
 
 #: Canonical format names and the file extensions / media types that select them.
 FORMATS: dict[str, str] = {
@@ -55,7 +56,9 @@ class RawMesh:
 
     ``positions`` (V, 3) float64 are unique; ``triangles`` (T, 3) int64 index them;
     ``corner_uvs`` (T, 3, 2) or ``None``; ``corner_normals`` (T, 3, 3); ``materials``
-    (T,) index ``material_names``; ``file_vertices`` counts vertices before welding.
+    (T,) index ``material_names``; ``file_vertices`` counts vertices before welding and
+    ``file_parts`` the parts connected through vertices equal in position, UV and normal
+    (what tools that keep attribute seams, like trimesh, call bodies).
     """
 
     positions: NDArray[np.float64]
@@ -65,6 +68,7 @@ class RawMesh:
     materials: NDArray[np.int32]
     material_names: tuple[str, ...]
     file_vertices: int
+    file_parts: int
     format: str
 
 
@@ -327,7 +331,7 @@ def _material_name(geom: Any, fallback: str) -> str:
 
 def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
     names: list[str] = []
-    mats, verts, tris, uvs, normals = [], [], [], [], []
+    mats, verts, tris, uvs, normals, rows = [], [], [], [], [], []
     any_uv = any(p.uv is not None for p in parts)
     offset = 0
     for part in parts:
@@ -342,12 +346,24 @@ def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
         )
         uvs.append(corner_uv)
         normals.append(_corner_normals(part))
+        n = len(part.vertices)
+        rows.append(
+            np.concatenate(
+                [
+                    part.vertices,
+                    part.uv if part.uv is not None else np.zeros((n, 2)),
+                    part.normals if part.normals is not None else np.zeros((n, 3)),
+                ],
+                axis=1,
+            )
+        )
     vertices = np.concatenate(verts)
     triangles = np.concatenate(tris)
     limits.check_triangles(len(triangles))
     if not np.all(np.isfinite(vertices)):
         raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
     welded, inverse = weld(vertices)
+    _, by_attributes = weld(np.concatenate(rows))
     return RawMesh(
         positions=welded,
         triangles=inverse.reshape(-1)[triangles].astype(np.int64),
@@ -356,6 +372,7 @@ def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
         materials=np.concatenate(mats),
         material_names=tuple(names),
         file_vertices=len(vertices),
+        file_parts=vertex_components(by_attributes[triangles], len(vertices)),
         format=fmt,
     )
 
@@ -377,9 +394,10 @@ def _corner_normals(part: _Part) -> NDArray[np.float64]:
 
 
 def weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Merge vertices with identical positions: (unique positions sorted by x, y, z, inverse)."""
+    """Merge identical rows (positions, or positions with attributes): (unique rows in
+    lexicographic order, inverse)."""
     v = vertices + 0.0  # -0.0 -> 0.0
-    order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
+    order = np.lexsort(v.T[::-1])
     ordered = v[order]
     new = np.ones(len(v), bool)
     new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)

@@ -108,6 +108,18 @@ def bodies(triangles: NDArray[np.integer], vertex_count: int) -> tuple[int, IntA
     return int(count), _relabel_by_first(labels.astype(np.int64))
 
 
+def vertex_components(triangles: NDArray[np.integer], vertex_count: int) -> int:
+    """Number of parts connected through shared vertices (counting only used vertices)."""
+    t = np.asarray(triangles, dtype=np.int64)
+    if len(t) == 0:
+        return 0
+    rows = np.concatenate([t[:, 0], t[:, 1]])
+    cols = np.concatenate([t[:, 1], t[:, 2]])
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(vertex_count, vertex_count))
+    _, labels = connected_components(graph, directed=False)
+    return len(np.unique(labels[np.unique(t)]))
+
+
 def _relabel_by_first(labels: IntArray) -> IntArray:
     """Renumber labels in order of first appearance (deterministic, stable)."""
     _, first = np.unique(labels, return_index=True)
