@@ -73,7 +73,8 @@ def info(file: str, as_json: bool, max_bytes: int, max_triangles: int) -> None:
         f"vertices      {report['vertices']} (file: {report['file_vertices']})",
         f"triangles     {report['triangles']}",
         f"bounds        {_vec(lo)} .. {_vec(hi)}",
-        f"bodies        {report['bodies']} ({report['sheets']} sheets)",
+        f"bodies        {report['bodies']} ({report['sheets']} sheets; "
+        f"{report['file_parts']} parts in the file)",
         f"boundary      {report['boundary_edges']} edges in {report['boundary_loops']} loops",
         f"non-manifold  {report['non_manifold_edges']} edges",
         f"degenerate    {report['degenerate_triangles']} triangles",
