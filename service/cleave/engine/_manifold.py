@@ -31,12 +31,17 @@ class Piece:
     triangles: NDArray[np.int64]
     face_id: NDArray[np.int64]
     from_mesh: NDArray[np.bool_]
+    known_volume: float | None = None
 
     @property
     def volume(self) -> float:
-        """Enclosed volume."""
+        """Enclosed volume (computed once)."""
+        if self.known_volume is not None:
+            return self.known_volume
         c = self.positions[self.triangles]
-        return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+        vol = float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+        object.__setattr__(self, "known_volume", vol)
+        return vol
 
 
 def mesh_manifold(positions: FloatArray, triangles: NDArray[np.integer], what: str) -> Manifold:

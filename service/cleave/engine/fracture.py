@@ -23,6 +23,7 @@ from cleave.engine.model import FractureResult, Fragment
 from cleave.engine.options import FractureOptions
 from cleave.engine.physics import collision_hull, initial_velocity, mass_properties
 from cleave.engine.source import Source, source_from_prepared, source_from_surface
+from cleave.engine.uv import _cross
 from cleave.errors import FractureError
 from cleave.prep.model import ConvexPiece, PreparedMesh
 from cleave_patterns import Pattern
@@ -220,7 +221,8 @@ class FractureStream:
 
 def _areas(positions: NDArray[np.float64], triangles: NDArray[np.integer]) -> NDArray[np.float64]:
     c = positions[triangles]
-    return np.asarray(0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1))
+    x = _cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    return np.asarray(0.5 * np.sqrt(np.einsum("ij,ij->i", x, x)))
 
 
 def fracture_stream(

@@ -79,8 +79,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
     (most vertices within ``tol``); an island touching none is kept as it is."""
     live = list(islands)
     while True:
-        vols = [isl.piece.volume for isl in live]
-        tiny = [i for i, v in enumerate(vols) if v < threshold]
+        tiny = [i for i, isl in enumerate(live) if isl.piece.volume < threshold]
         if not tiny:
             return live
         merged = False

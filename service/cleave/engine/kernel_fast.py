@@ -67,7 +67,7 @@ def _cut(
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
     k = min(4, n)
-    _, cand = cKDTree(sites).query(p, k=k, workers=-1)
+    _, cand = cKDTree(sites).query(p, k=k)
     cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(len(p), k))
     labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
     out = ck.cut_triangles(
@@ -379,6 +379,15 @@ class _Builder:
         return np.asarray(self.cells.face_normals[f])
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product (cheaper than ``np.cross`` for (n, 3) arrays)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def _face_boxes(cells: AlignedCells) -> tuple[FloatArray, FloatArray]:
     """Bounding box of every face polygon."""
     owner = np.repeat(np.arange(cells.count), np.diff(cells.cell_face_offsets))
@@ -420,11 +429,23 @@ def _islands(
         np.ascontiguousarray(tk, dtype=np.int64), comp, int(ncomp), n_keys
     )
     vpos = kpos[vkeys]
+    # signed volume of every island in one pass (relative to the mesh centre)
+    cent = kpos.mean(axis=0)
+    q = kpos - cent
+    t3 = tk[order_c]
+    sv = np.einsum("ij,ij->i", q[t3[:, 0]], _cross(q[t3[:, 1]], q[t3[:, 2]])) / 6.0
+    vols = np.add.reduceat(sv, tstart[:-1]) if int(ncomp) else sv[:0]
     uvs, nrm, mats, gen = (a[order_c] for a in attrs)
     fid_s, fm_s, lab_s = fid[order_c], from_mesh[order_c], lab[order_c]
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
-        piece = Piece(vpos[vstart[ci] : vstart[ci + 1]], local[t0:t1], fid_s[t0:t1], fm_s[t0:t1])
+        piece = Piece(
+            vpos[vstart[ci] : vstart[ci + 1]],
+            local[t0:t1],
+            fid_s[t0:t1],
+            fm_s[t0:t1],
+            float(vols[ci]),
+        )
         sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
         out.append(RawIsland(int(lab_s[t0]), piece, (), sub))
     return out

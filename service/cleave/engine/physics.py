@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
+from cleave.engine.uv import _cross
 from cleave.prep.model import ConvexPiece
 
 FloatArray = NDArray[np.float64]
@@ -35,7 +36,7 @@ def mass_properties(
     ref = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
     p = positions - ref
     v0, v1, v2 = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
-    d = np.cross(v1 - v0, v2 - v0)
+    d = _cross(v1 - v0, v2 - v0)
     t0 = v0 + v1
     f1 = t0 + v2
     t1 = v0 * v0

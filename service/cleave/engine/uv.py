@@ -13,10 +13,19 @@ def plane_basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
     n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     axis = np.zeros_like(n)
     axis[np.arange(len(n)), np.argmin(np.abs(n), axis=1)] = 1.0
-    u = np.cross(n, axis)
-    u /= np.maximum(np.linalg.norm(u, axis=1), 1e-300)[:, None]
-    v = np.cross(n, u)
+    u = _cross(n, axis)
+    u /= np.maximum(np.sqrt(np.einsum("ij,ij->i", u, u)), 1e-300)[:, None]
+    v = _cross(n, u)
     return u, v
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product of (n, 3) arrays (cheaper than ``np.cross``)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def planar_uvs(points: FloatArray, normals: FloatArray, scale: float) -> FloatArray:
