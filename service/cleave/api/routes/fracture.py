@@ -136,12 +136,12 @@ async def _fracture(
             stored = await asyncio.to_thread(core.stored_fragments, rid)
             blob = core.replays.put(rid, b"".join(f.frame for f in stored))
 
-        body = (
+        replay = (
             frames.header(**head, fragments=count, cached=True)
             + blob
             + frames.trailer(fragments=count, cached=True, timings={})
         )
-        return Response(body, media_type=frames.MEDIA_TYPE, headers=headers)
+        return Response(replay, media_type=frames.MEDIA_TYPE, headers=headers)
 
     started = time.perf_counter()
     holder: list[backend.Run] = []
