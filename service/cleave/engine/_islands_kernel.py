@@ -8,14 +8,6 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True, inline="always")
-def _hash(lab: int, a: int, b: int, mask: int) -> int:
-    h = np.uint64(lab) * np.uint64(0x9E3779B97F4A7C15)
-    h = (h ^ np.uint64(a)) * np.uint64(0x100000001B3)
-    h = (h ^ np.uint64(b)) * np.uint64(0xC2B2AE3D27D4EB4F)
-    return np.int64(h & np.uint64(mask))
-
-
 @nb.njit(cache=True)
 def _find(parent: np.ndarray, i: int) -> int:
     while parent[i] != i:
@@ -25,46 +17,44 @@ def _find(parent: np.ndarray, i: int) -> int:
 
 
 @nb.njit(cache=True)
-def components(tk: np.ndarray, lab: np.ndarray) -> Any:
+def components(tk: np.ndarray, lab: np.ndarray, n_keys: int) -> Any:
     """``(status, comp, count)``: status 0 when every directed edge of every label occurs
     once and its reverse once (closed, consistently oriented, edge-manifold), 1 for a
     repeated directed edge, 2 for an edge without its twin; ``comp`` numbers the
     edge-connected components of the triangles in order of first appearance."""
     n = tk.shape[0]
-    size = 1
-    while size < 6 * n + 2:
-        size *= 2
-    mask = size - 1
-    tl = np.full(size, -1, dtype=np.int64)
-    ta = np.empty(size, dtype=np.int64)
-    tb = np.empty(size, dtype=np.int64)
-    tt = np.empty(size, dtype=np.int64)
-    comp = np.empty(n, dtype=np.int64)
+    m = 3 * n
+    start = np.zeros(n_keys + 1, dtype=np.int64)
+    for t in range(n):
+        for k in range(3):
+            start[tk[t, k] + 1] += 1
+    for v in range(n_keys):
+        start[v + 1] += start[v]
+    fill = start[:-1].copy()
+    he_to = np.empty(m, dtype=np.int64)
+    he_tri = np.empty(m, dtype=np.int64)
     for t in range(n):
         for k in range(3):
             a = tk[t, k]
-            b = tk[t, (k + 1) % 3]
-            s = _hash(lab[t], a, b, mask)
-            while tl[s] >= 0:
-                if tl[s] == lab[t] + 1 and ta[s] == a and tb[s] == b:
-                    return 1, comp, 0
-                s = (s + 1) & mask
-            tl[s] = lab[t] + 1
-            ta[s] = a
-            tb[s] = b
-            tt[s] = t
+            j = fill[a]
+            fill[a] += 1
+            he_to[j] = tk[t, (k + 1) % 3]
+            he_tri[j] = t
     parent = np.arange(n)
-    for t in range(n):
-        for k in range(3):
-            a = tk[t, k]
-            b = tk[t, (k + 1) % 3]
-            s = _hash(lab[t], b, a, mask)
+    comp = np.empty(n, dtype=np.int64)
+    for a in range(n_keys):
+        for j in range(start[a], start[a + 1]):
+            b = he_to[j]
+            t = he_tri[j]
+            lt = lab[t]
+            for jj in range(j + 1, start[a + 1]):
+                if he_to[jj] == b and lab[he_tri[jj]] == lt:
+                    return 1, comp, 0
             found = -1
-            while tl[s] >= 0:
-                if tl[s] == lab[t] + 1 and ta[s] == b and tb[s] == a:
-                    found = tt[s]
+            for jj in range(start[b], start[b + 1]):
+                if he_to[jj] == a and lab[he_tri[jj]] == lt:
+                    found = he_tri[jj]
                     break
-                s = (s + 1) & mask
             if found < 0:
                 return 2, comp, 0
             ra = _find(parent, t)

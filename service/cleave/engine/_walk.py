@@ -22,17 +22,16 @@ class WalkError(Exception):
     """The chains are inconsistent (a degenerate configuration): use the fallback."""
 
 
-def region_triangles(
+def region_loops(
     corner_keys: list[int],
     corner_pos: FloatArray,
     chain_from: list[int],
     chain_to: list[int],
     boundary_edge: dict[int, int],
     kpos: FloatArray,
-    normal: FloatArray,
     boundary_inside: bool,
-) -> NDArray[np.int64]:
-    """Triangles (key triples, CCW about ``normal``) covering the region.
+) -> list[list[int]]:
+    """The boundary loops (key lists, CCW about ``normal``; holes clockwise) of the region.
 
     ``corner_keys``/``corner_pos``: the convex polygon, CCW about ``normal``;
     ``boundary_edge[key]``: for chain endpoints on the boundary, the polygon edge they
@@ -111,9 +110,7 @@ def region_triangles(
         loops.append(loop)
     if not starts and boundary_inside:
         loops.append(list(corner_keys))
-    if not loops:
-        return np.zeros((0, 3), dtype=np.int64)
-    return triangulate(loops, kpos, normal)
+    return loops
 
 
 def triangulate(loops: list[list[int]], kpos: FloatArray, normal: FloatArray) -> NDArray[np.int64]:
@@ -131,3 +128,62 @@ def triangulate(loops: list[list[int]], kpos: FloatArray, normal: FloatArray) ->
         polys.append(np.column_stack([pts @ u, pts @ v]))
     tri = np.asarray(m3.triangulate(polys), dtype=np.int64).reshape(-1, 3)
     return flat[tri]
+
+
+class BatchTriangulator:
+    """Triangulates many planar regions with one call of manifold3d's triangulator: each
+    region's loops are projected on its plane and moved apart along x."""
+
+    def __init__(self) -> None:
+        self.polys: list[FloatArray] = []
+        self.keys: list[NDArray[np.int64]] = []
+        self.owner: list[int] = []
+        self.direct: dict[int, NDArray[np.int64]] = {}
+        self.count = 0
+        self.cursor = 0.0
+
+    def add(self, loops: list[list[int]], kpos: FloatArray, normal: FloatArray) -> int:
+        """Queue one region; returns its ticket."""
+        ticket = self.count
+        self.count += 1
+        if not loops:
+            self.direct[ticket] = np.zeros((0, 3), dtype=np.int64)
+            return ticket
+        if len(loops) == 1 and len(loops[0]) == 3:
+            self.direct[ticket] = np.asarray(loops, dtype=np.int64).reshape(1, 3)
+            return ticket
+        nn = np.asarray(normal, dtype=np.float64)
+        u, v = plane_basis((nn / np.sqrt(nn @ nn))[None, :])
+        basis = np.column_stack([u[0], v[0]])
+        flat = [np.asarray(loop, dtype=np.int64) for loop in loops]
+        pts = [kpos[k] @ basis for k in flat]
+        allp = np.vstack(pts)
+        lo = allp.min(axis=0)
+        size = float(np.max(allp.max(axis=0) - lo))
+        shift = np.array([self.cursor, 0.0]) - lo
+        self.cursor += 2.0 * size + 1e-9
+        for k, q in zip(flat, pts, strict=True):
+            self.polys.append(q + shift)
+            self.keys.append(k)
+            self.owner.append(ticket)
+        return ticket
+
+    def run(self) -> list[NDArray[np.int64]]:
+        """The triangles (key triples) of every queued region, by ticket."""
+        out = [self.direct.get(i, np.zeros((0, 3), dtype=np.int64)) for i in range(self.count)]
+        if not self.polys:
+            return out
+        tri = np.asarray(m3.triangulate(self.polys), dtype=np.int64).reshape(-1, 3)
+        keys = np.concatenate(self.keys)
+        lens = np.array([len(k) for k in self.keys], dtype=np.int64)
+        owner = np.repeat(np.asarray(self.owner, dtype=np.int64), lens)
+        t_owner = owner[tri[:, 0]]
+        if np.any(owner[tri[:, 1]] != t_owner) or np.any(owner[tri[:, 2]] != t_owner):
+            raise WalkError("a triangle spans two regions")
+        order = np.argsort(t_owner, kind="stable")
+        tk = keys[tri[order]]
+        bounds = np.searchsorted(t_owner[order], np.arange(self.count + 1))
+        for i in range(self.count):
+            if i not in self.direct:
+                out[i] = tk[bounds[i] : bounds[i + 1]]
+        return out

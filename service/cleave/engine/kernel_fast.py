@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 from cleave.engine import _cut_kernel as ck
 from cleave.engine._islands_kernel import components, split
 from cleave.engine._manifold import Piece
-from cleave.engine._walk import WalkError, region_triangles
+from cleave.engine._walk import BatchTriangulator, WalkError, region_loops
 from cleave.engine.assemble import Attributes, attributes
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
@@ -79,6 +79,7 @@ def _cut(
     builder = _Builder(keys, kpos, n, cells, brk, labels, tris)
     builder.rem_pieces(p, e_tri, e_cell, e_gen, e_from, e_to, crossing)
     builder.caps(source, p, ref, e_cell, e_gen, e_from, e_to)
+    builder.flush()
     lab = np.concatenate([s_lab, *builder.t_lab])
     fid = np.concatenate([s_tri, *builder.t_code])
     mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), *builder.t_mesh])
@@ -152,6 +153,9 @@ class _Builder:
         self.t_code: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)]
         self.t_key: list[NDArray[np.int64]] = [np.zeros((0, 3), dtype=np.int64)]
         self.t_mesh: list[NDArray[np.bool_]] = [np.zeros(0, dtype=bool)]
+        self.batch = BatchTriangulator()
+        self.pending: list[tuple[str, int, int, int]] = []
+        self.pending_rows: list[int] = []
 
     def _rem_side(self, g: int) -> bool:
         return g >= self.n or not bool(self.broken[g])
@@ -213,19 +217,19 @@ class _Builder:
                                 bedge[k] = j
             normal = np.cross(p[b] - p[a], p[c] - p[a])
             try:
-                tri = region_triangles(
+                loops = region_loops(
                     corner,
                     p[corner],
                     [int(e_from[r]) for r in rows],
                     [int(e_to[r]) for r in rows],
                     bedge,
                     self.kpos,
-                    normal,
                     bool(tri_rem_vertex[t]),
                 )
             except WalkError as exc:
                 raise FastCutError(f"triangle {t}: {exc}") from exc
-            self.add_surface(t, tri)
+            self.pending.append(("s", t, 0, 0))
+            self.batch.add(loops, self.kpos, normal)
 
     def add_surface(self, t: int, tri: NDArray[np.int64]) -> None:
         if len(tri) == 0:
@@ -357,23 +361,34 @@ class _Builder:
                     if i is not None:
                         bedge[k] = i
         try:
-            tri = region_triangles(
-                corner,
-                verts[idx],
-                cf.tolist(),
-                ct.tolist(),
-                bedge,
-                self.kpos,
-                self.cells.face_normals[f],
-                inside,
+            loops = region_loops(
+                corner, verts[idx], cf.tolist(), ct.tolist(), bedge, self.kpos, inside
             )
         except WalkError as exc:
             raise FastCutError(f"cap of cell {c} towards {g}: {exc}") from exc
-        self.add(c, f, tri, False)
-        if g < n and self.broken[g]:
-            self.add(g, row_of[(g, c)], tri, True)
-        else:
-            self.add(-1, f, tri, True)
+        other = row_of[(g, c)] if g < n and self.broken[g] else -1
+        self.pending.append(("c", c, g, f if other < 0 else other))
+        self.pending_rows.append(f)
+        self.batch.add(loops, self.kpos, self.cells.face_normals[f])
+
+    def flush(self) -> None:
+        """Triangulate every queued region and hand the triangles to their fragments."""
+        try:
+            results = self.batch.run()
+        except WalkError as exc:
+            raise FastCutError(str(exc)) from exc
+        n = self.n
+        rows = iter(self.pending_rows)
+        for (kind, a, g, code), tri in zip(self.pending, results, strict=True):
+            if kind == "s":
+                self.add_surface(a, tri)
+                continue
+            f = next(rows)
+            self.add(a, f, tri, False)
+            if g < n and self.broken[g]:
+                self.add(g, code, tri, True)
+            else:
+                self.add(-1, f, tri, True)
 
     def cells_normal(self, f: int) -> FloatArray:
         return np.asarray(self.cells.face_normals[f])
@@ -418,7 +433,7 @@ def _islands(
     """Split the labelled triangle soup into edge-connected closed islands."""
     n_keys = len(kpos)
     status, comp, ncomp = components(
-        np.ascontiguousarray(tk, dtype=np.int64), np.ascontiguousarray(lab, dtype=np.int64)
+        np.ascontiguousarray(tk, dtype=np.int64), np.ascontiguousarray(lab, dtype=np.int64), n_keys
     )
     if status == 1:
         raise FastCutError("a fragment has an edge used twice in one direction")
