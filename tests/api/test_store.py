@@ -133,3 +133,16 @@ def test_artifact_written_by_another_process_is_found(tmp_path: Path) -> None:
     reader = LocalStore(tmp_path)
     LocalStore(tmp_path).put("patterns", ID, b"elsewhere", {})
     assert reader.get("patterns", ID) == b"elsewhere"
+
+
+def test_journal_is_compacted_on_open(tmp_path: Path) -> None:
+    store = LocalStore(tmp_path)
+    for i in range(150):
+        pid = f"pat_{i:032x}"
+        store.put("patterns", pid, b"x", {})
+        store.delete("patterns", pid)
+    store.put("patterns", ID, b"kept", {})
+    assert len((tmp_path / "index.jsonl").read_text().splitlines()) == 301
+    again = LocalStore(tmp_path)
+    assert [a.id for a in again.list("patterns")] == [ID]
+    assert len((tmp_path / "index.jsonl").read_text().splitlines()) == 1

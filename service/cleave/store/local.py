@@ -176,7 +176,8 @@ class LocalStore(Store):
             return False
         index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
         try:
-            for line in path.read_text(encoding="utf-8").splitlines():
+            lines = path.read_text(encoding="utf-8").splitlines()
+            for line in lines:
                 entry = json.loads(line)
                 kind = entry["kind"]
                 if entry["op"] == "put":
@@ -193,6 +194,8 @@ class LocalStore(Store):
             if on_disk != set(index[kind]):
                 return False
         self._index = index
+        if len(lines) > 2 * sum(len(v) for v in index.values()) + 100:
+            self.rebuild_index()  # compact a journal mostly made of superseded lines
         return True
 
     def _clean(self) -> None:
