@@ -36,3 +36,11 @@ bench: setup
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+
+# The Khronos glTF-Validator for the engine's GLB tests (npm, pinned by its lock file).
+VALIDATOR := tools/gltf-validator/node_modules/.cleave-installed
+setup: $(VALIDATOR)
+$(VALIDATOR): tools/gltf-validator/package.json tools/gltf-validator/package-lock.json
+	@if command -v npm >/dev/null 2>&1; then \
+		cd tools/gltf-validator && npm ci --no-audit --no-fund --silent && touch node_modules/.cleave-installed; \
+	else echo "npm not found: the glTF-Validator tests will install it or skip"; fi

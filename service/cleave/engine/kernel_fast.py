@@ -257,10 +257,9 @@ class _Builder:
         for fi, face in enumerate(cells.cell_faces(c)):
             for v in face.tolist():
                 vgen[v].add(gens[fi])
-        vkey = [
-            self.key_id((3, *sorted(st)), verts[v]) if len(st) == 4 else -1
-            for v, st in enumerate(vgen)
-        ]
+        weld = self._weld
+        base = int(vo[c])
+        vkey = [self.key_id((3, int(weld[base + v]), 0, 0, 0), verts[v]) for v in range(len(verts))]
         info = (verts, gens, vgen, vkey)
         self._cells[c] = info
         return info
@@ -279,6 +278,7 @@ class _Builder:
         cells = self.cells
         n = self.n
         self._cells: dict[int, tuple[FloatArray, list[int], list[set[int]], list[int]]] = {}
+        self._weld = _weld_vertices(cells, self.broken)
         span = n + len(cells.region_normals) + 1
         gkey = e_cell * span + e_gen
         order = np.argsort(gkey, kind="stable")
@@ -336,8 +336,6 @@ class _Builder:
         self.finish_keys()
         fo = self.cells.face_vertex_offsets
         idx = self.cells.face_vertices[fo[f] : fo[f + 1]].tolist()
-        if any(vkey[v] < 0 for v in idx):
-            raise FastCutError(f"cell {c} has a vertex of degree > 3")
         corner = [vkey[v] for v in idx]
         m = len(idx)
         # polygon edge i (idx[i] -> idx[i+1]) lies on the face of the one generator its
@@ -392,6 +390,36 @@ class _Builder:
 
     def cells_normal(self, f: int) -> FloatArray:
         return np.asarray(self.cells.face_normals[f])
+
+
+def _weld_vertices(cells: AlignedCells, broken: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """One ID per Voronoi vertex: the broken cells' copies of a vertex (equal to rounding)
+    share it; other rows get -1."""
+    vo = cells.cell_vertex_offsets
+    owner = np.repeat(np.arange(cells.count), np.diff(vo))
+    rows = np.flatnonzero(broken[owner])
+    out = np.full(len(owner), -1, dtype=np.int64)
+    if len(rows) == 0:
+        return out
+    pts = cells.vertices[rows]
+    size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    pairs = cKDTree(pts).query_pairs(1e-9 * max(size, 1e-300), output_type="ndarray")
+    parent = np.arange(len(rows))
+    for a, b in sorted(map(tuple, pairs.tolist())):
+        ra, rb = a, b
+        while parent[ra] != ra:
+            ra = parent[ra]
+        while parent[rb] != rb:
+            rb = parent[rb]
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    for i in range(len(parent)):
+        r = i
+        while parent[r] != r:
+            r = parent[r]
+        parent[i] = r
+    out[rows] = parent
+    return out
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
