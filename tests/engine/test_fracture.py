@@ -231,3 +231,17 @@ def test_results_are_deterministic() -> None:
     assert all(fa.to_glb() == fb.to_glb() for fa, fb in zip(a.fragments, b.fragments, strict=True))
     c = fracture(pm, pat, centre(pm), None, None, None, 10)
     assert c.id != a.id
+
+
+def test_sphere_region_stays_on_the_fast_path() -> None:
+    # the sphere region's polytope has vertices of degree 5 and 6
+    pm = prepared("homer.obj")
+    spec = cleave_patterns.PatternSpec.create("uniform", 150, 3, "sphere")
+    pat = cleave_patterns.generate(spec)
+    stream = fracture_stream(pm, pat, centre(pm), (0.2, 0.5, -1), None, covering_scale(pm) / 2, 0)
+    r = stream.result()
+    assert not r.fallback, stream.fallback_reason
+    assert any(f.remainder for f in r.fragments)  # the ball does not cover the box corners
+    check_closed(r)
+    check_volume_and_area(r, pm)
+    check_in_cells(stream, r)

@@ -90,8 +90,9 @@ def _resolve(
         uvs = np.zeros((len(tris), 3, 2), dtype=np.float32)
     else:
         uvs = np.asarray(surface.corner_uvs, dtype=np.float32).copy()
-    if retag and gen.any():
-        g = np.flatnonzero(gen)
+    redo = gen & (mats != interior)  # repair-added: not yet interior (earlier cuts are)
+    if retag and redo.any():
+        g = np.flatnonzero(redo)
         mats[g] = interior
         pts = corners[g].reshape(-1, 3)
         nrm = np.repeat(tri_n[g], 3, axis=0)
