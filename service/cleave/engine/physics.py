@@ -8,9 +8,9 @@ from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+from scipy.spatial import ConvexHull, QhullError
 
-from cleave.engine.uv import _cross
+from cleave.engine._kdop_kernel import kdop, polyhedral_integrals
 from cleave.prep.model import ConvexPiece
 
 FloatArray = NDArray[np.float64]
@@ -34,33 +34,11 @@ def mass_properties(
     """Mass properties of a closed, outward-wound triangle mesh (Eberly's polyhedral
     integrals, evaluated about the bounding-box centre for accuracy)."""
     ref = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
-    p = positions - ref
-    v0, v1, v2 = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
-    d = _cross(v1 - v0, v2 - v0)
-    t0 = v0 + v1
-    f1 = t0 + v2
-    t1 = v0 * v0
-    t2 = t1 + v1 * t0
-    f2 = t2 + v2 * f1
-    f3 = v0 * t1 + v1 * t2 + v2 * f2
-    g0 = f2 + v0 * (f1 + v0)
-    g1 = f2 + v1 * (f1 + v1)
-    g2 = f2 + v2 * (f1 + v2)
-    x, y, z = 0, 1, 2
     integ = (
-        np.array(
-            [
-                np.sum(d[:, x] * f1[:, x]),
-                np.sum(d[:, x] * f2[:, x]),
-                np.sum(d[:, y] * f2[:, y]),
-                np.sum(d[:, z] * f2[:, z]),
-                np.sum(d[:, x] * f3[:, x]),
-                np.sum(d[:, y] * f3[:, y]),
-                np.sum(d[:, z] * f3[:, z]),
-                np.sum(d[:, x] * (v0[:, y] * g0[:, x] + v1[:, y] * g1[:, x] + v2[:, y] * g2[:, x])),
-                np.sum(d[:, y] * (v0[:, z] * g0[:, y] + v1[:, z] * g1[:, y] + v2[:, z] * g2[:, y])),
-                np.sum(d[:, z] * (v0[:, x] * g0[:, z] + v1[:, x] * g1[:, z] + v2[:, x] * g2[:, z])),
-            ]
+        polyhedral_integrals(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(triangles, dtype=np.int64),
+            ref,
         )
         * _MULT
     )
@@ -109,19 +87,12 @@ def collision_hull(points: FloatArray, budget: int) -> ConvexPiece | None:
     if len(pts) <= budget:
         return _hull_piece(pts)
     dirs = _kdop_directions(max(4, min(26, (budget + 4) // 2)))
-    proj = pts @ dirs.T
-    support = proj.max(axis=0)
-    inner = pts.mean(axis=0)
-    # tiny outward slack keeps the interior point strictly inside
-    slack = 1e-12 * float(np.max(np.abs(pts - inner))) + 1e-300
-    try:
-        hs = HalfspaceIntersection(np.column_stack([dirs, -(support + slack)]), inner)
-    except (QhullError, ValueError):
-        return _hull_piece(pts)
-    piece = _hull_piece(hs.intersections)
-    if piece is None or len(piece.vertices) > budget:
-        return _hull_piece(pts)
-    return piece
+    support = (pts @ dirs.T).max(axis=0)
+    size = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+    verts, tris = kdop(dirs, support, 1e-9 * max(size, 1e-300))
+    if 4 <= len(verts) <= budget and len(tris) >= 4:
+        return ConvexPiece(vertices=verts, triangles=tris.astype(np.int32))
+    return _hull_piece(pts)
 
 
 @cache

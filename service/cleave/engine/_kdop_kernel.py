@@ -1,0 +1,174 @@
+"""Numba kernel: the vertices and triangles of a k-DOP (intersection of support planes)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def kdop(dirs: np.ndarray, support: np.ndarray, tol: float) -> Any:
+    """``(vertices, triangles)`` of ``{x : dirs @ x <= support}`` (bounded), triangles
+    outward; every vertex is a solution of three planes inside all the others."""
+    m = dirs.shape[0]
+    cap = 4096
+    pts = np.empty((cap, 3))
+    npts = 0
+    for i in range(m):
+        for j in range(i + 1, m):
+            for k in range(j + 1, m):
+                a0, a1, a2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+                b0, b1, b2 = dirs[j, 0], dirs[j, 1], dirs[j, 2]
+                c0, c1, c2 = dirs[k, 0], dirs[k, 1], dirs[k, 2]
+                det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
+                if abs(det) < 1e-9:
+                    continue
+                si, sj, sk = support[i], support[j], support[k]
+                x = (
+                    si * (b1 * c2 - b2 * c1) - a1 * (sj * c2 - b2 * sk) + a2 * (sj * c1 - b1 * sk)
+                ) / det
+                y = (
+                    a0 * (sj * c2 - b2 * sk) - si * (b0 * c2 - b2 * c0) + a2 * (b0 * sk - sj * c0)
+                ) / det
+                z = (
+                    a0 * (b1 * sk - sj * c1) - a1 * (b0 * sk - sj * c0) + si * (b0 * c1 - b1 * c0)
+                ) / det
+                ok = True
+                for q in range(m):
+                    if dirs[q, 0] * x + dirs[q, 1] * y + dirs[q, 2] * z > support[q] + tol:
+                        ok = False
+                        break
+                if not ok:
+                    continue
+                dup = False
+                for p in range(npts):
+                    if (
+                        abs(pts[p, 0] - x) <= tol
+                        and abs(pts[p, 1] - y) <= tol
+                        and abs(pts[p, 2] - z) <= tol
+                    ):
+                        dup = True
+                        break
+                if dup or npts >= cap:
+                    continue
+                pts[npts, 0] = x
+                pts[npts, 1] = y
+                pts[npts, 2] = z
+                npts += 1
+    tris = np.empty((8 * npts + 8, 3), dtype=np.int64)
+    nt = 0
+    on = np.empty(npts, dtype=np.int64)
+    ang = np.empty(npts)
+    for q in range(m):
+        cnt = 0
+        for p in range(npts):
+            if (
+                abs(
+                    dirs[q, 0] * pts[p, 0]
+                    + dirs[q, 1] * pts[p, 1]
+                    + dirs[q, 2] * pts[p, 2]
+                    - support[q]
+                )
+                <= tol
+            ):
+                on[cnt] = p
+                cnt += 1
+        if cnt < 3:
+            continue
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        for r in range(cnt):
+            cx += pts[on[r], 0]
+            cy += pts[on[r], 1]
+            cz += pts[on[r], 2]
+        cx /= cnt
+        cy /= cnt
+        cz /= cnt
+        n0, n1, n2 = dirs[q, 0], dirs[q, 1], dirs[q, 2]
+        # in-plane basis u, v with u x v = n
+        if abs(n0) < 0.9:
+            u0, u1, u2 = 0.0, n2, -n1
+        else:
+            u0, u1, u2 = -n2, 0.0, n0
+        lu = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        u0 /= lu
+        u1 /= lu
+        u2 /= lu
+        v0 = n1 * u2 - n2 * u1
+        v1 = n2 * u0 - n0 * u2
+        v2 = n0 * u1 - n1 * u0
+        for r in range(cnt):
+            dx = pts[on[r], 0] - cx
+            dy = pts[on[r], 1] - cy
+            dz = pts[on[r], 2] - cz
+            ang[r] = np.arctan2(dx * v0 + dy * v1 + dz * v2, dx * u0 + dy * u1 + dz * u2)
+        order = np.argsort(ang[:cnt])
+        for r in range(1, cnt - 1):
+            if nt >= tris.shape[0]:
+                break
+            tris[nt, 0] = on[order[0]]
+            tris[nt, 1] = on[order[r]]
+            tris[nt, 2] = on[order[r + 1]]
+            nt += 1
+    return pts[:npts].copy(), tris[:nt].copy()
+
+
+@nb.njit(cache=True)
+def polyhedral_integrals(p: np.ndarray, t: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Eberly's ten polyhedral integrals (1, x, y, z, x², y², z², xy, yz, zx; not yet
+    scaled) of a closed mesh, about ``ref``."""
+    out = np.zeros(10)
+    for r in range(t.shape[0]):
+        i0, i1, i2 = t[r, 0], t[r, 1], t[r, 2]
+        x0, y0, z0 = p[i0, 0] - ref[0], p[i0, 1] - ref[1], p[i0, 2] - ref[2]
+        x1, y1, z1 = p[i1, 0] - ref[0], p[i1, 1] - ref[1], p[i1, 2] - ref[2]
+        x2, y2, z2 = p[i2, 0] - ref[0], p[i2, 1] - ref[1], p[i2, 2] - ref[2]
+        a1, b1, c1 = x1 - x0, y1 - y0, z1 - z0
+        a2, b2, c2 = x2 - x0, y2 - y0, z2 - z0
+        d0 = b1 * c2 - b2 * c1
+        d1 = a2 * c1 - a1 * c2
+        d2 = a1 * b2 - a2 * b1
+        # x
+        t0 = x0 + x1
+        f1x = t0 + x2
+        t1 = x0 * x0
+        t2 = t1 + x1 * t0
+        f2x = t2 + x2 * f1x
+        f3x = x0 * t1 + x1 * t2 + x2 * f2x
+        g0x = f2x + x0 * (f1x + x0)
+        g1x = f2x + x1 * (f1x + x1)
+        g2x = f2x + x2 * (f1x + x2)
+        # y
+        t0 = y0 + y1
+        f1y = t0 + y2
+        t1 = y0 * y0
+        t2 = t1 + y1 * t0
+        f2y = t2 + y2 * f1y
+        f3y = y0 * t1 + y1 * t2 + y2 * f2y
+        g0y = f2y + y0 * (f1y + y0)
+        g1y = f2y + y1 * (f1y + y1)
+        g2y = f2y + y2 * (f1y + y2)
+        # z
+        t0 = z0 + z1
+        f1z = t0 + z2
+        t1 = z0 * z0
+        t2 = t1 + z1 * t0
+        f2z = t2 + z2 * f1z
+        f3z = z0 * t1 + z1 * t2 + z2 * f2z
+        g0z = f2z + z0 * (f1z + z0)
+        g1z = f2z + z1 * (f1z + z1)
+        g2z = f2z + z2 * (f1z + z2)
+        out[0] += d0 * f1x
+        out[1] += d0 * f2x
+        out[2] += d1 * f2y
+        out[3] += d2 * f2z
+        out[4] += d0 * f3x
+        out[5] += d1 * f3y
+        out[6] += d2 * f3z
+        out[7] += d0 * (y0 * g0x + y1 * g1x + y2 * g2x)
+        out[8] += d1 * (z0 * g0y + z1 * g1y + z2 * g2y)
+        out[9] += d2 * (x0 * g0z + x1 * g1z + x2 * g2z)
+    return out
