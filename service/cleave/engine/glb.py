@@ -39,19 +39,22 @@ def render_arrays(
     positions relative to ``origin``, unit normals, UVs, and triangle indices."""
     tri = np.asarray(mesh.triangles, dtype=np.int64)
     n = len(tri)
-    nrm = np.asarray(mesh.corner_normals, dtype=np.float32).reshape(-1, 3)
-    length = np.linalg.norm(nrm.astype(np.float64), axis=1)
-    bad = ~(length > 1e-6)
+    nrm = np.array(mesh.corner_normals, dtype=np.float32).reshape(-1, 3)
+    len2 = np.einsum("ij,ij->i", nrm, nrm)
+    bad = ~(len2 > 1e-12)
     if bad.any():
         c = mesh.positions[tri]
         g = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
         g /= np.maximum(np.linalg.norm(g, axis=1), 1e-300)[:, None]
         nrm[bad] = np.repeat(g, 3, axis=0)[bad].astype(np.float32)
-        length = np.linalg.norm(nrm.astype(np.float64), axis=1)
-        still = ~(length > 1e-6)
+        len2 = np.einsum("ij,ij->i", nrm, nrm)
+        still = ~(len2 > 1e-12)
         nrm[still] = (0.0, 0.0, 1.0)
-        length[still] = 1.0
-    nrm = (nrm.astype(np.float64) / length[:, None]).astype(np.float32)
+        len2[still] = 1.0
+    off = np.abs(len2 - 1.0) > 1e-6
+    if off.any():  # renormalise only what is not unit already
+        nn = nrm[off].astype(np.float64)
+        nrm[off] = (nn / np.sqrt(np.einsum("ij,ij->i", nn, nn))[:, None]).astype(np.float32)
     if mesh.corner_uvs is None:
         uv = np.zeros((3 * n, 2), dtype=np.float32)
     else:
