@@ -14,6 +14,7 @@ from cleave.engine import _manifold as mf
 from cleave.engine.align import align
 from cleave.engine.cells import AlignedCells, align_cells
 from cleave.engine.fracture import as_source, fracture
+from cleave.engine.inside import inside_mesh
 from cleave.engine.kernel_manifold import source_manifold
 from cleave.prep.model import PreparedMesh, SurfaceMesh
 from cleave_patterns import Pattern, build
@@ -146,7 +147,9 @@ def run(mesh: Path, repeats: int = 7, naive_repeats: int = 3) -> dict[str, Any]:
     impact = pos[int(np.argmax(pos[:, 0]))]
     al = align(prepared.surface, impact, (0.0, 0.0, 1.0), scale, 0)
     sites = align_cells(p200, al).sites
-    d = np.sort(np.linalg.norm(sites - impact, axis=1))
+    # the 20 nearest cells whose site lies inside the bunny break (they all reach it)
+    inner = sites[inside_mesh(as_source(prepared), sites)]
+    d = np.sort(np.linalg.norm(inner - impact, axis=1))
     radius = float(0.5 * (d[19] + d[20]))
     cases.append(_case("local-20", prepared, p200, impact, scale, radius, repeats, naive_repeats))
     fine = refine(prepared, 1)

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.engine import kernel_fast, kernel_manifold
+from cleave.engine._gc import paused
 from cleave.engine.align import Alignment, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
@@ -74,6 +75,20 @@ class FractureStream:
         scale: float | None = None,
         seed: int = 0,
         options: FractureOptions | None = None,
+    ) -> None:
+        with paused():
+            self._start(target, pattern, impact, direction, radius, scale, seed, options)
+
+    def _start(
+        self,
+        target: Target,
+        pattern: Pattern,
+        impact: object,
+        direction: object | None,
+        radius: float | None,
+        scale: float | None,
+        seed: int,
+        options: FractureOptions | None,
     ) -> None:
         t0 = time.perf_counter()
         self.options = opts = options or FractureOptions()
@@ -160,47 +175,55 @@ class FractureStream:
         """Yield every fragment, computing its physics data on the way."""
         opts = self.options
         falloff = opts.falloff if opts.falloff is not None else self.alignment.scale
-        for i, isl in enumerate(self._raw):
-            t = time.perf_counter()
-            mesh = self._parts[i].mesh
-            mp = mass_properties(mesh.positions, mesh.triangles, opts.density)
-            hull = collision_hull(mesh.positions, opts.hull_vertices)
-            hulls: tuple[ConvexPiece, ...] = () if hull is None else (hull,)
-            lin, ang = initial_velocity(
-                mp,
-                self.alignment.origin,
-                self.alignment.direction,
-                opts.speed,
-                falloff,
-                opts.spread,
-                opts.spin,
-            )
-            areas = _areas(mesh.positions, mesh.triangles)
-            cut = np.asarray(mesh.generated)
-            bonds = tuple((self._ids[j], float(a)) for j, a in sorted(self._bonds[i].items()))
-            frag = Fragment(
-                id=self._ids[i],
-                parent_id=self.source.id,
-                cell=isl.cell,
-                island=self._islands[i],
-                remainder=isl.remainder,
-                mesh=mesh,
-                volume=mp.volume,
-                mass=mp.mass,
-                center_of_mass=mp.center_of_mass,
-                inertia=mp.inertia,
-                hulls=hulls,
-                bonds=bonds,
-                linear_velocity=lin,
-                angular_velocity=ang,
-                exterior_area=float(areas[~cut].sum()),
-                interior_area=float(areas[cut].sum()),
-                interior_material=self.source.interior_material,
-                merged_cells=tuple(sorted(set(isl.merged))),
-            )
-            self.timings["physics"] += time.perf_counter() - t
+        for i in range(len(self._raw)):
+            with paused():
+                frag = self._fragment(i, falloff)
             self.fragments_done.append(frag)
             yield frag
+
+    def _fragment(self, i: int, falloff: float) -> Fragment:
+        """Fragment ``i`` with its physics data."""
+        opts = self.options
+        isl = self._raw[i]
+        t = time.perf_counter()
+        mesh = self._parts[i].mesh
+        mp = mass_properties(mesh.positions, mesh.triangles, opts.density)
+        hull = collision_hull(mesh.positions, opts.hull_vertices)
+        hulls: tuple[ConvexPiece, ...] = () if hull is None else (hull,)
+        lin, ang = initial_velocity(
+            mp,
+            self.alignment.origin,
+            self.alignment.direction,
+            opts.speed,
+            falloff,
+            opts.spread,
+            opts.spin,
+        )
+        areas = _areas(mesh.positions, mesh.triangles)
+        cut = np.asarray(mesh.generated)
+        bonds = tuple((self._ids[j], float(a)) for j, a in sorted(self._bonds[i].items()))
+        frag = Fragment(
+            id=self._ids[i],
+            parent_id=self.source.id,
+            cell=isl.cell,
+            island=self._islands[i],
+            remainder=isl.remainder,
+            mesh=mesh,
+            volume=mp.volume,
+            mass=mp.mass,
+            center_of_mass=mp.center_of_mass,
+            inertia=mp.inertia,
+            hulls=hulls,
+            bonds=bonds,
+            linear_velocity=lin,
+            angular_velocity=ang,
+            exterior_area=float(areas[~cut].sum()),
+            interior_area=float(areas[cut].sum()),
+            interior_material=self.source.interior_material,
+            merged_cells=tuple(sorted(set(isl.merged))),
+        )
+        self.timings["physics"] += time.perf_counter() - t
+        return frag
 
     def result(self) -> FractureResult:
         """Consume the remaining fragments and return the whole result."""

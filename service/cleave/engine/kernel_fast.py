@@ -8,7 +8,6 @@ manifold3d path.
 
 from __future__ import annotations
 
-import gc
 from collections import defaultdict
 
 import numpy as np
@@ -16,6 +15,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from cleave.engine import _cut_kernel as ck
+from cleave.engine._gc import paused
 from cleave.engine._islands_kernel import components, split
 from cleave.engine._manifold import Piece
 from cleave.engine._walk import BatchTriangulator, WalkError, region_loops
@@ -37,13 +37,8 @@ def cut(
 ) -> list[RawIsland]:
     """Every island of ``mesh ∩ cell`` for the broken cells, and of the remainder (what
     no broken cell takes), with render attributes."""
-    enabled = gc.isenabled()
-    gc.disable()  # many small containers: collections would only rescan them
-    try:
+    with paused():
         return _cut(source, cells, broken, uv_scale)
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _cut(

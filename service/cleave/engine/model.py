@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine._gc import paused
 from cleave.engine.align import Alignment
 from cleave.engine.glb import GlbNode, write_glb
 from cleave.prep.model import ConvexPiece, SurfaceMesh
@@ -83,6 +84,10 @@ class Fragment:
 
     def to_glb(self) -> bytes:
         """This fragment alone as a GLB (one node)."""
+        with paused():
+            return self._glb()
+
+    def _glb(self) -> bytes:
         return write_glb(
             [self.glb_node()],
             self.mesh.material_names,
@@ -131,4 +136,5 @@ class FractureResult:
             names = self.fragments[0].mesh.material_names
             interior = self.fragments[0].interior_material
         extras = {"result": self.id, "source": self.source_id, "pattern": self.pattern_id}
-        return write_glb([f.glb_node() for f in self.fragments], names, interior, extras)
+        with paused():
+            return write_glb([f.glb_node() for f in self.fragments], names, interior, extras)
