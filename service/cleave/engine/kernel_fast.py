@@ -252,9 +252,7 @@ class _Builder:
         for fi, face in enumerate(cells.cell_faces(c)):
             for v in face.tolist():
                 vgen[v].add(gens[fi])
-        weld = self._weld
-        base = int(vo[c])
-        vkey = [self.key_id((3, int(weld[base + v]), 0, 0, 0), verts[v]) for v in range(len(verts))]
+        vkey = self._weld[vo[c] : vo[c + 1]].tolist()
         info = (verts, gens, vgen, vkey)
         self._cells[c] = info
         return info
@@ -273,7 +271,15 @@ class _Builder:
         cells = self.cells
         n = self.n
         self._cells: dict[int, tuple[FloatArray, list[int], list[set[int]], list[int]]] = {}
-        self._weld = _weld_vertices(cells, self.broken)
+        weld = _weld_vertices(cells, self.broken)
+        # one key per welded Voronoi vertex, appended to the key table in one go
+        used = weld >= 0
+        _, first, compact = np.unique(weld[used], return_index=True, return_inverse=True)
+        ids = np.full(len(weld), -1, dtype=np.int64)
+        ids[used] = len(self.kpos) + compact.reshape(-1)
+        self.kpos = np.vstack([self.kpos, cells.vertices[np.flatnonzero(used)[first]] - ref])
+        self.kpos_list = [self.kpos]
+        self._weld = ids
         span = n + len(cells.region_normals) + 1
         gkey = e_cell * span + e_gen
         order = np.argsort(gkey, kind="stable")
