@@ -130,6 +130,26 @@ def triangulate(loops: list[list[int]], kpos: FloatArray, normal: FloatArray) ->
     return flat[tri]
 
 
+def _basis(normal: FloatArray) -> FloatArray:
+    """(3, 2) columns u, v: the tangent basis of :func:`plane_basis` for one normal."""
+    n0, n1, n2 = (float(x) for x in normal)
+    ln = (n0 * n0 + n1 * n1 + n2 * n2) ** 0.5
+    n0, n1, n2 = n0 / ln, n1 / ln, n2 / ln
+    a = [abs(n0), abs(n1), abs(n2)]
+    k = a.index(min(a))
+    ax = [0.0, 0.0, 0.0]
+    ax[k] = 1.0
+    u0 = n1 * ax[2] - n2 * ax[1]
+    u1 = n2 * ax[0] - n0 * ax[2]
+    u2 = n0 * ax[1] - n1 * ax[0]
+    lu = (u0 * u0 + u1 * u1 + u2 * u2) ** 0.5
+    u0, u1, u2 = u0 / lu, u1 / lu, u2 / lu
+    v0 = n1 * u2 - n2 * u1
+    v1 = n2 * u0 - n0 * u2
+    v2 = n0 * u1 - n1 * u0
+    return np.array([[u0, v0], [u1, v1], [u2, v2]])
+
+
 class BatchTriangulator:
     """Triangulates many planar regions with one call of manifold3d's triangulator: each
     region's loops are projected on its plane and moved apart along x."""
@@ -152,18 +172,18 @@ class BatchTriangulator:
         if len(loops) == 1 and len(loops[0]) == 3:
             self.direct[ticket] = np.asarray(loops, dtype=np.int64).reshape(1, 3)
             return ticket
-        nn = np.asarray(normal, dtype=np.float64)
-        u, v = plane_basis((nn / np.sqrt(nn @ nn))[None, :])
-        basis = np.column_stack([u[0], v[0]])
+        basis = _basis(normal)
         flat = [np.asarray(loop, dtype=np.int64) for loop in loops]
-        pts = [kpos[k] @ basis for k in flat]
-        allp = np.vstack(pts)
+        allk = flat[0] if len(flat) == 1 else np.concatenate(flat)
+        allp = kpos[allk] @ basis
         lo = allp.min(axis=0)
         size = float(np.max(allp.max(axis=0) - lo))
-        shift = np.array([self.cursor, 0.0]) - lo
+        allp += np.array([self.cursor, 0.0]) - lo
         self.cursor += 2.0 * size + 1e-9
-        for k, q in zip(flat, pts, strict=True):
-            self.polys.append(q + shift)
+        start = 0
+        for k in flat:
+            self.polys.append(allp[start : start + len(k)])
+            start += len(k)
             self.keys.append(k)
             self.owner.append(ticket)
         return ticket

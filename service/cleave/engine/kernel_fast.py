@@ -291,21 +291,21 @@ class _Builder:
         nbr = cells.face_neighbors
         owner = np.repeat(np.arange(n), np.diff(fo))
         gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
-        row_of = {(int(c), int(g)): f for f, (c, g) in enumerate(zip(owner, gen_all, strict=True))}
+        owner_l, gen_l = owner.tolist(), gen_all.tolist()
+        row_of = dict(zip(zip(owner_l, gen_l, strict=True), range(len(owner_l)), strict=True))
         mlo, mhi = p.min(axis=0), p.max(axis=0)
         fv_lo, fv_hi = _face_boxes(cells)
-        fv_lo -= ref
-        fv_hi -= ref
-        queries: list[int] = []
+        touch = np.all(fv_hi - ref >= mlo, axis=1) & np.all(fv_lo - ref <= mhi, axis=1)
         brk = self.broken
-        for f in np.flatnonzero(brk[owner]).tolist():
-            c = int(owner[f])
-            g = int(gen_all[f])
-            if g < n and brk[g] and g < c:
-                continue  # built by the lower-indexed cell
+        other_broken = (gen_all < n) & brk[np.minimum(gen_all, n - 1)]
+        todo = brk[owner] & ~(other_broken & (gen_all < owner))  # lower cell builds a cap
+        queries: list[int] = []
+        for f in np.flatnonzero(todo).tolist():
+            c = owner_l[f]
+            g = gen_l[f]
             grp = groups.get(c * span + g)
             if grp is None:
-                if np.all(fv_hi[f] >= mlo) and np.all(fv_lo[f] <= mhi):
+                if touch[f]:
                     queries.append(f)
                 continue
             rows = order[grp[0] : grp[1]]
@@ -317,8 +317,7 @@ class _Builder:
             empty = np.zeros(0, dtype=np.int64)
             for f, ins in zip(queries, inside.tolist(), strict=True):
                 if ins:
-                    c = int(owner[f])
-                    self._cap(c, int(gen_all[f]), f, ref, empty, empty, row_of, True)
+                    self._cap(owner_l[f], gen_l[f], f, ref, empty, empty, row_of, True)
         self.finish_keys()
 
     def _cap(
