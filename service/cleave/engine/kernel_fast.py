@@ -355,9 +355,9 @@ class _Builder:
                 trip = row[2:]
                 if c in trip and g in trip:
                     h = trip[0] + trip[1] + trip[2] - c - g
-                    i = edge_of.get(h)
-                    if i is not None:
-                        bedge[k] = i
+                    e = edge_of.get(h)
+                    if e is not None:
+                        bedge[k] = e
         try:
             loops = region_loops(
                 corner, verts[idx], cf.tolist(), ct.tolist(), bedge, self.kpos, inside

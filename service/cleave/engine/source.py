@@ -44,11 +44,11 @@ class Source:
 
     def _cache_tris(self) -> NDArray[np.int64]:
         """The triangles as a contiguous int64 array (cached)."""
-        t = self._cache.get("tris64")
+        t: NDArray[np.int64] | None = self._cache.get("tris64")
         if t is None:
             t = np.ascontiguousarray(self.surface.triangles, dtype=np.int64)
             self._cache["tris64"] = t
-        return t  # type: ignore[no-any-return]
+        return t
 
     @property
     def bounds(self) -> FloatArray:
