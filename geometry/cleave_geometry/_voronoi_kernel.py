@@ -257,9 +257,9 @@ def voronoi_cells_kernel(
     Returns ``(status, rmax, cell_voff, verts, cell_foff, face_voff, face_verts,
     face_labels, face_areas, face_newell, volumes, centroids)`` indexed by position
     in ``cell_ids``; face vertex indices are local to their cell. A cell whose list
-    ran out before the security radius closed it gets ``INCOMPLETE`` (and no output)
-    with ``rmax``, the radius of its partial cell, so the caller can fetch every
-    site within ``2 * rmax`` and retry.
+    ran out before the security radius closed it gets ``INCOMPLETE``; its output is
+    the partial cell, so the caller can fetch every site that could still cut it (those
+    closer to some vertex than the cell's own site is) and retry.
     """
     n = sites.shape[0]
     nc = cell_ids.shape[0]
@@ -411,7 +411,7 @@ def voronoi_cells_kernel(
         if code == OK and not complete:
             code = INCOMPLETE
         status[ci] = code
-        if code != OK:
+        if code != OK and code != INCOMPLETE:
             cell_voff[ci + 1] = tv
             cell_foff[ci + 1] = tf
             continue

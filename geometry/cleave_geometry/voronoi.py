@@ -198,8 +198,7 @@ def voronoi_cells(
     parts = run(all_ids, np.arange(n + 1, dtype=np.int64) * k, nbr_idx, False)
     retry = np.concatenate([ids[res[0] == _k.INCOMPLETE] for ids, res in parts])
     if len(retry):
-        rmax = np.concatenate([res[1][res[0] == _k.INCOMPLETE] for _, res in parts])
-        off2, idx2 = _ball_lists(tree, pts, retry, 2.0 * rmax * (1.0 + 1e-6) + 8.0 * eps)
+        off2, idx2 = _cutting_candidates(tree, pts, parts, retry, 8.0 * eps)
         parts += run(retry, off2, idx2, True)
     order, merged = _merge(parts)
     report(1.0)
@@ -262,23 +261,51 @@ def _chunks(count: int, size: int = 1024) -> list[tuple[int, int]]:
     return [(int(bounds[p]), int(bounds[p + 1])) for p in range(parts)]
 
 
-def _ball_lists(
-    tree: cKDTree, pts: FloatArray, ids: NDArray[np.int64], radii: FloatArray
+def _cutting_candidates(
+    tree: cKDTree,
+    pts: FloatArray,
+    parts: list[_Part],
+    retry: NDArray[np.int64],
+    eps: float,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Every other site within ``radii`` of each ``ids`` site, nearest first (ties by index)."""
-    lists = tree.query_ball_point(pts[ids], radii)
+    """Every site that can still cut each partial cell in ``retry``, nearest first.
+
+    A site q cuts a cell of site p only if some vertex v is closer to q than to p, so
+    the candidates are the union over the partial cell's vertices v of the balls
+    ``|q - v| < |v - p|``: exact, and much tighter than one ball of twice the cell's
+    radius around p when cells are long (coplanar sites give prisms).
+    """
+    owner_parts = []
+    vert_parts = []
+    for ids, res in parts:
+        bad = np.flatnonzero(res[0] == _k.INCOMPLETE)
+        if not len(bad):
+            continue
+        voff = res[2]
+        counts = voff[bad + 1] - voff[bad]
+        rows = _block_rows(np.diff(voff), bad)
+        owner_parts.append(np.repeat(ids[bad], counts))
+        vert_parts.append(res[3][rows])
+    owner = np.concatenate(owner_parts)
+    verts = np.concatenate(vert_parts)
+    radii = np.linalg.norm(verts - pts[owner], axis=1) * (1.0 + 1e-9) + eps
+    lists = tree.query_ball_point(verts, radii)
     lengths = np.array([len(x) for x in lists], dtype=np.int64)
-    owner = np.repeat(ids, lengths)
-    idx = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists])
-    dist = np.einsum("ij,ij->i", pts[idx] - pts[owner], pts[idx] - pts[owner])
-    row = np.repeat(np.arange(len(ids)), lengths)
-    order = np.lexsort((idx, dist, row))
-    idx, row = idx[order], row[order]
-    keep = idx != owner[order]
-    idx, row = idx[keep], row[keep]
-    off = np.zeros(len(ids) + 1, dtype=np.int64)
-    np.cumsum(np.bincount(row, minlength=len(ids)), out=off[1:])
-    return off, idx
+    cell = np.repeat(owner, lengths)
+    cand = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists])
+    # Unique (cell, candidate) pairs, without the cell's own site.
+    keep = cand != cell
+    key = np.unique(cell[keep] * len(pts) + cand[keep])
+    cell, cand = key // len(pts), key % len(pts)
+    # ``retry`` lists cells in chunk order: increasing, so rows are found by bisection.
+    slot = np.searchsorted(retry, cell)
+    diff = pts[cand] - pts[cell]
+    dist = np.einsum("ij,ij->i", diff, diff)
+    order = np.lexsort((cand, dist, slot))
+    cand, slot = cand[order], slot[order]
+    off = np.zeros(len(retry) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(slot, minlength=len(retry)), out=off[1:])
+    return off, cand
 
 
 def _merge(parts: list[_Part]) -> tuple[NDArray[np.int64], dict[str, NDArray[Any]]]:
