@@ -74,6 +74,35 @@ def fracture_body(
     return body
 
 
+def variants_body(
+    pattern: PatternRef,
+    count: int,
+    seed: int,
+    radius: float | None,
+    scale: float | None,
+    options: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """The JSON body of a variant-set build request."""
+    body: dict[str, Any] = {"pattern": pattern, "count": count, "seed": seed}
+    if radius is not None:
+        body["radius"] = float(radius)
+    if scale is not None:
+        body["scale"] = float(scale)
+    if options:
+        body["options"] = options
+    return body
+
+
+def swap_body(impact: Vec3, direction: Vec3 | None, set_id: str | None) -> dict[str, Any]:
+    """The JSON body of a swap lookup."""
+    body: dict[str, Any] = {"impact": [float(v) for v in impact]}
+    if direction is not None:
+        body["direction"] = [float(v) for v in direction]
+    if set_id is not None:
+        body["set"] = set_id
+    return body
+
+
 def pattern_body(
     kind: str, cells: int | None, seed: int, region: str, params: dict[str, Any]
 ) -> dict[str, Any]:

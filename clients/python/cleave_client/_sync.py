@@ -342,3 +342,62 @@ class Client:
     def download_fragment(self, fragment_id: str) -> bytes:
         """A stored fragment as GLB."""
         return c.check(self._http.get(f"/v1/fragments/{fragment_id}/glb")).content
+
+    # -- swap variants ------------------------------------------------------------------
+
+    def start_variants(
+        self,
+        mesh_id: str,
+        pattern: c.PatternRef,
+        count: int,
+        *,
+        seed: int = 0,
+        radius: float | None = None,
+        scale: float | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> dict[str, Any]:
+        """Start building a variant set; the job (``202``) without waiting."""
+        body = c.variants_body(pattern, count, seed, radius, scale, options)
+        return c.as_dict(self._http.post(f"/v1/meshes/{mesh_id}/variants", json=body))
+
+    def build_variants(
+        self,
+        mesh_id: str,
+        pattern: c.PatternRef,
+        count: int,
+        *,
+        seed: int = 0,
+        radius: float | None = None,
+        scale: float | None = None,
+        options: dict[str, Any] | None = None,
+        progress: Progress | None = None,
+        timeout: float = 1800.0,
+    ) -> dict[str, Any]:
+        """Build a variant set and wait for it; its manifest (sites, normals, IDs)."""
+        job = self.start_variants(
+            mesh_id, pattern, count, seed=seed, radius=radius, scale=scale, options=options
+        )
+        done = self.wait_job(job["id"], progress=progress, timeout=timeout)
+        set_id = str(done["result"]["set_id"])
+        sets = self.list_variants(mesh_id)["sets"]
+        return next(s for s in sets if s["id"] == set_id)
+
+    def list_variants(self, mesh_id: str) -> dict[str, Any]:
+        """A mesh's variant sets and the ``current`` one."""
+        return c.as_dict(self._http.get(f"/v1/meshes/{mesh_id}/variants"))
+
+    def swap(
+        self,
+        mesh_id: str,
+        impact: c.Vec3,
+        *,
+        direction: c.Vec3 | None = None,
+        set_id: str | None = None,
+    ) -> dict[str, Any]:
+        """The best variant for an impact: ``variant_id``, ``distance``, ``transform``…"""
+        body = c.swap_body(impact, direction, set_id)
+        return c.as_dict(self._http.post(f"/v1/meshes/{mesh_id}/swap", json=body))
+
+    def download_variant(self, variant_id: str) -> bytes:
+        """A variant's GLB."""
+        return c.check(self._http.get(f"/v1/variants/{variant_id}")).content
