@@ -14,7 +14,6 @@ from cleave.engine import _manifold as mf
 from cleave.engine.align import align
 from cleave.engine.cells import AlignedCells, align_cells
 from cleave.engine.fracture import as_source, fracture
-from cleave.engine.inside import inside_mesh
 from cleave.engine.kernel_manifold import source_manifold
 from cleave.prep.model import PreparedMesh, SurfaceMesh
 from cleave_patterns import Pattern, build
@@ -147,10 +146,12 @@ def run(mesh: Path, repeats: int = 7, naive_repeats: int = 3) -> dict[str, Any]:
     impact = pos[int(np.argmax(pos[:, 0]))]
     al = align(prepared.surface, impact, (0.0, 0.0, 1.0), scale, 0)
     sites = align_cells(p200, al).sites
-    # the 20 nearest cells whose site lies inside the bunny break (they all reach it)
-    inner = sites[inside_mesh(as_source(prepared), sites)]
-    d = np.sort(np.linalg.norm(inner - impact, axis=1))
-    radius = float(0.5 * (d[19] + d[20]))
+    # the radius that breaks the 20 nearest cells reaching the bunny (found once, untimed)
+    full = fracture(prepared, p200, impact, (0.0, 0.0, 1.0), None, scale, 0)
+    reach = sorted({f.cell for f in full.fragments if not f.remainder})
+    d = np.sort(np.linalg.norm(sites[reach] - impact, axis=1))
+    k = min(20, len(d)) - 1
+    radius = float(0.5 * (d[k] + d[k + 1])) if k + 1 < len(d) else float(d[k] * 1.001)
     cases.append(_case("local-20", prepared, p200, impact, scale, radius, repeats, naive_repeats))
     fine = refine(prepared, 1)
     cases.append(_case("refined-4x", fine, p200, centre, scale, None, repeats, 1))
