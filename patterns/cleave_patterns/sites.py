@@ -10,11 +10,13 @@ cell computation itself (see :mod:`cleave_patterns.pattern`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from cleave_patterns.errors import PatternError
 from cleave_patterns.region import Region
@@ -23,6 +25,33 @@ FloatArray = NDArray[np.float64]
 
 #: Sites keep at least this distance inside the region boundary.
 MARGIN = 1e-9
+
+#: Random sites closer than this to an earlier one are drawn again: the geometry core
+#: refuses near-coincident sites (1e-6 of the region radius), and such cells would be
+#: slivers no game wants.
+MIN_GAP = 4e-6
+
+
+def _fill(
+    count: int,
+    draw: Callable[[int], FloatArray],
+    gap: float = MIN_GAP,
+    existing: FloatArray | None = None,
+) -> FloatArray:
+    """``count`` points from ``draw(m)`` (candidates already inside the region), each at
+    least ``gap`` from every other one and from ``existing``; deterministic."""
+    base = np.empty((0, 3)) if existing is None else existing
+    kept = np.empty((0, 3))
+    while len(kept) < count:
+        cand = draw(2 * (count - len(kept)) + 8)
+        pool = np.vstack([base, kept, cand])
+        first_new = len(base) + len(kept)
+        bad = np.zeros(len(cand), dtype=bool)
+        pairs = cKDTree(pool).query_pairs(gap, output_type="ndarray")
+        later = np.max(pairs, axis=1) if len(pairs) else np.zeros(0, dtype=np.int64)
+        bad[later[later >= first_new] - first_new] = True
+        kept = np.vstack([kept, cand[~bad]])
+    return kept[:count]
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,9 +62,11 @@ class SiteLayout:
     metric: FloatArray | None = None
 
 
-def uniform(cells: int, rng: np.random.Generator, region: Region) -> SiteLayout:
+def uniform(
+    cells: int, rng: np.random.Generator, region: Region, gap: float = MIN_GAP
+) -> SiteLayout:
     """``cells`` sites uniform in the region."""
-    return SiteLayout(region.sample(rng, cells))
+    return SiteLayout(_fill(cells, lambda m: region.sample(rng, m), gap))
 
 
 def clustered(
@@ -50,25 +81,23 @@ def clustered(
     counts = np.full(clusters, cells // clusters)
     counts[: cells % clusters] += 1
     radius = float(params["cluster_radius"])
-    parts = []
+    sites = np.empty((0, 3))
     for centre, count in zip(centres, counts, strict=True):
-        got = np.empty((0, 3))
-        while len(got) < count:
-            offs = _in_ball(rng, 2 * (count - len(got)) + 8) * radius
-            cand = centre + offs
-            got = np.vstack([got, cand[region.contains(cand, MARGIN)]])
-        parts.append(got[:count])
-    return SiteLayout(np.vstack(parts))
+
+        def draw(m: int, centre: FloatArray = centre) -> FloatArray:
+            cand = centre + _in_ball(rng, m) * radius
+            return np.asarray(cand[region.contains(cand, MARGIN)])
+
+        sites = np.vstack([sites, _fill(int(count), draw, existing=sites)])
+    return SiteLayout(sites)
 
 
 def _biased(rng: np.random.Generator, region: Region, count: int, bias: float) -> FloatArray:
-    out = np.empty((0, 3))
-    while len(out) < count:
-        m = 2 * (count - len(out)) + 8
-        r = rng.random(m) ** bias
-        pts = _on_sphere(rng, m) * r[:, None]
-        out = np.vstack([out, pts[region.contains(pts, MARGIN)]])
-    return out[:count]
+    def draw(m: int) -> FloatArray:
+        pts = _on_sphere(rng, m) * (rng.random(m) ** bias)[:, None]
+        return np.asarray(pts[region.contains(pts, MARGIN)])
+
+    return _fill(count, draw)
 
 
 def _on_sphere(rng: np.random.Generator, count: int) -> FloatArray:
@@ -149,7 +178,10 @@ def anisotropic(
     cells: int, rng: np.random.Generator, region: Region, params: dict[str, Any]
 ) -> SiteLayout:
     """Uniform sites, with cells measured in the metric ``R·diag(scale)``."""
-    return SiteLayout(region.sample(rng, cells), metric=stretch_matrix(params))
+    metric = stretch_matrix(params)
+    # Distances shrink by up to the stretch's condition number in the isotropic frame.
+    gap = MIN_GAP * float(np.linalg.cond(metric))
+    return SiteLayout(uniform(cells, rng, region, gap).sites, metric=metric)
 
 
 def stretch_matrix(params: dict[str, Any]) -> FloatArray:

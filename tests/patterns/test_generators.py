@@ -43,7 +43,21 @@ def test_every_kind_makes_valid_cells(
     assert_partition(pattern.cells, spec.region.polytope, samples=800, metric=metric)
 
 
-@pytest.mark.parametrize(("kind", "params"), [*KIND_CASES[::2], ("radial", {"layers": 2})])
+@pytest.mark.parametrize(
+    ("kind", "params"),
+    [
+        ("uniform", {}),
+        ("clustered", {"bias": 2.0}),
+        ("clustered", {"bias": 10.0}),
+        ("clustered", {"clusters": 40}),
+        ("radial", {}),
+        ("radial", {"layers": 2}),
+        ("lloyd", {"iterations": 3}),
+        ("anisotropic", {"rotation": [10, 20, 30]}),
+        ("grid", {"stagger": True}),
+        ("points", {"points": np.random.default_rng(8).uniform(-0.99, 0.99, (5000, 3)).tolist()}),
+    ],
+)
 def test_every_kind_scales_to_5000_cells(kind: str, params: dict[str, Any]) -> None:
     spec = PatternSpec.create(kind, 5000, seed=2, **params)
     pattern = generate(spec)
