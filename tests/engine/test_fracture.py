@@ -245,3 +245,15 @@ def test_sphere_region_stays_on_the_fast_path() -> None:
     check_closed(r)
     check_volume_and_area(r, pm)
     check_in_cells(stream, r)
+
+
+def test_a_mesh_inside_one_cell_is_one_fragment() -> None:
+    pm = prepared("cow.obj")
+    pat = cleave_patterns.build("uniform-64")
+    # a huge pattern: the whole cow lies inside the cell around the impact
+    stream = fracture_stream(pm, pat, centre(pm), (0, 0, 1), None, 1e4 * covering_scale(pm), 0)
+    r = stream.result()
+    assert not r.fallback, stream.fallback_reason
+    assert len(r.fragments) == 1 and not r.fragments[0].remainder
+    check_volume_and_area(r, pm)
+    assert r.fragments[0].interior_area == 0.0

@@ -101,15 +101,17 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
 def _best_neighbour(live: list[RawIsland], i: int, tol: float) -> int | None:
     pts = live[i].piece.positions
     lo, hi = pts.min(axis=0) - tol, pts.max(axis=0) + tol
+    tree = cKDTree(pts)
     best, best_count = None, 0
     for j, other in enumerate(live):
         if j == i:
             continue
         q = other.piece.positions
-        if np.any(q.max(axis=0) < lo) or np.any(q.min(axis=0) > hi):
+        near_box = np.all((q >= lo) & (q <= hi), axis=1)
+        if not near_box.any():
             continue
-        near = cKDTree(q).query(pts, distance_upper_bound=tol)[0]
-        count = int(np.count_nonzero(np.isfinite(near)))
+        d = tree.query(q[near_box], distance_upper_bound=tol)[0]
+        count = int(np.count_nonzero(np.isfinite(d)))
         if count > best_count:
             best, best_count = j, count
     return best

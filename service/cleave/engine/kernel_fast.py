@@ -8,8 +8,6 @@ manifold3d path.
 
 from __future__ import annotations
 
-from collections import defaultdict
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
@@ -72,6 +70,7 @@ def _cut(
     if status != 0:
         raise FastCutError("a clipped triangle exceeded the polygon buffer")
     builder = _Builder(keys, kpos, n, cells, brk, labels, tris)
+    builder.tri_normals = source.tri_normals
     builder.rem_pieces(p, e_tri, e_cell, e_gen, e_from, e_to, crossing)
     builder.caps(source, p, ref, e_cell, e_gen, e_from, e_to)
     builder.flush()
@@ -149,6 +148,7 @@ class _Builder:
         self.t_key: list[NDArray[np.int64]] = [np.zeros((0, 3), dtype=np.int64)]
         self.t_mesh: list[NDArray[np.bool_]] = [np.zeros(0, dtype=bool)]
         self.batch = BatchTriangulator()
+        self.tri_normals: FloatArray = np.zeros((0, 3))
         self.pending: list[tuple[str, int, int, int]] = []
         self.pending_rows: list[int] = []
 
@@ -193,30 +193,47 @@ class _Builder:
         tris = self.tris
         vert_rem = (lab < 0) | ~self.broken[np.maximum(lab, 0)]
         tri_rem_vertex: NDArray[np.bool_] = np.asarray(vert_rem[tris].any(axis=1))
-        by_tri: dict[int, list[int]] = defaultdict(list)
-        for i in np.flatnonzero(rem_edge).tolist():
-            by_tri[int(e_tri[i])].append(i)
-        todo = set(by_tri) | set(np.flatnonzero(crossing & tri_rem_vertex).tolist())
+        rows_all = np.flatnonzero(rem_edge)
+        rows_all = rows_all[np.argsort(e_tri[rows_all], kind="stable")]
+        et = e_tri[rows_all]
+        ef = e_from[rows_all]
+        eo = e_to[rows_all]
+        # the triangle edge (0, 1, 2) each type-1 end point lies on, -1 otherwise
+        tv = tris[et]
+        edge_of_pt = []
+        for end in (ef, eo):
+            kk = self.keys[end]
+            lo_k, hi_k = kk[:, 1], kk[:, 2]
+            which = np.full(len(end), -1, dtype=np.int64)
+            for j in range(3):
+                u, w = tv[:, j], tv[:, (j + 1) % 3]
+                hit = (kk[:, 0] == 1) & (np.minimum(u, w) == lo_k) & (np.maximum(u, w) == hi_k)
+                which[hit] = j
+            edge_of_pt.append(which)
+        span: dict[int, tuple[int, int]] = {}
+        if len(et):
+            starts = np.flatnonzero(np.r_[True, et[1:] != et[:-1]])
+            ends = np.r_[starts[1:], len(et)]
+            span = {int(et[a]): (int(a), int(b)) for a, b in zip(starts, ends, strict=True)}
+        todo = set(span) | set(np.flatnonzero(crossing & tri_rem_vertex).tolist())
+        ef_l, eo_l = ef.tolist(), eo.tolist()
+        wf_l, wo_l = edge_of_pt[0].tolist(), edge_of_pt[1].tolist()
+        normals = self.tri_normals
         for t in sorted(todo):
-            rows = by_tri.get(t, [])
-            a, b, c = (int(x) for x in tris[t])
-            corner = [a, b, c]
+            s0, s1 = span.get(t, (0, 0))
+            corner = tris[t].tolist()
             bedge: dict[int, int] = {}
-            for r in rows:
-                for k in (int(e_from[r]), int(e_to[r])):
-                    key = self.keys[k]
-                    if key[0] == 1:
-                        pair = {int(key[1]), int(key[2])}
-                        for j in range(3):
-                            if {corner[j], corner[(j + 1) % 3]} == pair:
-                                bedge[k] = j
-            normal = np.cross(p[b] - p[a], p[c] - p[a])
+            for r in range(s0, s1):
+                if wf_l[r] >= 0:
+                    bedge[ef_l[r]] = wf_l[r]
+                if wo_l[r] >= 0:
+                    bedge[eo_l[r]] = wo_l[r]
             try:
                 loops = region_loops(
                     corner,
                     p[corner],
-                    [int(e_from[r]) for r in rows],
-                    [int(e_to[r]) for r in rows],
+                    ef_l[s0:s1],
+                    eo_l[s0:s1],
                     bedge,
                     self.kpos,
                     bool(tri_rem_vertex[t]),
@@ -224,7 +241,7 @@ class _Builder:
             except WalkError as exc:
                 raise FastCutError(f"triangle {t}: {exc}") from exc
             self.pending.append(("s", t, 0, 0))
-            self.batch.add(loops, self.kpos, normal)
+            self.batch.add(loops, self.kpos, normals[t])
 
     def add_surface(self, t: int, tri: NDArray[np.int64]) -> None:
         if len(tri) == 0:
@@ -284,9 +301,11 @@ class _Builder:
         gkey = e_cell * span + e_gen
         order = np.argsort(gkey, kind="stable")
         gs = gkey[order]
-        starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]]) if len(gs) else gs
-        ends = np.r_[starts[1:], len(gs)]
-        groups = {int(gs[a]): (int(a), int(b)) for a, b in zip(starts, ends, strict=True)}
+        groups: dict[int, tuple[int, int]] = {}
+        if len(gs):
+            starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]])
+            ends = np.r_[starts[1:], len(gs)]
+            groups = {int(gs[a]): (int(a), int(b)) for a, b in zip(starts, ends, strict=True)}
         fo = cells.cell_face_offsets
         nbr = cells.face_neighbors
         owner = np.repeat(np.arange(n), np.diff(fo))
