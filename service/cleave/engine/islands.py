@@ -11,6 +11,18 @@ from cleave.engine._manifold import Piece
 from cleave.engine.assemble import Attributes
 
 
+def _weld_exact(pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of ``pos`` merged where exactly equal: (unique rows, index of each row)."""
+    order = np.lexsort((pos[:, 2], pos[:, 1], pos[:, 0]))
+    sp = pos[order]
+    new = np.ones(len(sp), dtype=bool)
+    new[1:] = np.any(sp[1:] != sp[:-1], axis=1)
+    group = np.cumsum(new) - 1
+    inv = np.empty(len(pos), dtype=np.int64)
+    inv[order] = group
+    return sp[new], inv
+
+
 def merge(a: Piece, b: Piece) -> Piece:
     """Two touching closed pieces as one: where their cut faces coincide exactly (the
     same triangles, opposite orientation — as the fast kernel makes them) those faces
@@ -19,8 +31,8 @@ def merge(a: Piece, b: Piece) -> Piece:
     tri = np.vstack([a.triangles, b.triangles + len(a.positions)])
     fid = np.concatenate([a.face_id, b.face_id])
     fm = np.concatenate([a.from_mesh, b.from_mesh])
-    uniq, inv = np.unique(pos, axis=0, return_inverse=True)
-    wt = inv.reshape(-1)[tri]
+    uniq, inv = _weld_exact(pos)
+    wt = inv[tri]
     srt = np.sort(wt, axis=1)
     # orientation parity: a cyclic rotation keeps it, a reversal flips it
     even = (

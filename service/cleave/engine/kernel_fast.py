@@ -59,7 +59,7 @@ def _cut(
     pn, pd, crow = canonical_planes(cells, rn, rd, ref)
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
-    k = min(4, n)
+    k = min(2, n)
     _, cand = cKDTree(sites).query(p, k=k)
     cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(len(p), k))
     labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
