@@ -141,13 +141,14 @@ def cut_triangles(
     """
     n = cell_face_off.shape[0] - 1
     n_t = tris.shape[0]
+    # only new points (types 1 and 2) are looked up; mesh vertex v has key ID v
     keymap = dict()  # noqa: C408 (numba infers the typed dict from its first use)
+    keymap[(-1, 0, 0, 0, 0)] = -1  # types the dict; never looked up
     keys = np.empty((max(16, 2 * p.shape[0]), 5), dtype=np.int64)
     kpos = np.empty((max(16, 2 * p.shape[0]), 3))
     nk = 0
     # mesh vertices first: key id == vertex id
     for v in range(p.shape[0]):
-        keymap[(0, v, 0, 0, 0)] = v
         keys[v, 0] = 0
         keys[v, 1] = v
         keys[v, 2] = 0
