@@ -257,3 +257,42 @@ def test_a_mesh_inside_one_cell_is_one_fragment() -> None:
     assert len(r.fragments) == 1 and not r.fragments[0].remainder
     check_volume_and_area(r, pm)
     assert r.fragments[0].interior_area == 0.0
+
+
+def _whole_mesh_is_the_remainder(r: object, pm: object) -> None:
+    from cleave.engine import FractureResult
+    from cleave.prep.model import PreparedMesh
+
+    assert isinstance(r, FractureResult) and isinstance(pm, PreparedMesh)
+    assert not r.fallback
+    assert r.fragments and all(f.remainder and f.cell == -1 for f in r.fragments)
+    assert all(f.interior_area == 0.0 for f in r.fragments)
+    total = sum(f.volume for f in r.fragments)
+    assert abs(total - pm.volume) <= 1e-9 * abs(pm.volume)
+    check_closed(r)
+    check_volume_and_area(r, pm)
+
+
+@pytest.mark.parametrize("cells", [1, 8])
+def test_a_pattern_that_misses_the_mesh_leaves_it_whole(cells: int) -> None:
+    """Regression: cells that miss the mesh entirely (no clipped triangle edge on any cap
+    plane) once crashed the fast path building the cap groups."""
+    from cleave.api.sample import sample_obj
+    from cleave.prep import prepare_mesh
+    from cleave_patterns import PatternSpec, generate
+
+    pm = prepare_mesh(sample_obj(), "sample.obj")
+    pat = generate(PatternSpec.create("uniform", cells, 0))
+    # the sample rock spans about ±1; the pattern is small and far away
+    _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5]), pm)
+    _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5], scale=0.1), pm)
+
+
+def test_small_pattern_beside_a_real_mesh_leaves_it_whole() -> None:
+    pm = prepared("fandisk.obj")
+    lo, hi = pm.bounds
+    far = [float(x) for x in hi + 3.0 * (hi - lo)]
+    pat = cleave_patterns.build("uniform-64")
+    _whole_mesh_is_the_remainder(
+        fracture(pm, pat, far, (1, 0, 0), None, 0.05 * float(np.linalg.norm(hi - lo)), 0), pm
+    )
