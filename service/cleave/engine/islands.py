@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from cleave.engine._manifold import Piece
@@ -27,6 +28,12 @@ def merge(a: Piece, b: Piece) -> Piece:
     """Two touching closed pieces as one: where their cut faces coincide exactly (the
     same triangles, opposite orientation — as the fast kernel makes them) those faces
     cancel and the pieces fuse; otherwise both shells are kept side by side."""
+    return merge_rows(a, b)[0]
+
+
+def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
+    """:func:`merge`, and which of the stacked triangles (``a``'s then ``b``'s) the merged
+    piece keeps, in order (``None``: all of them)."""
     pos = np.vstack([a.positions, b.positions])
     tri = np.vstack([a.triangles, b.triangles + len(a.positions)])
     fid = np.concatenate([a.face_id, b.face_id])
@@ -56,8 +63,9 @@ def merge(a: Piece, b: Piece) -> Piece:
     twin = e[:, 1] * n + e[:, 0]
     if drop.any() and len(np.unique(code)) == len(code) and np.isin(twin, code).all():
         used, remap = np.unique(fused.reshape(-1), return_inverse=True)
-        return Piece(uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep])
-    return Piece(pos, tri, fid, fm)
+        piece = Piece(uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep])
+        return piece, keep
+    return Piece(pos, tri, fid, fm), None
 
 
 @dataclass(eq=False)
@@ -100,14 +108,28 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
             if target is None:
                 continue
             keep = live[target]
-            keep.piece = merge(keep.piece, live[i].piece)
-            keep.attrs = None
+            keep.piece, rows = merge_rows(keep.piece, live[i].piece)
+            keep.attrs = _merged_attrs(keep.attrs, live[i].attrs, rows)
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
             del live[i]
             merged = True
             break
         if not merged:
             return live
+
+
+def _merged_attrs(
+    a: Attributes | None, b: Attributes | None, rows: NDArray[np.bool_] | None
+) -> Attributes | None:
+    """The per-triangle attributes of a merged piece from its two parts' (each triangle
+    keeps its own: positions are welded exactly, so they are what recomputing gives)."""
+    if a is None or b is None:
+        return None
+    out = tuple(np.concatenate([x, y]) for x, y in zip(a, b, strict=True))
+    if rows is not None:
+        out = tuple(x[rows] for x in out)
+    uvs, nrm, mats, gen = out
+    return uvs, nrm, mats, gen
 
 
 def _best_neighbour(live: list[RawIsland], i: int, tol: float) -> int | None:
