@@ -172,3 +172,23 @@ def polyhedral_integrals(p: np.ndarray, t: np.ndarray, ref: np.ndarray) -> np.nd
         out[8] += d1 * (z0 * g0y + z1 * g1y + z2 * g2y)
         out[9] += d2 * (x0 * g0z + x1 * g1z + x2 * g2z)
     return out
+
+
+@nb.njit(cache=True)
+def split_areas(p: np.ndarray, t: np.ndarray, cut: np.ndarray) -> tuple[float, float]:
+    """Total area of the triangles with ``cut`` false and of those with it true."""
+    ext = 0.0
+    inner = 0.0
+    for r in range(t.shape[0]):
+        i0, i1, i2 = t[r, 0], t[r, 1], t[r, 2]
+        a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
+        b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
+        x = a1 * b2 - a2 * b1
+        y = a2 * b0 - a0 * b2
+        z = a0 * b1 - a1 * b0
+        area = 0.5 * np.sqrt(x * x + y * y + z * z)
+        if cut[r]:
+            inner += area
+        else:
+            ext += area
+    return ext, inner

@@ -10,10 +10,10 @@ from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine._gc import paused
+from cleave.engine._kdop_kernel import split_areas
 from cleave.engine.align import Alignment, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
@@ -24,7 +24,6 @@ from cleave.engine.model import FractureResult, Fragment
 from cleave.engine.options import FractureOptions
 from cleave.engine.physics import collision_hull, initial_velocity, mass_properties
 from cleave.engine.source import Source, source_from_prepared, source_from_surface
-from cleave.engine.uv import _cross
 from cleave.errors import FractureError
 from cleave.prep.model import ConvexPiece, PreparedMesh
 from cleave_patterns import Pattern
@@ -199,8 +198,11 @@ class FractureStream:
             opts.spread,
             opts.spin,
         )
-        areas = _areas(mesh.positions, mesh.triangles)
-        cut = np.asarray(mesh.generated)
+        ext_area, int_area = split_areas(
+            np.ascontiguousarray(mesh.positions, dtype=np.float64),
+            np.ascontiguousarray(mesh.triangles),
+            np.ascontiguousarray(mesh.generated, dtype=np.bool_),
+        )
         bonds = tuple((self._ids[j], float(a)) for j, a in sorted(self._bonds[i].items()))
         frag = Fragment(
             id=self._ids[i],
@@ -217,8 +219,8 @@ class FractureStream:
             bonds=bonds,
             linear_velocity=lin,
             angular_velocity=ang,
-            exterior_area=float(areas[~cut].sum()),
-            interior_area=float(areas[cut].sum()),
+            exterior_area=float(ext_area),
+            interior_area=float(int_area),
             interior_material=self.source.interior_material,
             merged_cells=tuple(sorted(set(isl.merged))),
         )
@@ -240,12 +242,6 @@ class FractureStream:
             timings=dict(self.timings),
             fallback=self.fallback,
         )
-
-
-def _areas(positions: NDArray[np.float64], triangles: NDArray[np.integer]) -> NDArray[np.float64]:
-    c = positions[triangles]
-    x = _cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
-    return np.asarray(0.5 * np.sqrt(np.einsum("ij,ij->i", x, x)))
 
 
 def fracture_stream(

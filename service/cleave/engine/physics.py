@@ -140,15 +140,16 @@ def initial_velocity(
     lever arm from the centre of mass to the impact point.
     """
     r = mass.center_of_mass - impact
-    dist = float(np.linalg.norm(r))
+    dist = math.sqrt(float(r @ r))
     radial = r / dist if dist > 0 else direction
     push = (1.0 - spread) * direction + spread * radial
-    norm = float(np.linalg.norm(push))
+    norm = math.sqrt(float(push @ push))
     push = push / norm if norm > 0 else direction
     w = 1.0 / (1.0 + (dist / falloff) ** 2)
     lin = speed * w * push
     if mass.mass > 0 and spin > 0:
-        moment = np.cross(impact - mass.center_of_mass, mass.mass * lin)
+        (ax, ay, az), (bx, by, bz) = (-r).tolist(), (mass.mass * lin).tolist()
+        moment = np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
         try:
             ang = spin * np.linalg.solve(mass.inertia, moment)
         except np.linalg.LinAlgError:
