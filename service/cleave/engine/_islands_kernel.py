@@ -110,3 +110,21 @@ def split(tk: np.ndarray, comp: np.ndarray, count: int, n_keys: int) -> Any:
                 local[j, k] = lid[key]
         vstart[c + 1] = nv
     return order, tstart, local, vkeys[:nv], vstart
+
+
+@nb.njit(cache=True)
+def island_volumes(p: np.ndarray, t: np.ndarray, tstart: np.ndarray, c: np.ndarray) -> Any:
+    """Signed volume of each group ``t[tstart[i]:tstart[i + 1]]`` of triangles (about
+    ``c``)."""
+    count = tstart.shape[0] - 1
+    out = np.zeros(max(count, 0))
+    for g in range(count):
+        acc = 0.0
+        for r in range(tstart[g], tstart[g + 1]):
+            i0, i1, i2 = t[r, 0], t[r, 1], t[r, 2]
+            x0, y0, z0 = p[i0, 0] - c[0], p[i0, 1] - c[1], p[i0, 2] - c[2]
+            x1, y1, z1 = p[i1, 0] - c[0], p[i1, 1] - c[1], p[i1, 2] - c[2]
+            x2, y2, z2 = p[i2, 0] - c[0], p[i2, 1] - c[1], p[i2, 2] - c[2]
+            acc += x0 * (y1 * z2 - z1 * y2) + y0 * (z1 * x2 - x1 * z2) + z0 * (x1 * y2 - y1 * x2)
+        out[g] = acc / 6.0
+    return out

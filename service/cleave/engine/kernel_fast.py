@@ -14,10 +14,10 @@ from scipy.spatial import cKDTree
 
 from cleave.engine import _cut_kernel as ck
 from cleave.engine._gc import paused
-from cleave.engine._islands_kernel import components, split
+from cleave.engine._islands_kernel import components, island_volumes, split
 from cleave.engine._manifold import Piece
 from cleave.engine._walk import BatchTriangulator, WalkError, region_loops
-from cleave.engine.assemble import Attributes, attributes
+from cleave.engine.assemble import attributes
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
 from cleave.engine.islands import RawIsland
@@ -79,8 +79,7 @@ def _cut(
     mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), *builder.t_mesh])
     tk = np.concatenate([s_key, *builder.t_key])
     kpos = builder.kpos + ref
-    attrs = attributes(source, cells, kpos, tk, fid, mesh_flag, uv_scale)
-    islands = _islands(lab, fid, mesh_flag, tk, kpos, attrs)
+    islands = _islands(lab, fid, mesh_flag, tk, kpos, source, cells, uv_scale)
     total = sum(isl.piece.volume for isl in islands)
     if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
         raise FastCutError(f"volume mismatch {total!r} vs {source.volume!r}")
@@ -441,15 +440,6 @@ def _weld_vertices(cells: AlignedCells, broken: NDArray[np.bool_]) -> NDArray[np
     return out
 
 
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise cross product (cheaper than ``np.cross`` for (n, 3) arrays)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
 def _face_boxes(cells: AlignedCells) -> tuple[FloatArray, FloatArray]:
     """Bounding box of every face polygon."""
     owner = np.repeat(np.arange(cells.count), np.diff(cells.cell_face_offsets))
@@ -475,30 +465,27 @@ def _islands(
     from_mesh: NDArray[np.bool_],
     tk: NDArray[np.int64],
     kpos: FloatArray,
-    attrs: Attributes,
+    source: Source,
+    cells: AlignedCells,
+    uv_scale: float,
 ) -> list[RawIsland]:
-    """Split the labelled triangle soup into edge-connected closed islands."""
+    """Split the labelled triangle soup into edge-connected closed islands (render
+    attributes computed once, for the triangles already grouped by island)."""
     n_keys = len(kpos)
-    status, comp, ncomp = components(
-        np.ascontiguousarray(tk, dtype=np.int64), np.ascontiguousarray(lab, dtype=np.int64), n_keys
-    )
+    tk = np.ascontiguousarray(tk, dtype=np.int64)
+    status, comp, ncomp = components(tk, np.ascontiguousarray(lab, dtype=np.int64), n_keys)
     if status == 1:
         raise FastCutError("a fragment has an edge used twice in one direction")
     if status == 2:
         raise FastCutError("a fragment is not closed (an edge without its twin)")
     out: list[RawIsland] = []
-    order_c, tstart, local, vkeys, vstart = split(
-        np.ascontiguousarray(tk, dtype=np.int64), comp, int(ncomp), n_keys
-    )
+    order_c, tstart, local, vkeys, vstart = split(tk, comp, int(ncomp), n_keys)
     vpos = kpos[vkeys]
-    # signed volume of every island in one pass (relative to the mesh centre)
-    cent = kpos.mean(axis=0)
-    q = kpos - cent
-    t3 = tk[order_c]
-    sv = np.einsum("ij,ij->i", q[t3[:, 0]], _cross(q[t3[:, 1]], q[t3[:, 2]])) / 6.0
-    vols = np.add.reduceat(sv, tstart[:-1]) if int(ncomp) else sv[:0]
-    uvs, nrm, mats, gen = (a[order_c] for a in attrs)
     fid_s, fm_s, lab_s = fid[order_c], from_mesh[order_c], lab[order_c]
+    t3 = tk[order_c]
+    # signed volume of every island in one pass (relative to the mesh centre)
+    vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
+    uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale)
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
         piece = Piece(
