@@ -46,3 +46,98 @@ def dedupe(pidx: np.ndarray, bits: np.ndarray) -> Any:
                 break
             slot = (slot + 1) & (size - 1)
     return first[:count], vert
+
+
+@nb.njit(cache=True)
+def _fix_normals(pos: np.ndarray, tri: np.ndarray, nrm: np.ndarray) -> None:
+    """Corner normals made unit in place: a zero (or non-finite) normal becomes the flat
+    triangle normal (``(0, 0, 1)`` for a degenerate triangle), others not unit to 1e-6
+    are renormalised (in float64)."""
+    n = tri.shape[0]
+    for t in range(n):
+        for k in range(3):
+            x, y, z = nrm[t, k, 0], nrm[t, k, 1], nrm[t, k, 2]
+            len2 = x * x + y * y + z * z
+            if not len2 > np.float32(1e-12):
+                i0, i1, i2 = tri[t, 0], tri[t, 1], tri[t, 2]
+                a0, a1, a2 = (
+                    pos[i1, 0] - pos[i0, 0],
+                    pos[i1, 1] - pos[i0, 1],
+                    pos[i1, 2] - pos[i0, 2],
+                )
+                b0, b1, b2 = (
+                    pos[i2, 0] - pos[i0, 0],
+                    pos[i2, 1] - pos[i0, 1],
+                    pos[i2, 2] - pos[i0, 2],
+                )
+                g0 = a1 * b2 - a2 * b1
+                g1 = a2 * b0 - a0 * b2
+                g2 = a0 * b1 - a1 * b0
+                ln = max(np.sqrt(g0 * g0 + g1 * g1 + g2 * g2), 1e-300)
+                x, y, z = np.float32(g0 / ln), np.float32(g1 / ln), np.float32(g2 / ln)
+                len2 = x * x + y * y + z * z
+                if not len2 > np.float32(1e-12):
+                    x, y, z = np.float32(0.0), np.float32(0.0), np.float32(1.0)
+                    len2 = np.float32(1.0)
+            if abs(len2 - np.float32(1.0)) > np.float32(1e-6):
+                xx, yy, zz = np.float64(x), np.float64(y), np.float64(z)
+                ln = np.sqrt(xx * xx + yy * yy + zz * zz)
+                x, y, z = np.float32(xx / ln), np.float32(yy / ln), np.float32(zz / ln)
+            nrm[t, k, 0] = x
+            nrm[t, k, 1] = y
+            nrm[t, k, 2] = z
+
+
+@nb.njit(cache=True)
+def render_vertices(
+    pos: np.ndarray,
+    tri: np.ndarray,
+    nrm: np.ndarray,
+    uv: np.ndarray,
+    nrm_bits: np.ndarray,
+    uv_bits: np.ndarray,
+    origin: np.ndarray,
+) -> Any:
+    """Indexed render vertices of a triangle soup with corner attributes: corners with
+    the same position index and bit-identical (fixed) normal and UV share a vertex.
+    Returns float32 positions relative to ``origin``, normals, UVs, uint32 indices,
+    and per axis the position min and max. ``nrm`` (fixed in place) and ``uv`` are
+    ``(n, 3, ·)`` float32; ``nrm_bits``/``uv_bits`` are uint32 views of them."""
+    n = tri.shape[0]
+    _fix_normals(pos, tri, nrm)
+    m = 3 * n
+    bits = np.empty((m, 5), dtype=np.uint32)
+    pidx = np.empty(m, dtype=np.int64)
+    for t in range(n):
+        for k in range(3):
+            i = 3 * t + k
+            pidx[i] = tri[t, k]
+            for d in range(3):
+                bits[i, d] = nrm_bits[t, k, d]
+            for d in range(2):
+                bits[i, 3 + d] = uv_bits[t, k, d]
+    first, vert = dedupe(pidx, bits)
+    count = first.shape[0]
+    opos = np.empty((count, 3), dtype=np.float32)
+    onrm = np.empty((count, 3), dtype=np.float32)
+    ouv = np.empty((count, 2), dtype=np.float32)
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for v in range(count):
+        c = first[v]
+        t = c // 3
+        k = c - 3 * t
+        q = pidx[c]
+        for d in range(3):
+            x = np.float32(pos[q, d] - origin[d])
+            opos[v, d] = x
+            lo[d] = min(lo[d], x)
+            hi[d] = max(hi[d], x)
+            onrm[v, d] = nrm[t, k, d]
+        for d in range(2):
+            ouv[v, d] = uv[t, k, d]
+    idx = np.empty((n, 3), dtype=np.uint32)
+    for t in range(n):
+        for k in range(3):
+            idx[t, k] = vert[3 * t + k]
+    return opos, onrm, ouv, idx, lo, hi

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._dedupe_kernel import dedupe
+from cleave.engine._dedupe_kernel import render_vertices
 from cleave.prep.model import SurfaceMesh
 
 _ARRAY_BUFFER = 34962
@@ -37,33 +37,27 @@ def render_arrays(
 ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32], NDArray[np.uint32]]:
     """Indexed render vertices (corners with equal position and attributes shared):
     positions relative to ``origin``, unit normals, UVs, and triangle indices."""
-    tri = np.asarray(mesh.triangles, dtype=np.int64)
+    return _render(mesh, origin)[:4]
+
+
+def _render(mesh: SurfaceMesh, origin: NDArray[np.float64]) -> tuple[Any, ...]:
+    tri = np.ascontiguousarray(mesh.triangles, dtype=np.int64)
     n = len(tri)
-    nrm = np.array(mesh.corner_normals, dtype=np.float32).reshape(-1, 3)
-    len2 = np.einsum("ij,ij->i", nrm, nrm)
-    bad = ~(len2 > 1e-12)
-    if bad.any():
-        c = mesh.positions[tri]
-        g = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
-        g /= np.maximum(np.linalg.norm(g, axis=1), 1e-300)[:, None]
-        nrm[bad] = np.repeat(g, 3, axis=0)[bad].astype(np.float32)
-        len2 = np.einsum("ij,ij->i", nrm, nrm)
-        still = ~(len2 > 1e-12)
-        nrm[still] = (0.0, 0.0, 1.0)
-        len2[still] = 1.0
-    off = np.abs(len2 - 1.0) > 1e-6
-    if off.any():  # renormalise only what is not unit already
-        nn = nrm[off].astype(np.float64)
-        nrm[off] = (nn / np.sqrt(np.einsum("ij,ij->i", nn, nn))[:, None]).astype(np.float32)
+    nrm = np.array(mesh.corner_normals, dtype=np.float32, order="C").reshape(n, 3, 3)
     if mesh.corner_uvs is None:
-        uv = np.zeros((3 * n, 2), dtype=np.float32)
+        uv = np.zeros((n, 3, 2), dtype=np.float32)
     else:
-        uv = np.asarray(mesh.corner_uvs, dtype=np.float32).reshape(-1, 2)
-    pidx = tri.reshape(-1).astype(np.int64)
-    attrs = np.ascontiguousarray(np.column_stack([nrm, uv]))  # (3n, 5) float32
-    src, corner_vertex = dedupe(pidx, attrs.view(np.uint32))
-    pos = (mesh.positions[pidx[src]] - origin).astype(np.float32)
-    return pos, nrm[src], uv[src], corner_vertex.reshape(-1, 3).astype(np.uint32)
+        uv = np.ascontiguousarray(mesh.corner_uvs, dtype=np.float32).reshape(n, 3, 2)
+    out: tuple[Any, ...] = render_vertices(
+        np.ascontiguousarray(mesh.positions, dtype=np.float64),
+        tri,
+        nrm,
+        uv,
+        nrm.view(np.uint32),
+        uv.view(np.uint32),
+        np.ascontiguousarray(origin, dtype=np.float64),
+    )
+    return out
 
 
 class _Builder:
@@ -72,7 +66,15 @@ class _Builder:
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
-    def add(self, data: NDArray[Any], kind: str, ctype: int, target: int, minmax: bool) -> int:
+    def add(
+        self,
+        data: NDArray[Any],
+        kind: str,
+        ctype: int,
+        target: int,
+        minmax: bool,
+        bounds: tuple[NDArray[Any], NDArray[Any]] | None = None,
+    ) -> int:
         raw = np.ascontiguousarray(data).tobytes()
         while len(self.blob) % 4:
             self.blob.append(0)
@@ -86,7 +88,10 @@ class _Builder:
             "count": int(data.shape[0]),
             "type": kind,
         }
-        if minmax:
+        if bounds is not None:
+            acc["min"] = [float(x) for x in bounds[0]]
+            acc["max"] = [float(x) for x in bounds[1]]
+        elif minmax:
             acc["min"] = [float(x) for x in data.min(axis=0)]
             acc["max"] = [float(x) for x in data.max(axis=0)]
         self.accessors.append(acc)
@@ -107,8 +112,8 @@ def write_glb(
     gl_nodes: list[dict[str, Any]] = []
     gl_meshes: list[dict[str, Any]] = []
     for node in nodes:
-        pos, nrm, uv, tri = render_arrays(node.mesh, node.translation)
-        a_pos = b.add(pos, "VEC3", _FLOAT, _ARRAY_BUFFER, True)
+        pos, nrm, uv, tri, lo, hi = _render(node.mesh, node.translation)
+        a_pos = b.add(pos, "VEC3", _FLOAT, _ARRAY_BUFFER, True, (lo, hi) if len(pos) else None)
         a_nrm = b.add(nrm, "VEC3", _FLOAT, _ARRAY_BUFFER, False)
         a_uv = b.add(uv, "VEC2", _FLOAT, _ARRAY_BUFFER, False)
         mats = np.asarray(node.mesh.materials)
