@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from cleave.engine import _cut_kernel as ck
@@ -330,7 +332,7 @@ class _Builder:
             self._cap(c, g, f, ref, e_from[rows], e_to[rows], row_of, False)
         self.finish_keys()
         if queries:
-            pts = np.asarray([_face_centre(cells, f) for f in queries])
+            pts = _face_centres(cells, np.asarray(queries, dtype=np.int64))
             inside = inside_mesh(source, pts)
             empty = np.zeros(0, dtype=np.int64)
             for f, ins in zip(queries, inside.tolist(), strict=True):
@@ -422,20 +424,15 @@ def _weld_vertices(cells: AlignedCells, broken: NDArray[np.bool_]) -> NDArray[np
     pts = cells.vertices[rows]
     size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
     pairs = cKDTree(pts).query_pairs(1e-9 * max(size, 1e-300), output_type="ndarray")
-    parent = np.arange(len(rows))
-    for a, b in sorted(map(tuple, pairs.tolist())):
-        ra, rb = a, b
-        while parent[ra] != ra:
-            ra = parent[ra]
-        while parent[rb] != rb:
-            rb = parent[rb]
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    for i in range(len(parent)):
-        r = i
-        while parent[r] != r:
-            r = parent[r]
-        parent[i] = r
+    m = len(rows)
+    graph = coo_matrix(
+        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(m, m)
+    )
+    _, comp = connected_components(graph, directed=False)
+    # every row's ID: the lowest row of its component
+    low = np.full(m, m, dtype=np.int64)
+    np.minimum.at(low, comp, np.arange(m))
+    parent = low[comp]
     out[rows] = parent
     return out
 
@@ -450,13 +447,17 @@ def _face_boxes(cells: AlignedCells) -> tuple[FloatArray, FloatArray]:
     return np.minimum.reduceat(pts, st), np.maximum.reduceat(pts, st)
 
 
-def _face_centre(cells: AlignedCells, f: int) -> FloatArray:
-    """Mean of face ``f``'s vertices (mesh coordinates)."""
-    owner = int(np.searchsorted(cells.cell_face_offsets, f, side="right") - 1)
+def _face_centres(cells: AlignedCells, faces: NDArray[np.int64]) -> FloatArray:
+    """Mean of each face's vertices (mesh coordinates), for the face rows ``faces``."""
+    owner = np.searchsorted(cells.cell_face_offsets, faces, side="right") - 1
     fo = cells.face_vertex_offsets
-    idx = cells.face_vertices[fo[f] : fo[f + 1]]
-    v = cells.vertices[cells.cell_vertex_offsets[owner] + idx.astype(np.int64)]
-    return np.asarray(v.mean(axis=0))
+    lens = (fo[faces + 1] - fo[faces]).astype(np.int64)
+    starts = np.repeat(fo[faces].astype(np.int64) - np.cumsum(lens) + lens, lens)
+    rows = starts + np.arange(int(lens.sum()))
+    base = np.repeat(cells.cell_vertex_offsets[owner].astype(np.int64), lens)
+    v = cells.vertices[base + cells.face_vertices[rows].astype(np.int64)]
+    sums = np.add.reduceat(v, np.cumsum(lens) - lens, axis=0)
+    return np.asarray(sums / lens[:, None])
 
 
 def _islands(
