@@ -217,3 +217,26 @@ def test_cli_errors_are_one_line(tmp_path: Path) -> None:
     )
     assert res.exit_code == 2
     assert res.stderr.count("\n") == 1
+
+
+def test_cli_builds_16_variants_of_the_bunny(tmp_path: Path) -> None:
+    out = tmp_path / "bunny-variants"
+    res = CliRunner().invoke(
+        cli,
+        [
+            "variants",
+            "build",
+            str(mesh_path("stanford-bunny.obj")),
+            "--pattern",
+            "uniform-64",
+            "--count",
+            "16",
+            "-o",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.stderr
+    manifest = read_manifest(out)
+    assert manifest["count"] == 16
+    assert all((out / v["file"]).stat().st_size == v["bytes"] for v in manifest["variants"])
+    assert all(v["fragments"] > 1 for v in manifest["variants"])
