@@ -192,3 +192,26 @@ def split_areas(p: np.ndarray, t: np.ndarray, cut: np.ndarray) -> tuple[float, f
         else:
             ext += area
     return ext, inner
+
+
+@nb.njit(cache=True)
+def support_box(pts: np.ndarray, dirs: np.ndarray) -> Any:
+    """``(support, lo, hi)``: the largest ``pts · d`` for every direction ``d`` and the
+    bounding box of ``pts``, in one pass."""
+    k = dirs.shape[0]
+    sup = np.full(k, -np.inf)
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(pts.shape[0]):
+        x, y, z = pts[i, 0], pts[i, 1], pts[i, 2]
+        lo[0] = min(lo[0], x)
+        lo[1] = min(lo[1], y)
+        lo[2] = min(lo[2], z)
+        hi[0] = max(hi[0], x)
+        hi[1] = max(hi[1], y)
+        hi[2] = max(hi[2], z)
+        for j in range(k):
+            s = x * dirs[j, 0] + y * dirs[j, 1] + z * dirs[j, 2]
+            if s > sup[j]:
+                sup[j] = s
+    return sup, lo, hi

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from cleave.engine._islands_kernel import components
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import Attributes
 
@@ -58,14 +59,19 @@ def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
             drop[order[i]] = drop[order[i + 1]] = True
     keep = ~drop
     fused = wt[keep]
-    e = np.concatenate([fused[:, [0, 1]], fused[:, [1, 2]], fused[:, [2, 0]]])
-    code = e[:, 0] * n + e[:, 1]
-    twin = e[:, 1] * n + e[:, 0]
-    if drop.any() and len(np.unique(code)) == len(code) and np.isin(twin, code).all():
+    if drop.any() and _closed(fused, n):
         used, remap = np.unique(fused.reshape(-1), return_inverse=True)
         piece = Piece(uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep])
         return piece, keep
     return Piece(pos, tri, fid, fm), None
+
+
+def _closed(tri: np.ndarray, n_keys: int) -> bool:
+    """Whether every directed edge occurs once and its reverse once."""
+    status, _, _ = components(
+        np.ascontiguousarray(tri, dtype=np.int64), np.zeros(len(tri), dtype=np.int64), n_keys
+    )
+    return bool(status == 0)
 
 
 @dataclass(eq=False)

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
-from cleave.engine._kdop_kernel import kdop, polyhedral_integrals
+from cleave.engine._kdop_kernel import kdop, polyhedral_integrals, support_box
 from cleave.prep.model import ConvexPiece
 
 FloatArray = NDArray[np.float64]
@@ -87,8 +87,8 @@ def collision_hull(points: FloatArray, budget: int) -> ConvexPiece | None:
     if len(pts) <= budget:
         return _hull_piece(pts)
     dirs = _kdop_directions(max(4, min(26, (budget + 4) // 2)))
-    support = (pts @ dirs.T).max(axis=0)
-    size = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+    support, lo, hi = support_box(np.ascontiguousarray(pts), dirs)
+    size = float(np.max(hi - lo))
     verts, tris = kdop(dirs, support, 1e-9 * max(size, 1e-300))
     if 4 <= len(verts) <= budget and len(tris) >= 4:
         return ConvexPiece(vertices=verts, triangles=tris.astype(np.int32))
