@@ -67,7 +67,9 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     app.state.metrics = metrics
     app.state.settings = cfg
     errors.install(app)
-    for module in (patterns, meshes, fracture, variants, jobs, health):
+    # Per-hit routes first: Starlette matches routes in order, and a swap or health check
+    # should not pay for trying every other route.
+    for module in (health, variants, patterns, meshes, fracture, jobs):
         app.include_router(module.router)
     app.add_middleware(BodyLimitMiddleware, limit=cfg.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)

@@ -94,11 +94,12 @@ class LocalStore(Store):
             raise StoreError(f"cannot read {kind[:-1]} {id}: {exc.strerror or exc}") from exc
 
     def info(self, kind: Kind, id: str) -> Artifact:
-        _, record_path = self._paths(kind, id)
+        check_id(kind, id)
         with self._lock:
             hit = self._index[kind].get(id)
-        if hit is not None:
+        if hit is not None:  # the common case, on every request: no path objects
             return hit
+        _, record_path = self._paths(kind, id)
         # Written by another process sharing the directory: read the record itself.
         artifact = _read_record(record_path)
         if artifact is None or artifact.kind != kind or artifact.id != id:
