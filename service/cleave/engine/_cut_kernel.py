@@ -61,6 +61,56 @@ def _in_cell(
 
 
 @nb.njit(cache=True)
+def site_candidates(p: np.ndarray, sites: np.ndarray, cfo: np.ndarray, fnb: np.ndarray) -> Any:
+    """Two candidate cells per vertex for :func:`vertex_labels` (hints only: the label is
+    decided by the plane tests): a greedy walk over the cells' neighbours towards the
+    nearest site, starting from the previous vertex's result (mesh order is local), and
+    the nearest neighbour of where it stops."""
+    n_v = p.shape[0]
+    n = sites.shape[0]
+    k = 2 if n > 1 else 1
+    out = np.full((n_v, k), -1, dtype=np.int64)
+    if n == 0:
+        return out
+    c = 0
+    for v in range(n_v):
+        x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
+        d0 = sites[c, 0] - x0
+        d1 = sites[c, 1] - x1
+        d2 = sites[c, 2] - x2
+        dc = d0 * d0 + d1 * d1 + d2 * d2
+        while True:
+            best = c
+            dbest = dc
+            second = -1
+            dsecond = np.inf
+            for f in range(cfo[c], cfo[c + 1]):
+                g = fnb[f]
+                if g < 0:
+                    continue
+                e0 = sites[g, 0] - x0
+                e1 = sites[g, 1] - x1
+                e2 = sites[g, 2] - x2
+                dg = e0 * e0 + e1 * e1 + e2 * e2
+                if dg < dbest:
+                    second = best
+                    dsecond = dbest
+                    best = g
+                    dbest = dg
+                elif dg < dsecond:
+                    second = g
+                    dsecond = dg
+            if best == c:
+                break
+            c = best
+            dc = dbest
+        out[v, 0] = c
+        if k == 2:
+            out[v, 1] = second
+    return out
+
+
+@nb.njit(cache=True)
 def vertex_labels(
     p: np.ndarray,
     cand: np.ndarray,

@@ -61,9 +61,7 @@ def _cut(
     pn, pd, crow = canonical_planes(cells, rn, rd, ref)
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
-    k = min(2, n)
-    _, cand = cKDTree(sites).query(p, k=k)
-    cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(len(p), k))
+    cand = ck.site_candidates(p, sites, cfo, fnb)
     labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
     out = ck.cut_triangles(
         p, tris, labels, pn, pd, crow, rn, rd, cfo, fnb, lo, hi, brk, rv.min(axis=0), rv.max(axis=0)
