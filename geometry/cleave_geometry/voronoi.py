@@ -151,14 +151,22 @@ def voronoi_cells(
         raise GeometryError(f"site {bad} {pts[bad].tolist()} is not strictly inside the region")
     n = pts.shape[0]
     tree = cKDTree(pts)
-    if n > 1:
-        pairs = tree.query_pairs(MIN_SEPARATION * scale, output_type="ndarray")
-        if len(pairs):
-            a, b = sorted(int(x) for x in pairs[0])
+    k = min(neighbours, n - 1)
+    if k > 0:
+        dist, knn = tree.query(pts, k=k + 1, workers=threads)
+        close = np.flatnonzero(dist[:, 1] < MIN_SEPARATION * scale)
+        if len(close):
+            i = int(close[0])
+            j = int(knn[i, 1] if knn[i, 0] == i else knn[i, 0])
+            a, b = sorted((i, j))
             raise GeometryError(
                 f"sites {a} and {b} coincide (closer than {MIN_SEPARATION * scale:g}, "
                 "the smallest cell size supported)"
             )
+        # With no coincident sites, query() lists each point itself first.
+        nbr_idx = np.ascontiguousarray(knn[:, 1:], dtype=np.int64).ravel()
+    else:
+        nbr_idx = np.zeros(0, dtype=np.int64)
     rv, rfs, rfl, rfv, rlab = _region_buffers(region)
 
     done = [0]
@@ -187,14 +195,7 @@ def voronoi_cells(
                 report(min(1.0, done[0] / (1.25 * n)))
         return out
 
-    k = min(neighbours, n - 1)
     all_ids = np.arange(n, dtype=np.int64)
-    if k > 0:
-        _, knn = tree.query(pts, k=k + 1)
-        # query() lists each point itself first: coincident sites were ruled out above.
-        nbr_idx = np.ascontiguousarray(knn[:, 1:], dtype=np.int64).ravel()
-    else:
-        nbr_idx = np.zeros(0, dtype=np.int64)
     parts = run(all_ids, np.arange(n + 1, dtype=np.int64) * k, nbr_idx, False)
     retry = np.concatenate([ids[res[0] == _k.INCOMPLETE] for ids, res in parts])
     if len(retry):
