@@ -10,6 +10,7 @@ to the next chain start.
 from __future__ import annotations
 
 import manifold3d as m3
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -150,20 +151,61 @@ def _basis(normal: FloatArray) -> FloatArray:
     return np.array([[u0, v0], [u1, v1], [u2, v2]])
 
 
+@nb.njit(cache=True)
+def _project(
+    kpos: np.ndarray, keys: np.ndarray, rstart: np.ndarray, bases: np.ndarray
+) -> np.ndarray:
+    """Every region's points in its plane's (u, v) basis, the regions moved apart along x
+    (each by twice the previous one's size)."""
+    out = np.empty((keys.shape[0], 2))
+    cursor = 0.0
+    for r in range(rstart.shape[0] - 1):
+        lo0, lo1, hi0, hi1 = np.inf, np.inf, -np.inf, -np.inf
+        for i in range(rstart[r], rstart[r + 1]):
+            q = keys[i]
+            x = (
+                kpos[q, 0] * bases[r, 0, 0]
+                + kpos[q, 1] * bases[r, 1, 0]
+                + kpos[q, 2] * bases[r, 2, 0]
+            )
+            y = (
+                kpos[q, 0] * bases[r, 0, 1]
+                + kpos[q, 1] * bases[r, 1, 1]
+                + kpos[q, 2] * bases[r, 2, 1]
+            )
+            out[i, 0] = x
+            out[i, 1] = y
+            lo0 = min(lo0, x)
+            lo1 = min(lo1, y)
+            hi0 = max(hi0, x)
+            hi1 = max(hi1, y)
+        size = max(hi0 - lo0, hi1 - lo1)
+        sx = cursor - lo0
+        sy = 0.0 - lo1
+        for i in range(rstart[r], rstart[r + 1]):
+            out[i, 0] += sx
+            out[i, 1] += sy
+        cursor += 2.0 * size + 1e-9
+    return out
+
+
 class BatchTriangulator:
     """Triangulates many planar regions with one call of manifold3d's triangulator: each
     region's loops are projected on its plane and moved apart along x."""
 
     def __init__(self) -> None:
-        self.polys: list[FloatArray] = []
-        self.keys: list[NDArray[np.int64]] = []
-        self.owner: list[int] = []
+        self.keys: list[int] = []
+        self.loop_lens: list[int] = []
+        self.loop_owner: list[int] = []
+        self.region_lens: list[int] = []
+        self.bases: list[FloatArray] = []
         self.direct: dict[int, NDArray[np.int64]] = {}
         self.count = 0
-        self.cursor = 0.0
+        self.kpos: FloatArray = np.zeros((0, 3))
 
     def add(self, loops: list[list[int]], kpos: FloatArray, normal: FloatArray) -> int:
-        """Queue one region; returns its ticket."""
+        """Queue one region (its keys index ``kpos``, which may only grow between calls);
+        returns its ticket."""
         ticket = self.count
         self.count += 1
         if not loops:
@@ -172,31 +214,30 @@ class BatchTriangulator:
         if len(loops) == 1 and len(loops[0]) == 3:
             self.direct[ticket] = np.asarray(loops, dtype=np.int64).reshape(1, 3)
             return ticket
-        basis = _basis(normal)
-        flat = [np.asarray(loop, dtype=np.int64) for loop in loops]
-        allk = flat[0] if len(flat) == 1 else np.concatenate(flat)
-        allp = kpos[allk] @ basis
-        lo = allp.min(axis=0)
-        size = float(np.max(allp.max(axis=0) - lo))
-        allp += np.array([self.cursor, 0.0]) - lo
-        self.cursor += 2.0 * size + 1e-9
-        start = 0
-        for k in flat:
-            self.polys.append(allp[start : start + len(k)])
-            start += len(k)
-            self.keys.append(k)
-            self.owner.append(ticket)
+        self.kpos = kpos
+        self.bases.append(_basis(normal))
+        total = 0
+        for loop in loops:
+            self.keys.extend(loop)
+            self.loop_lens.append(len(loop))
+            self.loop_owner.append(ticket)
+            total += len(loop)
+        self.region_lens.append(total)
         return ticket
 
     def run(self) -> list[NDArray[np.int64]]:
         """The triangles (key triples) of every queued region, by ticket."""
         out = [self.direct.get(i, np.zeros((0, 3), dtype=np.int64)) for i in range(self.count)]
-        if not self.polys:
+        if not self.bases:
             return out
-        tri = np.asarray(m3.triangulate(self.polys), dtype=np.int64).reshape(-1, 3)
-        keys = np.concatenate(self.keys)
-        lens = np.array([len(k) for k in self.keys], dtype=np.int64)
-        owner = np.repeat(np.asarray(self.owner, dtype=np.int64), lens)
+        keys = np.asarray(self.keys, dtype=np.int64)
+        rstart = np.zeros(len(self.region_lens) + 1, dtype=np.int64)
+        np.cumsum(self.region_lens, out=rstart[1:])
+        pts = _project(np.ascontiguousarray(self.kpos), keys, rstart, np.asarray(self.bases))
+        lens = np.asarray(self.loop_lens, dtype=np.int64)
+        polys = np.split(pts, np.cumsum(lens)[:-1])
+        tri = np.asarray(m3.triangulate(polys), dtype=np.int64).reshape(-1, 3)
+        owner = np.repeat(np.asarray(self.loop_owner, dtype=np.int64), lens)
         t_owner = owner[tri[:, 0]]
         if np.any(owner[tri[:, 1]] != t_owner) or np.any(owner[tri[:, 2]] != t_owner):
             raise WalkError("a triangle spans two regions")

@@ -70,7 +70,6 @@ def attributes(
     """Corner UVs, corner normals, materials and the generated flag of every triangle
     (exterior: interpolated from its source triangle; cut: interior, planar UVs)."""
     n = len(tri)
-    corners = pos[tri]  # (n, 3, 3)
     uvs = np.empty((n, 3, 2), dtype=np.float32)
     nrm = np.empty((n, 3, 3), dtype=np.float32)
     mats = np.empty(n, dtype=np.int32)
@@ -97,7 +96,7 @@ def attributes(
     cut = ~ext
     if cut.any():
         plane_n = cutter_normals(cells, face_id[cut])
-        c = corners[cut]
+        c = pos[tri[cut]]  # (m, 3, 3) corners of the cut triangles
         geo = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
         sign = np.where(np.einsum("ij,ij->i", geo, plane_n) < 0, -1.0, 1.0)
         flat = plane_n * sign[:, None]
