@@ -45,7 +45,8 @@ def _cut(
     source: Source, cells: AlignedCells, broken: NDArray[np.bool_], uv_scale: float
 ) -> list[RawIsland]:
     surf = source.surface
-    ref = 0.5 * (surf.positions.min(axis=0) + surf.positions.max(axis=0))
+    box = source.bounds
+    ref = 0.5 * (box[0] + box[1])
     p = np.ascontiguousarray(surf.positions - ref)
     tris = np.ascontiguousarray(surf.triangles, dtype=np.int64)
     n = cells.count
@@ -55,7 +56,7 @@ def _cut(
     lo = np.ascontiguousarray(cells.lo - ref)
     hi = np.ascontiguousarray(cells.hi - ref)
     rv = cells.region_vertices - ref
-    mlo, mhi = p.min(axis=0), p.max(axis=0)
+    mlo, mhi = box[0] - ref, box[1] - ref  # = p.min(axis=0), p.max(axis=0) exactly
     touch = np.all(hi >= mlo, axis=1) & np.all(lo <= mhi, axis=1)
     brk = np.ascontiguousarray(broken & touch)
     pn, pd, crow = canonical_planes(cells, rn, rd, ref)
@@ -311,7 +312,7 @@ class _Builder:
         gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
         owner_l, gen_l = owner.tolist(), gen_all.tolist()
         row_of = dict(zip(zip(owner_l, gen_l, strict=True), range(len(owner_l)), strict=True))
-        mlo, mhi = p.min(axis=0), p.max(axis=0)
+        mlo, mhi = source.bounds[0] - ref, source.bounds[1] - ref
         fv_lo, fv_hi = _face_boxes(cells)
         touch = np.all(fv_hi - ref >= mlo, axis=1) & np.all(fv_lo - ref <= mhi, axis=1)
         brk = self.broken

@@ -15,6 +15,7 @@ from cleave.prep.model import ConvexPiece
 
 FloatArray = NDArray[np.float64]
 
+_NO_DIRS = np.zeros((0, 3))
 _MULT = np.array([1 / 6, 1 / 24, 1 / 24, 1 / 24, 1 / 60, 1 / 60, 1 / 60, 1 / 120, 1 / 120, 1 / 120])
 
 
@@ -33,10 +34,12 @@ def mass_properties(
 ) -> MassProperties:
     """Mass properties of a closed, outward-wound triangle mesh (Eberly's polyhedral
     integrals, evaluated about the bounding-box centre for accuracy)."""
-    ref = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    _, lo, hi = support_box(pos, _NO_DIRS)
+    ref = 0.5 * (lo + hi)
     integ = (
         polyhedral_integrals(
-            np.ascontiguousarray(positions, dtype=np.float64),
+            pos,
             np.ascontiguousarray(triangles, dtype=np.int64),
             ref,
         )

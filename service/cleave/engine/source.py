@@ -52,9 +52,14 @@ class Source:
 
     @property
     def bounds(self) -> FloatArray:
-        """(2, 3) min and max corner."""
-        p = self.surface.positions
-        return np.asarray(np.stack([p.min(axis=0), p.max(axis=0)]))
+        """(2, 3) min and max corner (computed once; read-only)."""
+        b: FloatArray | None = self._cache.get("bounds")
+        if b is None:
+            p = self.surface.positions
+            b = np.asarray(np.stack([p.min(axis=0), p.max(axis=0)]))
+            b.flags.writeable = False
+            self._cache["bounds"] = b
+        return b
 
     @property
     def size(self) -> float:
