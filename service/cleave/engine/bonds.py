@@ -91,13 +91,24 @@ def bond_graph(
     g_hi = np.maximum.reduceat(c.max(axis=1), start)
     kstart = np.flatnonzero(np.r_[True, g_key[1:] != g_key[:-1]])
     kend = np.r_[kstart[1:], len(g_key)]
+    lo_l, hi_l = (g_lo - tol).tolist(), g_hi.tolist()
+    own_l, area_l = g_owner.tolist(), g_area.tolist()
     for s0, s1 in zip(kstart.tolist(), kend.tolist(), strict=True):
         for x in range(s0, s1):
+            hx, lx = hi_l[x], lo_l[x]
             for y in range(x + 1, s1):
-                if np.any(g_hi[x] < g_lo[y] - tol) or np.any(g_hi[y] < g_lo[x] - tol):
+                hy, ly = hi_l[y], lo_l[y]
+                if (
+                    hx[0] < ly[0]
+                    or hx[1] < ly[1]
+                    or hx[2] < ly[2]
+                    or hy[0] < lx[0]
+                    or hy[1] < lx[1]
+                    or hy[2] < lx[2]
+                ):
                     continue
-                i, j = int(g_owner[x]), int(g_owner[y])
-                a = float(min(g_area[x], g_area[y]))
+                i, j = own_l[x], own_l[y]
+                a = min(area_l[x], area_l[y])
                 out[i][j] = out[i].get(j, 0.0) + a
                 out[j][i] = out[j].get(i, 0.0) + a
     return out
