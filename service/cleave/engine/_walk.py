@@ -54,15 +54,19 @@ def region_loops(
     link: dict[int, list[int]] = {}
     if starts:
         events: list[tuple[int, float, int, int]] = []
+        cp = np.asarray(corner_pos, dtype=np.float64).tolist()
         for kind, pts in ((1, starts), (2, ends)):
             for k in pts:
                 i = boundary_edge.get(k)
                 if i is None:
                     raise WalkError("a chain ends off the polygon boundary")
-                a = corner_pos[i]
-                d = corner_pos[(i + 1) % m] - a
-                den = float(d @ d)
-                t = float((kpos[k] - a) @ d) / den if den > 0 else 0.0
+                a0, a1, a2 = cp[i]
+                b0, b1, b2 = cp[(i + 1) % m]
+                d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+                den = d0 * d0 + d1 * d1 + d2 * d2
+                x0, x1, x2 = kpos[k].tolist()
+                dot = (x0 - a0) * d0 + (x1 - a1) * d1 + (x2 - a2) * d2
+                t = dot / den if den > 0 else 0.0
                 if not 0.0 < t < 1.0:
                     raise WalkError("a chain ends on a polygon corner")
                 events.append((i, t, kind, k))
