@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -24,3 +25,11 @@ def mesh_path(name: str) -> Path:
     if not path.is_file():
         pytest.skip(f"test mesh {name} not found in {MESHES}")
     return path
+
+
+# CI runs property tests on a fixed, reproducible set of examples; local runs explore.
+from hypothesis import settings as _hypothesis_settings  # noqa: E402
+
+_hypothesis_settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    _hypothesis_settings.load_profile("ci")
