@@ -84,13 +84,19 @@ def test_iterate_reraises_and_stops_early() -> None:
         await gen.aclose()
         return out
 
-    try:
-        with pytest.raises(ValueError, match="broken cell"):
-            asyncio.run(consume_failing())
-        assert asyncio.run(take_two()) == [0, 1]
+    def wait_idle() -> None:
+        # A worker releases its slot just after its last item is handed over.
         deadline = time.monotonic() + 5
         while pool.admitted and time.monotonic() < deadline:
             time.sleep(0.01)
+
+    try:
+        with pytest.raises(ValueError, match="broken cell"):
+            asyncio.run(consume_failing())
+        wait_idle()
+        assert pool.admitted == 0
+        assert asyncio.run(take_two()) == [0, 1]
+        wait_idle()
         assert pool.admitted == 0 and len(made) < 10_000  # the worker stopped
     finally:
         pool.shutdown()
