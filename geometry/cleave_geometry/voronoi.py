@@ -186,7 +186,9 @@ def voronoi_cells(
     def run(
         ids: NDArray[np.int64], off: NDArray[np.int64], idx: NDArray[np.int64], exhaustive: bool
     ) -> list[_Part]:
-        chunks = [(lo, hi, ids, off, idx, exhaustive) for lo, hi in _chunks(len(ids))]
+        # At least one chunk per thread once there is enough work to share (>= 256 cells).
+        size = min(1024, max(256, -(-len(ids) // max(1, threads))))
+        chunks = [(lo, hi, ids, off, idx, exhaustive) for lo, hi in _chunks(len(ids), size)]
         out: list[_Part] = []
         with ThreadPoolExecutor(max(1, min(threads, len(chunks)))) as pool:
             for part in pool.map(one, chunks):
