@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
+from collections.abc import Callable
 from typing import Any
 
 from fastapi import Request
@@ -111,6 +113,20 @@ def immutable(
     if etag_matches(request, etag):
         return Response(status_code=304, headers=base)
     return Response(content, media_type=media, headers=base)
+
+
+async def immutable_loaded(
+    request: Request,
+    tag: str,
+    load: Callable[[], bytes],
+    media: str,
+    headers: dict[str, str] | None = None,
+) -> Response:
+    """:func:`immutable` for stored bytes: ``load()`` runs (in a thread, off the event
+    loop) only when the client does not already hold this representation."""
+    if etag_matches(request, f'"{tag}"'):
+        return immutable(request, tag, b"", media, headers)
+    return immutable(request, tag, await asyncio.to_thread(load), media, headers)
 
 
 def immutable_json(request: Request, tag: str, data: Any) -> Response:

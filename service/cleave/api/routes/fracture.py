@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import AsyncIterator
+from functools import partial
 from typing import Any
 
 from fastapi import APIRouter, Request, Response
@@ -15,7 +16,7 @@ from cleave.api import backend, frames
 from cleave.api.core import Core
 from cleave.api.deps import ArtifactId, CoreDep, JsonBody, MeshId, WriteAccess
 from cleave.api.errors import domain_problem
-from cleave.api.http import immutable, immutable_json, negotiate
+from cleave.api.http import immutable, immutable_json, immutable_loaded, negotiate
 from cleave.api.schemas import FractureRequest
 
 GLB = "model/gltf-binary"
@@ -109,11 +110,9 @@ async def _fracture(
     if media == GLB:
         tag = f"{rid}.glb"
         if cached:
-            probe = immutable(request, tag, b"", GLB, headers)
-            if probe.status_code == 304:
-                return probe
-            glb = await asyncio.to_thread(core.store.get, "results", rid)
-            return immutable(request, tag, glb, GLB, headers)
+            return await immutable_loaded(
+                request, tag, partial(core.store.get, "results", rid), GLB, headers
+            )
         started = time.perf_counter()
 
         def compute() -> bytes:
@@ -213,11 +212,8 @@ async def get_result(result_id: ArtifactId, request: Request, core: CoreDep) -> 
 async def download_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
     await core.settle(result_id)
     art = core.store.info("results", result_id)
-    probe = immutable(request, f"{art.id}.glb", b"", GLB)
-    if probe.status_code == 304:
-        return probe
-    data = await asyncio.to_thread(core.store.get, "results", art.id)
-    return immutable(request, f"{art.id}.glb", data, GLB)
+    load = partial(core.store.get, "results", art.id)
+    return await immutable_loaded(request, f"{art.id}.glb", load, GLB)
 
 
 @router.get(
@@ -245,11 +241,8 @@ async def get_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep)
 )
 async def download_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
     art = core.store.info("fragments", fragment_id)
-    probe = immutable(request, f"{art.id}.glb", b"", GLB)
-    if probe.status_code == 304:
-        return probe
-    data = await asyncio.to_thread(core.store.get, "fragments", art.id)
-    return immutable(request, f"{art.id}.glb", data, GLB)
+    load = partial(core.store.get, "fragments", art.id)
+    return await immutable_loaded(request, f"{art.id}.glb", load, GLB)
 
 
 def warm(core: Core) -> None:

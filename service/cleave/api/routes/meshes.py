@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 from fastapi import APIRouter, Query, Request, Response
@@ -12,7 +13,7 @@ from starlette.responses import JSONResponse
 from cleave.api.core import Core
 from cleave.api.deps import CoreDep, MeshId, WriteAccess
 from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
-from cleave.api.http import immutable, immutable_json, media_type, read_body
+from cleave.api.http import immutable_json, immutable_loaded, media_type, read_body
 from cleave.api.sample import SAMPLE_FILENAME, SAMPLE_NAME, sample_obj
 from cleave.api.schemas import JobInfo, MeshInfo, MeshList
 
@@ -155,10 +156,9 @@ async def get_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response
 )
 async def download_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response:
     mid = core.resolve_mesh(mesh_id)
-    probe = immutable(request, f"{mid}.bin", b"", ARTIFACT_MEDIA)
-    if probe.status_code == 304:
-        return probe
-    return immutable(request, f"{mid}.bin", core.store.get("meshes", mid), ARTIFACT_MEDIA)
+    return await immutable_loaded(
+        request, f"{mid}.bin", partial(core.store.get, "meshes", mid), ARTIFACT_MEDIA
+    )
 
 
 @router.delete(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 from fastapi import APIRouter, Request, Response
@@ -11,7 +12,7 @@ from starlette.responses import JSONResponse
 import cleave_patterns as cp
 from cleave.api.deps import CoreDep, PatternId, WriteAccess
 from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
-from cleave.api.http import immutable, immutable_json, media_type, read_body
+from cleave.api.http import immutable, immutable_json, immutable_loaded, media_type, read_body
 from cleave.api.schemas import PatternInfo, PatternList, PatternParams, pattern_spec_args
 from cleave_patterns.export import cells_json
 
@@ -128,13 +129,10 @@ async def get_pattern(pattern_id: PatternId, request: Request, core: CoreDep) ->
 async def download_pattern(pattern_id: PatternId, request: Request, core: CoreDep) -> Response:
     art = core.pattern_info(pattern_id)
     tag = f"{art.id}.cpat"
-    probe = immutable(request, tag, b"", PATTERN_MEDIA)
-    if probe.status_code == 304:
-        return probe
-    return immutable(
+    return await immutable_loaded(
         request,
         tag,
-        core.store.get("patterns", art.id),
+        partial(core.store.get, "patterns", art.id),
         PATTERN_MEDIA,
         {"Content-Disposition": f'attachment; filename="{art.id}.cpat"'},
     )

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Path, Request, Response
@@ -11,7 +12,7 @@ from pydantic import BaseModel, Field, ValidationError
 from starlette.responses import JSONResponse
 
 from cleave.api.deps import CoreDep, JsonBody, MeshId, WriteAccess, get_core, require_json
-from cleave.api.http import immutable
+from cleave.api.http import immutable_loaded
 from cleave.api.schemas import (
     MAX_COORD,
     MIN_LENGTH,
@@ -225,7 +226,5 @@ async def get_variant(variant_id: VariantId, request: Request, core: CoreDep) ->
     info = core.store.info("variants", variant_id)
     if info.meta.get("type") != "variant":
         raise NotFoundError(f"{variant_id} is not a variant")
-    probe = immutable(request, f"{variant_id}.glb", b"", GLB)
-    if probe.status_code == 304:
-        return probe
-    return immutable(request, f"{variant_id}.glb", core.store.get("variants", variant_id), GLB)
+    load = partial(core.store.get, "variants", variant_id)
+    return await immutable_loaded(request, f"{variant_id}.glb", load, GLB)
