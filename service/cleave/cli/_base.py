@@ -58,3 +58,18 @@ def _fail(message: str, code: int) -> None:
 def emit_json(data: Any) -> None:
     """Print ``data`` as indented JSON on stdout."""
     click.echo(json.dumps(data, indent=2, sort_keys=True, allow_nan=False))
+
+
+def parse_vec3(value: str | None, name: str) -> tuple[float, float, float] | None:
+    """An ``x,y,z`` option value as three floats (``None`` stays ``None``)."""
+    if value is None:
+        return None
+    try:
+        parts = [float(x) for x in value.split(",")]
+    except ValueError:
+        raise click.BadParameter(
+            f"expected x,y,z numbers, got {value!r}", param_hint=name
+        ) from None
+    if len(parts) != 3:
+        raise click.BadParameter(f"expected three numbers x,y,z, got {value!r}", param_hint=name)
+    return (parts[0], parts[1], parts[2])

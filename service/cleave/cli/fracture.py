@@ -7,21 +7,7 @@ from pathlib import Path
 
 import click
 
-from cleave.cli._base import emit_json
-
-
-def _triple(value: str | None, name: str) -> tuple[float, float, float] | None:
-    if value is None:
-        return None
-    try:
-        parts = [float(x) for x in value.split(",")]
-    except ValueError:
-        raise click.BadParameter(
-            f"expected x,y,z numbers, got {value!r}", param_hint=name
-        ) from None
-    if len(parts) != 3:
-        raise click.BadParameter(f"expected three numbers x,y,z, got {value!r}", param_hint=name)
-    return (parts[0], parts[1], parts[2])
+from cleave.cli._base import emit_json, parse_vec3
 
 
 @click.command("fracture")
@@ -67,8 +53,8 @@ def fracture(
     result = run(
         prepared,
         pattern,
-        _triple(impact, "--impact"),
-        _triple(direction, "--direction"),
+        parse_vec3(impact, "--impact"),
+        parse_vec3(direction, "--direction"),
         radius,
         scale,
         seed,

@@ -6,8 +6,7 @@ from pathlib import Path
 
 import click
 
-from cleave.cli._base import emit_json
-from cleave.cli.fracture import _triple
+from cleave.cli._base import emit_json, parse_vec3
 from cleave_patterns.progress import progress_bar
 
 
@@ -68,7 +67,7 @@ def pick(folder: Path, impact: str, direction: str | None, as_json: bool) -> Non
 
     manifest = read_manifest(folder)
     answer = VariantIndex.from_manifest(manifest).pick(
-        _triple(impact, "--impact"), _triple(direction, "--direction")
+        parse_vec3(impact, "--impact"), parse_vec3(direction, "--direction")
     )
     data = answer.to_json()
     data["file"] = manifest["variants"][answer.index].get("file")
