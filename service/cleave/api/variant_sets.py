@@ -107,19 +107,18 @@ class VariantSets:
 
     def index(self, mesh_id: str, set_id: str | None = None) -> tuple[str, VariantIndex]:
         """``(set ID, index)`` for a swap on ``mesh_id`` (``set_id``: that set, checked)."""
-        sid = self.current_set(mesh_id) if set_id is None else set_id
+        if set_id is None:
+            sid = self.current_set(mesh_id)
+        else:
+            sid = set_id
+            info = self.core.store.info("variants", sid)
+            if info.meta.get("type") != "set" or info.meta.get("mesh_id") != mesh_id:
+                raise NotFoundError(f"{sid} is not a variant set of mesh {mesh_id}")
         with self._lock:
             hit = self._index.get(sid)
-        if hit is not None and (set_id is None or self._belongs(sid, mesh_id)):
+        if hit is not None:
             return sid, hit
-        info = self.core.store.info("variants", sid)
-        if info.meta.get("type") != "set" or info.meta.get("mesh_id") != mesh_id:
-            raise NotFoundError(f"{sid} is not a variant set of mesh {mesh_id}")
         index = VariantIndex.from_manifest(self.manifest(sid))
         with self._lock:
             self._index[sid] = index
         return sid, index
-
-    def _belongs(self, set_id: str, mesh_id: str) -> bool:
-        info = self.core.store.info("variants", set_id)
-        return bool(info.meta.get("type") == "set" and info.meta.get("mesh_id") == mesh_id)
