@@ -29,7 +29,12 @@ typecheck: setup
 unit: setup
 	$(BIN)/pytest -n 2 -q
 
-test: lint typecheck unit
+# Further checks live in mk/*.mk, one file per part (deployment, S3 store, clients). Each
+# adds its set-up to `setup` and its check targets to CHECKS, which `make test` runs too.
+CHECKS :=
+include $(sort $(wildcard mk/*.mk))
+
+test: lint typecheck unit $(CHECKS)
 
 bench: setup
 	$(BIN)/cleave bench patterns
