@@ -16,13 +16,11 @@ from scipy.spatial import cKDTree
 
 from cleave.engine import _cut_kernel as ck
 from cleave.engine._gc import paused
-from cleave.engine._islands_kernel import components, island_volumes, split
-from cleave.engine._manifold import Piece
 from cleave.engine._walk import BatchTriangulator, WalkError, region_loops
-from cleave.engine.assemble import attributes
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
 from cleave.engine.islands import RawIsland
+from cleave.engine.soup import SoupError, islands_from_soup
 from cleave.engine.source import Source
 
 FloatArray = NDArray[np.float64]
@@ -80,7 +78,10 @@ def _cut(
     mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), *builder.t_mesh])
     tk = np.concatenate([s_key, *builder.t_key])
     kpos = builder.kpos + ref
-    islands = _islands(lab, fid, mesh_flag, tk, kpos, source, cells, uv_scale)
+    try:
+        islands = islands_from_soup(lab, fid, mesh_flag, tk, kpos, source, cells, uv_scale)
+    except SoupError as exc:
+        raise FastCutError(str(exc)) from exc
     total = sum(isl.piece.volume for isl in islands)
     if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
         raise FastCutError(f"volume mismatch {total!r} vs {source.volume!r}")
@@ -457,44 +458,3 @@ def _face_centres(cells: AlignedCells, faces: NDArray[np.int64]) -> FloatArray:
     v = cells.vertices[base + cells.face_vertices[rows].astype(np.int64)]
     sums = np.add.reduceat(v, np.cumsum(lens) - lens, axis=0)
     return np.asarray(sums / lens[:, None])
-
-
-def _islands(
-    lab: NDArray[np.int64],
-    fid: NDArray[np.int64],
-    from_mesh: NDArray[np.bool_],
-    tk: NDArray[np.int64],
-    kpos: FloatArray,
-    source: Source,
-    cells: AlignedCells,
-    uv_scale: float,
-) -> list[RawIsland]:
-    """Split the labelled triangle soup into edge-connected closed islands (render
-    attributes computed once, for the triangles already grouped by island)."""
-    n_keys = len(kpos)
-    tk = np.ascontiguousarray(tk, dtype=np.int64)
-    status, comp, ncomp = components(tk, np.ascontiguousarray(lab, dtype=np.int64), n_keys)
-    if status == 1:
-        raise FastCutError("a fragment has an edge used twice in one direction")
-    if status == 2:
-        raise FastCutError("a fragment is not closed (an edge without its twin)")
-    out: list[RawIsland] = []
-    order_c, tstart, local, vkeys, vstart = split(tk, comp, int(ncomp), n_keys)
-    vpos = kpos[vkeys]
-    fid_s, fm_s, lab_s = fid[order_c], from_mesh[order_c], lab[order_c]
-    t3 = tk[order_c]
-    # signed volume of every island in one pass (relative to the mesh centre)
-    vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
-    uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale)
-    for ci in range(int(ncomp)):
-        t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
-        piece = Piece(
-            vpos[vstart[ci] : vstart[ci + 1]],
-            local[t0:t1],
-            fid_s[t0:t1],
-            fm_s[t0:t1],
-            float(vols[ci]),
-        )
-        sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
-        out.append(RawIsland(int(lab_s[t0]), piece, (), sub))
-    return out

@@ -1,0 +1,61 @@
+"""Islands out of a labelled triangle soup: closedness check, edge-connected components,
+and the render attributes of every island's triangles."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.engine._islands_kernel import components, island_volumes, split
+from cleave.engine._manifold import Piece
+from cleave.engine.assemble import attributes
+from cleave.engine.cells import AlignedCells
+from cleave.engine.islands import RawIsland
+from cleave.engine.source import Source
+
+FloatArray = NDArray[np.float64]
+
+
+class SoupError(Exception):
+    """The soup is not a set of closed, consistently oriented pieces."""
+
+
+def islands_from_soup(
+    lab: NDArray[np.int64],
+    fid: NDArray[np.int64],
+    from_mesh: NDArray[np.bool_],
+    tk: NDArray[np.int64],
+    kpos: FloatArray,
+    source: Source,
+    cells: AlignedCells,
+    uv_scale: float,
+) -> list[RawIsland]:
+    """Split the labelled triangle soup into edge-connected closed islands (render
+    attributes computed once, for the triangles already grouped by island)."""
+    n_keys = len(kpos)
+    tk = np.ascontiguousarray(tk, dtype=np.int64)
+    status, comp, ncomp = components(tk, np.ascontiguousarray(lab, dtype=np.int64), n_keys)
+    if status == 1:
+        raise SoupError("a fragment has an edge used twice in one direction")
+    if status == 2:
+        raise SoupError("a fragment is not closed (an edge without its twin)")
+    out: list[RawIsland] = []
+    order_c, tstart, local, vkeys, vstart = split(tk, comp, int(ncomp), n_keys)
+    vpos = kpos[vkeys]
+    fid_s, fm_s, lab_s = fid[order_c], from_mesh[order_c], lab[order_c]
+    t3 = tk[order_c]
+    # signed volume of every island in one pass (relative to the mesh centre)
+    vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
+    uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale)
+    for ci in range(int(ncomp)):
+        t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
+        piece = Piece(
+            vpos[vstart[ci] : vstart[ci + 1]],
+            local[t0:t1],
+            fid_s[t0:t1],
+            fm_s[t0:t1],
+            float(vols[ci]),
+        )
+        sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
+        out.append(RawIsland(int(lab_s[t0]), piece, (), sub))
+    return out
