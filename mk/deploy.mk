@@ -1,0 +1,22 @@
+# Deployment (docker/ and the Helm chart in docker/helm/cleave): `deploy-check` lints the
+# Dockerfile (hadolint), lints the chart (helm lint) and validates its rendered manifests
+# (helm template, default and scaled-out values) with kubernetes-validate; all offline.
+# hadolint and kubernetes-validate are pinned Python packages (constraints.txt); helm is
+# built from the Go module proxy into .tools/bin once (reused while present).
+
+HELM_VERSION := v4.3.2
+HELM := .tools/bin/helm
+
+setup: $(HELM)
+
+$(HELM):
+	@command -v go >/dev/null 2>&1 || { echo "deploy: go is needed to build helm into $(HELM)" >&2; exit 1; }
+	@echo "deploy: building helm $(HELM_VERSION) into $(HELM) (once)"
+	mkdir -p $(dir $(HELM))
+	GOBIN=$(abspath $(dir $(HELM))) CGO_ENABLED=0 go install helm.sh/helm/v4/cmd/helm@$(HELM_VERSION)
+
+.PHONY: deploy-check
+CHECKS += deploy-check
+
+deploy-check: setup
+	BIN=$(BIN) HELM=$(HELM) bash docker/check.sh
