@@ -22,8 +22,16 @@ class Settings:
 
     host: str = "127.0.0.1"
     port: int = 8000
-    #: Directory of the local store (or a store URL).
+    #: Directory of the local store, or ``s3://bucket/optional/prefix`` for a bucket
+    #: shared by every replica (docs/store-s3.md).
     store: str = "var/store"
+    #: S3 store: ``http(s)://host:port`` of an S3-compatible server (MinIO); unset: AWS.
+    #: Credentials come from boto3's chain (``AWS_ACCESS_KEY_ID``, ``AWS_SECRET_ACCESS_KEY``).
+    s3_endpoint: str | None = None
+    #: S3 store: the bucket's region (unset: ``us-east-1``).
+    s3_region: str | None = None
+    #: S3 store: create the bucket when it does not exist.
+    s3_create_bucket: bool = False
     #: When set, every write (POST, PUT, DELETE) needs ``Authorization: Bearer <key>``
     #: or ``X-API-Key: <key>``.
     api_key: str | None = None

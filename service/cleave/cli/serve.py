@@ -8,7 +8,12 @@ import click
 @click.command("serve")
 @click.option("--host", default=None, help="interface to bind  [env CLEAVE_HOST; 127.0.0.1]")
 @click.option("--port", default=None, type=click.IntRange(0, 65535), help="[env CLEAVE_PORT; 8000]")
-@click.option("--store", default=None, help="store directory  [env CLEAVE_STORE; var/store]")
+@click.option(
+    "--store",
+    default=None,
+    help="store directory, or s3://bucket/prefix (endpoint: env CLEAVE_S3_ENDPOINT; "
+    "credentials: AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY)  [env CLEAVE_STORE; var/store]",
+)
 @click.option("--api-key", default=None, help="require this key for writes  [env CLEAVE_API_KEY]")
 @click.option(
     "--max-body-bytes", default=None, type=click.IntRange(1), help="[env CLEAVE_MAX_BODY_BYTES]"

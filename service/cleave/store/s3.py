@@ -1,0 +1,435 @@
+"""The S3-compatible store backend: every replica pointed at one bucket sees one store.
+
+The store URL is ``s3://<bucket>/<optional/prefix>``. The endpoint (for MinIO or another
+S3-compatible server), the region and whether to create a missing bucket come from
+:class:`S3Options` (the ``s3_*`` settings, ``CLEAVE_S3_ENDPOINT``, ``CLEAVE_S3_REGION``,
+``CLEAVE_S3_CREATE_BUCKET``); credentials come from boto3's usual chain
+(``AWS_ACCESS_KEY_ID`` / ``AWS_SECRET_ACCESS_KEY``, ``~/.aws``, instance roles). Path-style
+addressing is used, which MinIO and every S3-compatible server accept.
+
+Layout under the prefix::
+
+    records/<kind>/<id>.json          the artifact's record: id, kind, size, sha256, meta
+    blobs/<kind>/<id>/<sha256>        its bytes, named by their own hash
+
+A put writes the blob first, then the record with ``If-None-Match: *``; an artifact exists
+exactly when its record does, and a single S3 PUT is atomic, so a reader sees the whole
+artifact or none of it. The conditional write makes the first writer win when two
+replicas put the same ID at once: the loser gets ``412``, reads the winner's record and
+returns it, as a put of an existing ID does. Because the blob's key holds its own hash,
+the loser's blob can never replace the bytes the winner's record describes (it is an
+orphan, removed by :meth:`S3Store.delete`). A crash between the two writes leaves only
+such an orphan blob. ``durable`` is accepted and ignored: an acknowledged S3 PUT is
+durable.
+
+Records are immutable, so each replica caches those it has read; listings always ask the
+bucket (paginated) and drop cached records that another replica deleted. A ``get`` of an
+artifact deleted elsewhere is a :class:`~cleave.errors.NotFoundError`.
+
+Failures are :class:`~cleave.errors.StoreError` subclasses with a one-line message:
+:class:`S3UnreachableError` (no answer from the endpoint) and :class:`S3AccessError`
+(missing or refused credentials); no botocore exception leaves this module.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+from collections.abc import Iterator, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from hashlib import sha256
+from typing import TYPE_CHECKING, Any, Protocol, cast
+from urllib.parse import urlsplit
+
+# boto3 and botocore ship no type information (their stubs are not installed); the client
+# itself is typed by mypy-boto3-s3.
+import boto3  # type: ignore[import-untyped]
+from botocore.config import Config  # type: ignore[import-untyped]
+from botocore.exceptions import (  # type: ignore[import-untyped]
+    BotoCoreError,
+    ClientError,
+    NoCredentialsError,
+    PartialCredentialsError,
+)
+from botocore.exceptions import ConnectionError as BotoConnectionError
+
+from cleave.errors import NotFoundError, StoreError
+from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, is_valid_id
+
+if TYPE_CHECKING:
+    from mypy_boto3_s3 import S3Client
+    from mypy_boto3_s3.literals import BucketLocationConstraintType
+
+SCHEME = "s3://"
+DEFAULT_REGION = "us-east-1"
+_ACCESS_CODES = frozenset(
+    {
+        "AccessDenied",
+        "InvalidAccessKeyId",
+        "SignatureDoesNotMatch",
+        "InvalidToken",
+        "ExpiredToken",
+        "AllAccessDisabled",
+        "403",
+    }
+)
+_MISSING_CODES = frozenset({"NoSuchKey", "404", "NotFound"})
+
+
+class S3UnreachableError(StoreError):
+    """The S3 endpoint did not answer (refused, timed out, unknown host)."""
+
+
+class S3AccessError(StoreError):
+    """The S3 credentials are missing, wrong or not allowed to use the bucket."""
+
+
+class S3Settings(Protocol):
+    """What :func:`cleave.store.open_store` reads from the service settings."""
+
+    @property
+    def s3_endpoint(self) -> str | None: ...
+    @property
+    def s3_region(self) -> str | None: ...
+    @property
+    def s3_create_bucket(self) -> bool: ...
+
+
+@dataclass(frozen=True)
+class S3Options:
+    """Where the bucket is served and how to open it."""
+
+    #: ``http(s)://host:port`` of an S3-compatible server; ``None``: AWS S3 itself.
+    endpoint: str | None = None
+    region: str | None = None
+    #: Create the bucket when it does not exist (else opening fails).
+    create_bucket: bool = False
+
+    @classmethod
+    def from_settings(cls, settings: S3Settings) -> S3Options:
+        """The options held by the service settings."""
+        return cls(settings.s3_endpoint, settings.s3_region, settings.s3_create_bucket)
+
+    @classmethod
+    def from_env(cls, environ: Mapping[str, str] | None = None) -> S3Options:
+        """``CLEAVE_S3_ENDPOINT``, ``CLEAVE_S3_REGION``, ``CLEAVE_S3_CREATE_BUCKET``."""
+        env = os.environ if environ is None else environ
+        create = env.get("CLEAVE_S3_CREATE_BUCKET", "").strip().lower()
+        return cls(
+            env.get("CLEAVE_S3_ENDPOINT") or None,
+            env.get("CLEAVE_S3_REGION") or None,
+            create in ("1", "true", "yes", "on"),
+        )
+
+
+def parse_url(url: str) -> tuple[str, str]:
+    """``(bucket, prefix)`` of ``s3://bucket/some/prefix`` (prefix without slashes at
+    either end; ``""`` for the bucket's root)."""
+    parts = urlsplit(url)
+    if parts.scheme != "s3" or not parts.netloc or parts.query or parts.fragment:
+        raise StoreError(f"not an S3 store URL (s3://bucket/optional/prefix): {url!r}")
+    return parts.netloc, parts.path.strip("/")
+
+
+class S3Store(Store):
+    """Artifacts as objects in an S3 bucket (see the module docstring for the layout)."""
+
+    def __init__(
+        self,
+        bucket: str,
+        prefix: str = "",
+        options: S3Options | None = None,
+        *,
+        access_key: str | None = None,
+        secret_key: str | None = None,
+    ) -> None:
+        self.options = options or S3Options()
+        self.bucket = bucket
+        self.prefix = f"{prefix.strip('/')}/" if prefix.strip("/") else ""
+        self._where = self.options.endpoint or "AWS S3"
+        self._lock = threading.Lock()
+        self._cache: dict[Kind, dict[str, Artifact]] = {k: {} for k in KINDS}
+        config = Config(
+            s3={"addressing_style": "path"},
+            connect_timeout=5,
+            read_timeout=60,
+            retries={"mode": "standard", "max_attempts": 3},
+        )
+        with self._errors(f"open bucket {bucket}"):
+            session = boto3.session.Session(
+                aws_access_key_id=access_key,
+                aws_secret_access_key=secret_key,
+                region_name=self.options.region or DEFAULT_REGION,
+            )
+            self._s3: S3Client = session.client(
+                "s3", endpoint_url=self.options.endpoint, config=config
+            )
+        self._open_bucket()
+
+    @classmethod
+    def from_url(cls, url: str, options: S3Options | None = None) -> S3Store:
+        """The store at ``s3://bucket/prefix``."""
+        bucket, prefix = parse_url(url)
+        return cls(bucket, prefix, options)
+
+    def __repr__(self) -> str:
+        return f"S3Store(s3://{self.bucket}/{self.prefix} at {self._where})"
+
+    # -- keys ----------------------------------------------------------------------
+
+    def _record_key(self, kind: Kind, id: str) -> str:
+        check_id(kind, id)
+        return f"{self.prefix}records/{kind}/{id}.json"
+
+    def _blob_dir(self, kind: Kind, id: str) -> str:
+        check_id(kind, id)
+        return f"{self.prefix}blobs/{kind}/{id}/"
+
+    # -- interface -----------------------------------------------------------------
+
+    def put(
+        self, kind: Kind, id: str, data: bytes, meta: dict[str, Any], *, durable: bool = True
+    ) -> Artifact:
+        record_key = self._record_key(kind, id)
+        try:
+            return self.info(kind, id)
+        except NotFoundError:
+            pass
+        artifact = Artifact(kind, id, len(data), sha256(data).hexdigest(), dict(meta))
+        record = json.dumps(_record(artifact), sort_keys=True, allow_nan=False).encode()
+        what = f"store {kind[:-1]} {id}"
+        with self._errors(what):
+            self._s3.put_object(
+                Bucket=self.bucket, Key=self._blob_dir(kind, id) + artifact.sha256, Body=data
+            )
+        try:
+            with self._errors(what, conflict_ok=True):
+                self._s3.put_object(
+                    Bucket=self.bucket,
+                    Key=record_key,
+                    Body=record,
+                    ContentType="application/json",
+                    IfNoneMatch="*",
+                )
+        except _ConflictError:
+            # Another writer's record landed first: theirs is the stored artifact.
+            return self.info(kind, id)
+        with self._lock:
+            self._cache[kind][id] = artifact
+        return artifact
+
+    def get(self, kind: Kind, id: str) -> bytes:
+        artifact = self.info(kind, id)
+        try:
+            with self._errors(f"read {kind[:-1]} {id}", missing_ok=True):
+                body = self._s3.get_object(
+                    Bucket=self.bucket, Key=self._blob_dir(kind, id) + artifact.sha256
+                )["Body"]
+                with body:
+                    data: bytes = body.read()
+                    return data
+        except _MissingError:
+            with self._lock:
+                self._cache[kind].pop(id, None)  # deleted by another replica
+            raise NotFoundError(f"no {kind[:-1]} {id}") from None
+
+    def info(self, kind: Kind, id: str) -> Artifact:
+        check_id(kind, id)
+        with self._lock:
+            hit = self._cache[kind].get(id)
+        if hit is not None:
+            return hit
+        artifact = self._fetch_record(kind, id)
+        if artifact is None:
+            raise NotFoundError(f"no {kind[:-1]} {id}")
+        with self._lock:
+            self._cache[kind][id] = artifact
+        return artifact
+
+    def list(self, kind: Kind) -> list[Artifact]:
+        if kind not in KINDS:
+            raise NotFoundError(f"unknown artifact kind {kind!r}")
+        ids = sorted(self._list_ids(kind))
+        with self._lock:
+            cached = self._cache[kind]
+            for gone in set(cached) - set(ids):
+                del cached[gone]
+            missing = [i for i in ids if i not in cached]
+        if missing:
+            with ThreadPoolExecutor(max_workers=min(8, len(missing))) as pool:
+                fetched = pool.map(lambda i: self._fetch_record(kind, i), missing)
+                with self._lock:
+                    for artifact in fetched:
+                        if artifact is not None:
+                            self._cache[kind][artifact.id] = artifact
+        with self._lock:
+            cached = self._cache[kind]
+            return [cached[i] for i in ids if i in cached]
+
+    def delete(self, kind: Kind, id: str) -> None:
+        record_key = self._record_key(kind, id)
+        with self._lock:
+            self._cache[kind].pop(id, None)
+        if self._fetch_record(kind, id) is None:
+            raise NotFoundError(f"no {kind[:-1]} {id}")
+        what = f"delete {kind[:-1]} {id}"
+        with self._errors(what):
+            self._s3.delete_object(Bucket=self.bucket, Key=record_key)  # gone at once
+            keys = list(self._keys(self._blob_dir(kind, id)))
+            for start in range(0, len(keys), 1000):
+                self._s3.delete_objects(
+                    Bucket=self.bucket,
+                    Delete={"Objects": [{"Key": k} for k in keys[start : start + 1000]]},
+                )
+
+    def rebuild_index(self) -> int:
+        """Forget the cached records and list the bucket; returns the artifact count."""
+        with self._lock:
+            self._cache = {k: {} for k in KINDS}
+        return super().rebuild_index()
+
+    # -- internals -----------------------------------------------------------------
+
+    def _open_bucket(self) -> None:
+        try:
+            with self._errors(f"open bucket {self.bucket}", missing_ok=True):
+                self._s3.head_bucket(Bucket=self.bucket)
+            return
+        except _MissingError:
+            if not self.options.create_bucket:
+                raise StoreError(
+                    f"S3 bucket {self.bucket!r} does not exist at {self._where} "
+                    "(create it, or set CLEAVE_S3_CREATE_BUCKET=1)"
+                ) from None
+        region = self.options.region or DEFAULT_REGION
+        try:
+            with self._errors(f"create bucket {self.bucket}", conflict_ok=True):
+                if region == DEFAULT_REGION:
+                    self._s3.create_bucket(Bucket=self.bucket)
+                else:
+                    self._s3.create_bucket(
+                        Bucket=self.bucket,
+                        CreateBucketConfiguration={
+                            "LocationConstraint": cast("BucketLocationConstraintType", region)
+                        },
+                    )
+        except _ConflictError:
+            pass  # created meanwhile (another replica, or ours already)
+
+    def _fetch_record(self, kind: Kind, id: str) -> Artifact | None:
+        """The record as stored in the bucket, or ``None`` when there is none."""
+        try:
+            with self._errors(f"read {kind[:-1]} {id}", missing_ok=True):
+                body = self._s3.get_object(Bucket=self.bucket, Key=self._record_key(kind, id))[
+                    "Body"
+                ]
+                with body:
+                    raw = body.read()
+        except _MissingError:
+            return None
+        try:
+            entry = json.loads(raw)
+            artifact = Artifact(
+                kind, str(entry["id"]), int(entry["size"]), str(entry["sha256"]), entry["meta"]
+            )
+        except (ValueError, KeyError, TypeError):
+            raise StoreError(f"the stored record of {kind[:-1]} {id} is unreadable") from None
+        if entry.get("kind") != kind or artifact.id != id:
+            raise StoreError(f"the stored record of {kind[:-1]} {id} names another artifact")
+        return artifact
+
+    def _list_ids(self, kind: Kind) -> Iterator[str]:
+        base = f"{self.prefix}records/{kind}/"
+        for key in self._keys(base):
+            name = key[len(base) :]
+            if name.endswith(".json") and is_valid_id(name[:-5]):
+                yield name[:-5]
+
+    def _keys(self, prefix: str) -> Iterator[str]:
+        with self._errors(f"list {prefix or 'the bucket'}"):
+            pages = self._s3.get_paginator("list_objects_v2").paginate(
+                Bucket=self.bucket, Prefix=prefix
+            )
+            for page in pages:
+                for obj in page.get("Contents", []):
+                    if "Key" in obj:
+                        yield obj["Key"]
+
+    @contextmanager
+    def _errors(
+        self, what: str, *, missing_ok: bool = False, conflict_ok: bool = False
+    ) -> Iterator[None]:
+        """Turn botocore's exceptions into Cleave's (or the private ``_MissingError`` and
+        ``_ConflictError`` signals, when the caller handles those)."""
+        try:
+            yield
+        except ClientError as exc:
+            error = exc.response.get("Error", {})
+            code = str(error.get("Code", ""))
+            status = exc.response.get("ResponseMetadata", {}).get("HTTPStatusCode", 0)
+            if missing_ok and (code in _MISSING_CODES or code == "NoSuchBucket" or status == 404):
+                raise _MissingError from None
+            if conflict_ok and (
+                status in (409, 412) or code in ("BucketAlreadyOwnedByYou", "PreconditionFailed")
+            ):
+                raise _ConflictError from None
+            if code in _ACCESS_CODES or status == 403:
+                raise S3AccessError(
+                    f"cannot {what}: access to s3://{self.bucket} at {self._where} was "
+                    f"refused ({code or status}); check AWS_ACCESS_KEY_ID / "
+                    "AWS_SECRET_ACCESS_KEY"
+                ) from None
+            if code == "NoSuchBucket":
+                raise StoreError(
+                    f"cannot {what}: S3 bucket {self.bucket!r} does not exist at {self._where}"
+                ) from None
+            message = error.get("Message") or code or f"HTTP {status}"
+            raise StoreError(f"cannot {what} in s3://{self.bucket}: {message}") from None
+        except (NoCredentialsError, PartialCredentialsError):
+            raise S3AccessError(
+                f"cannot {what}: no S3 credentials (set AWS_ACCESS_KEY_ID and "
+                "AWS_SECRET_ACCESS_KEY)"
+            ) from None
+        except BotoConnectionError as exc:
+            raise S3UnreachableError(
+                f"cannot {what}: the S3 endpoint {self._where} is unreachable ({_reason(exc)})"
+            ) from None
+        except BotoCoreError as exc:
+            raise StoreError(f"cannot {what} in s3://{self.bucket}: {exc}") from None
+
+
+class _MissingError(Exception):
+    """The key or bucket does not exist (handled by the caller)."""
+
+
+class _ConflictError(Exception):
+    """A conditional write lost, or the bucket exists already (handled by the caller)."""
+
+
+def _reason(exc: Exception) -> str:
+    text = str(exc)
+    return text.split(": ", 1)[-1] if ": " in text else text
+
+
+def _record(a: Artifact) -> dict[str, Any]:
+    return {"kind": a.kind, "id": a.id, "size": a.size, "sha256": a.sha256, "meta": a.meta}
+
+
+def open_s3(url: str, settings: S3Settings | None = None) -> S3Store:
+    """The store at an ``s3://`` URL, with options from ``settings`` or the environment."""
+    options = S3Options.from_settings(settings) if settings else S3Options.from_env()
+    return S3Store.from_url(url, options)
+
+
+__all__: list[str] = [
+    "S3AccessError",
+    "S3Options",
+    "S3Settings",
+    "S3Store",
+    "S3UnreachableError",
+    "open_s3",
+    "parse_url",
+]
