@@ -207,7 +207,7 @@ export class CleaveClient {
     return list.patterns;
   }
 
-  /** A pattern's metadata (by ID or built-in name). */
+  /** A pattern's metadata (by ID; `listPatterns` has the built-ins' names). */
   getPattern(patternId: string, opts?: RequestOptions): Promise<PatternInfo> {
     return this.json("GET", `/v1/patterns/${seg(patternId)}`, {}, opts);
   }

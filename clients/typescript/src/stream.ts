@@ -221,11 +221,35 @@ export class FractureStream implements AsyncIterable<Fragment> {
     }
   }
 
+  /** The next chunk, or the abort reason as soon as the request is aborted (even by a
+   * `fetch` whose body does not watch the signal). */
+  private read(): Promise<Awaited<ReturnType<typeof this.reader.read>>> {
+    const signal = this.watchdog.signal;
+    if (signal.aborted) return Promise.reject(signal.reason);
+    return new Promise((resolve, reject) => {
+      const abort = (): void => {
+        reject(signal.reason);
+        this.reader.cancel(signal.reason).catch(() => {});
+      };
+      signal.addEventListener("abort", abort, { once: true });
+      this.reader.read().then(
+        (chunk) => {
+          signal.removeEventListener("abort", abort);
+          resolve(chunk);
+        },
+        (error: unknown) => {
+          signal.removeEventListener("abort", abort);
+          reject(error);
+        },
+      );
+    });
+  }
+
   /** Read one chunk and decode what it completes; `false` at the end of the body. */
   private async pump(): Promise<boolean> {
     let chunk: Awaited<ReturnType<typeof this.reader.read>>;
     try {
-      chunk = await this.reader.read();
+      chunk = await this.read();
     } catch (error) {
       const reason = this.watchdog.reason();
       if (reason !== undefined) throw reason;
