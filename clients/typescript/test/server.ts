@@ -17,6 +17,11 @@ export function meshesDir(): string {
   return process.env["CLEAVE_MESHES"] ?? resolve(REPO_ROOT, "../shared/meshes");
 }
 
+/** The Python of the repository's virtualenv: `CLEAVE_PYTHON`, else `<repo>/.venv/bin/python`. */
+export function venvPython(): string {
+  return process.env["CLEAVE_PYTHON"] ?? join(REPO_ROOT, ".venv/bin/python");
+}
+
 export interface Server {
   url: string;
   apiKey: string;
