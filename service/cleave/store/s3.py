@@ -22,9 +22,12 @@ orphan, removed by :meth:`S3Store.delete`). A crash between the two writes leave
 such an orphan blob. ``durable`` is accepted and ignored: an acknowledged S3 PUT is
 durable.
 
-Records are immutable, so each replica caches those it has read; listings always ask the
-bucket (paginated) and drop cached records that another replica deleted. A ``get`` of an
-artifact deleted elsewhere is a :class:`~cleave.errors.NotFoundError`.
+Records are immutable, so each replica caches those it has read, for ``record_ttl``
+seconds (10 by default): ``info``, asked on every request, costs no round trip on a hit.
+Listings always ask the bucket (paginated), and a ``get`` always reads it, so both see at
+once an artifact that another replica deleted; ``info`` and ``exists`` see the deletion
+when the cached record expires. A delete racing a new put of the same ID on another
+replica can leave that ID unreadable (``get``: not found) until it is deleted again.
 
 Failures are :class:`~cleave.errors.StoreError` subclasses with a one-line message:
 :class:`S3UnreachableError` (no answer from the endpoint) and :class:`S3AccessError`
@@ -33,9 +36,11 @@ Failures are :class:`~cleave.errors.StoreError` subclasses with a one-line messa
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import threading
+import time
 from collections.abc import Iterator, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -145,13 +150,18 @@ class S3Store(Store):
         *,
         access_key: str | None = None,
         secret_key: str | None = None,
+        record_ttl: float = 10.0,
+        page_size: int = 1000,
     ) -> None:
         self.options = options or S3Options()
         self.bucket = bucket
         self.prefix = f"{prefix.strip('/')}/" if prefix.strip("/") else ""
         self._where = self.options.endpoint or "AWS S3"
         self._lock = threading.Lock()
-        self._cache: dict[Kind, dict[str, Artifact]] = {k: {} for k in KINDS}
+        self.record_ttl = record_ttl
+        self.page_size = page_size
+        #: Records read or written, each with the monotonic time it was last confirmed.
+        self._cache: dict[Kind, dict[str, tuple[Artifact, float]]] = {k: {} for k in KINDS}
         config = Config(
             s3={"addressing_style": "path"},
             connect_timeout=5,
@@ -194,10 +204,8 @@ class S3Store(Store):
         self, kind: Kind, id: str, data: bytes, meta: dict[str, Any], *, durable: bool = True
     ) -> Artifact:
         record_key = self._record_key(kind, id)
-        try:
+        with contextlib.suppress(NotFoundError):
             return self.info(kind, id)
-        except NotFoundError:
-            pass
         artifact = Artifact(kind, id, len(data), sha256(data).hexdigest(), dict(meta))
         record = json.dumps(_record(artifact), sort_keys=True, allow_nan=False).encode()
         what = f"store {kind[:-1]} {id}"
@@ -205,21 +213,25 @@ class S3Store(Store):
             self._s3.put_object(
                 Bucket=self.bucket, Key=self._blob_dir(kind, id) + artifact.sha256, Body=data
             )
-        try:
-            with self._errors(what, conflict_ok=True):
-                self._s3.put_object(
-                    Bucket=self.bucket,
-                    Key=record_key,
-                    Body=record,
-                    ContentType="application/json",
-                    IfNoneMatch="*",
-                )
-        except _ConflictError:
-            # Another writer's record landed first: theirs is the stored artifact.
-            return self.info(kind, id)
-        with self._lock:
-            self._cache[kind][id] = artifact
-        return artifact
+        for _attempt in range(3):
+            try:
+                with self._errors(what, conflict_ok=True):
+                    self._s3.put_object(
+                        Bucket=self.bucket,
+                        Key=record_key,
+                        Body=record,
+                        ContentType="application/json",
+                        IfNoneMatch="*",
+                    )
+            except _ConflictError:
+                # Another writer's record landed first: theirs is the stored artifact
+                # (unless it was deleted meanwhile: then write ours again).
+                with contextlib.suppress(NotFoundError):
+                    return self.info(kind, id)
+                continue
+            self._remember(artifact)
+            return artifact
+        raise StoreError(f"cannot {what}: other writers kept replacing it")
 
     def get(self, kind: Kind, id: str) -> bytes:
         artifact = self.info(kind, id)
@@ -232,47 +244,48 @@ class S3Store(Store):
                     data: bytes = body.read()
                     return data
         except _MissingError:
-            with self._lock:
-                self._cache[kind].pop(id, None)  # deleted by another replica
+            self._forget(kind, id)  # deleted by another replica
             raise NotFoundError(f"no {kind[:-1]} {id}") from None
 
     def info(self, kind: Kind, id: str) -> Artifact:
         check_id(kind, id)
+        now = time.monotonic()
         with self._lock:
             hit = self._cache[kind].get(id)
-        if hit is not None:
-            return hit
+        if hit is not None and now - hit[1] < self.record_ttl:
+            return hit[0]
         artifact = self._fetch_record(kind, id)
         if artifact is None:
+            self._forget(kind, id)
             raise NotFoundError(f"no {kind[:-1]} {id}")
-        with self._lock:
-            self._cache[kind][id] = artifact
+        self._remember(artifact, now)
         return artifact
 
     def list(self, kind: Kind) -> list[Artifact]:
         if kind not in KINDS:
             raise NotFoundError(f"unknown artifact kind {kind!r}")
+        now = time.monotonic()
         ids = sorted(self._list_ids(kind))
         with self._lock:
             cached = self._cache[kind]
             for gone in set(cached) - set(ids):
                 del cached[gone]
+            for i in ids:  # listed just now: still there
+                if i in cached:
+                    cached[i] = (cached[i][0], now)
             missing = [i for i in ids if i not in cached]
         if missing:
             with ThreadPoolExecutor(max_workers=min(8, len(missing))) as pool:
-                fetched = pool.map(lambda i: self._fetch_record(kind, i), missing)
-                with self._lock:
-                    for artifact in fetched:
-                        if artifact is not None:
-                            self._cache[kind][artifact.id] = artifact
+                for artifact in pool.map(lambda i: self._fetch_record(kind, i), missing):
+                    if artifact is not None:  # None: deleted since the listing
+                        self._remember(artifact, now)
         with self._lock:
             cached = self._cache[kind]
-            return [cached[i] for i in ids if i in cached]
+            return [cached[i][0] for i in ids if i in cached]
 
     def delete(self, kind: Kind, id: str) -> None:
         record_key = self._record_key(kind, id)
-        with self._lock:
-            self._cache[kind].pop(id, None)
+        self._forget(kind, id)
         if self._fetch_record(kind, id) is None:
             raise NotFoundError(f"no {kind[:-1]} {id}")
         what = f"delete {kind[:-1]} {id}"
@@ -292,6 +305,17 @@ class S3Store(Store):
         return super().rebuild_index()
 
     # -- internals -----------------------------------------------------------------
+
+    def _remember(self, artifact: Artifact, now: float | None = None) -> None:
+        with self._lock:
+            self._cache[artifact.kind][artifact.id] = (
+                artifact,
+                time.monotonic() if now is None else now,
+            )
+
+    def _forget(self, kind: Kind, id: str) -> None:
+        with self._lock:
+            self._cache[kind].pop(id, None)
 
     def _open_bucket(self) -> None:
         try:
@@ -351,7 +375,7 @@ class S3Store(Store):
     def _keys(self, prefix: str) -> Iterator[str]:
         with self._errors(f"list {prefix or 'the bucket'}"):
             pages = self._s3.get_paginator("list_objects_v2").paginate(
-                Bucket=self.bucket, Prefix=prefix
+                Bucket=self.bucket, Prefix=prefix, PaginationConfig={"PageSize": self.page_size}
             )
             for page in pages:
                 for obj in page.get("Contents", []):
@@ -410,8 +434,11 @@ class _ConflictError(Exception):
 
 
 def _reason(exc: Exception) -> str:
-    text = str(exc)
-    return text.split(": ", 1)[-1] if ": " in text else text
+    """``[Errno 111] Connection refused`` rather than botocore's message (a URL)."""
+    cause = getattr(exc, "kwargs", {}).get("error")
+    if cause is not None:
+        return str(cause).rsplit(": ", 1)[-1]
+    return str(exc).split(": ", 1)[0]
 
 
 def _record(a: Artifact) -> dict[str, Any]:
