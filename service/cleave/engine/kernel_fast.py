@@ -8,6 +8,8 @@ manifold3d path.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
@@ -15,8 +17,9 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from cleave.engine import _cut_kernel as ck
+from cleave.engine import _walk_kernel as wk
 from cleave.engine._gc import paused
-from cleave.engine._walk import BatchTriangulator, WalkError, region_loops
+from cleave.engine._walk import WalkError, triangulate_regions
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
 from cleave.engine.islands import RawIsland
@@ -39,9 +42,12 @@ def cut(
         return _cut(source, cells, broken, uv_scale)
 
 
-def _cut(
-    source: Source, cells: AlignedCells, broken: NDArray[np.bool_], uv_scale: float
-) -> list[RawIsland]:
+def _soup(
+    source: Source, cells: AlignedCells, broken: NDArray[np.bool_]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64], FloatArray]:
+    """The labelled triangle soup: per triangle its fragment label (cell, -1 remainder),
+    source code (mesh triangle or face row), whether it is mesh surface, its key triple;
+    and the key positions."""
     surf = source.surface
     box = source.bounds
     ref = 0.5 * (box[0] + box[1])
@@ -68,16 +74,53 @@ def _cut(
     keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to, crossing, status = out
     if status != 0:
         raise FastCutError("a clipped triangle exceeded the polygon buffer")
-    builder = _Builder(keys, kpos, n, cells, brk, labels, tris)
-    builder.tri_normals = source.tri_normals
-    builder.rem_pieces(p, e_tri, e_cell, e_gen, e_from, e_to, crossing)
-    builder.caps(source, p, ref, e_cell, e_gen, e_from, e_to)
-    builder.flush()
-    lab = np.concatenate([s_lab, *builder.t_lab])
-    fid = np.concatenate([s_tri, *builder.t_code])
-    mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), *builder.t_mesh])
-    tk = np.concatenate([s_key, *builder.t_key])
-    kpos = builder.kpos + ref
+    # the remainder's part of every split triangle
+    rem = wk.rem_regions(tris, labels, brk, keys, p, e_tri, e_gen, e_from, e_to, crossing)
+    r_tri = rem[0]
+    status, bad, lk_r, lo_r, rlo_r = _loops(rem[1:], kpos)
+    if status != 0:
+        raise FastCutError(f"triangle {int(r_tri[bad])}: {wk.WALK_ERRORS[int(status)]}")
+    # every cap of a broken cell, built once and given (reversed) to the other side
+    kpos, faces, cap = _cap_regions(
+        source, cells, brk, ref, keys, kpos, e_cell, e_gen, e_from, e_to
+    )
+    fc = cells.face_neighbors[faces].astype(np.int64)
+    gen = np.where(fc >= 0, fc, n + (-1 - fc))
+    owner = np.searchsorted(cells.cell_face_offsets, faces, side="right") - 1
+    status, bad, lk_c, lo_c, rlo_c = _loops(cap, kpos)
+    if status != 0:
+        why = wk.WALK_ERRORS[int(status)]
+        raise FastCutError(f"cap of cell {int(owner[bad])} towards {int(gen[bad])}: {why}")
+    # one triangulation of all regions, the triangles handed to their fragments
+    nl_r = len(lo_r) - 1
+    loop_keys = np.concatenate([lk_r, lk_c])
+    loop_off = np.concatenate([lo_r, lo_c[1:] + lo_r[-1]])
+    region_loop_off = np.concatenate([rlo_r, rlo_c[1:] + nl_r])
+    normals = np.concatenate([source.tri_normals[r_tri], cells.face_normals[faces]])
+    try:
+        tri, tri_off = triangulate_regions(loop_keys, loop_off, region_loop_off, kpos, normals)
+    except WalkError as exc:
+        raise FastCutError(str(exc)) from exc
+    n_r, n_c = len(r_tri), len(faces)
+    other = (gen < n) & brk[np.minimum(gen, n - 1)]
+    twin = _twin_rows(cells, faces)
+    lab1 = np.concatenate([np.full(n_r, -1, dtype=np.int64), owner])
+    code1 = np.concatenate([r_tri, faces])
+    lab2 = np.concatenate([np.full(n_r, -2, dtype=np.int64), np.where(other, gen, -1)])
+    code2 = np.concatenate([r_tri, np.where(other, twin, faces)])
+    surface = np.concatenate([np.ones(n_r, dtype=bool), np.zeros(n_c, dtype=bool)])
+    x_lab, x_code, x_key, x_mesh = wk.emit(tri, tri_off, lab1, code1, lab2, code2, surface)
+    lab = np.concatenate([s_lab, x_lab])
+    fid = np.concatenate([s_tri, x_code])
+    mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), x_mesh])
+    tk = np.concatenate([s_key, x_key])
+    return lab, fid, mesh_flag, tk, kpos + ref
+
+
+def _cut(
+    source: Source, cells: AlignedCells, broken: NDArray[np.bool_], uv_scale: float
+) -> list[RawIsland]:
+    lab, fid, mesh_flag, tk, kpos = _soup(source, cells, broken)
     try:
         islands = islands_from_soup(lab, fid, mesh_flag, tk, kpos, source, cells, uv_scale)
     except SoupError as exc:
@@ -121,295 +164,99 @@ def canonical_planes(
     return np.ascontiguousarray(pn), np.ascontiguousarray(pd), crow.astype(np.int64)
 
 
-class _Builder:
-    """Collects the extra (non-whole) triangles: remainder parts and caps."""
+def _loops(descr: tuple[NDArray[Any], ...], kpos: FloatArray) -> tuple[Any, ...]:
+    """:func:`_walk_kernel.walk` of the regions ``descr`` (corners, chains, inside)."""
+    co, ck_, cp, eo, ef, et, bf, bt, ins = descr
+    out: tuple[Any, ...] = wk.walk(co, ck_, cp, eo, ef, et, bf, bt, ins, kpos)
+    return out
 
-    def __init__(
-        self,
-        keys: NDArray[np.int64],
-        kpos: FloatArray,
-        n: int,
-        cells: AlignedCells,
-        broken: NDArray[np.bool_],
-        labels: NDArray[np.int64],
-        tris: NDArray[np.int64],
-    ) -> None:
-        self.keys = keys
-        self.kpos_list: list[FloatArray] = [kpos]
-        self.kpos = kpos
-        self.n_keys = len(keys)
-        self.extra: dict[tuple[int, ...], int] = {}
-        self.n = n
-        self.cells = cells
-        self.broken = broken
-        self.labels = labels
-        self.tris = tris
-        self.t_lab: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)]
-        self.t_code: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)]
-        self.t_key: list[NDArray[np.int64]] = [np.zeros((0, 3), dtype=np.int64)]
-        self.t_mesh: list[NDArray[np.bool_]] = [np.zeros(0, dtype=bool)]
-        self.batch = BatchTriangulator()
-        self.tri_normals: FloatArray = np.zeros((0, 3))
-        self.pending: list[tuple[str, int, int, int]] = []
-        self.pending_rows: list[int] = []
 
-    def _rem_side(self, g: int) -> bool:
-        return g >= self.n or not bool(self.broken[g])
+def _twin_rows(cells: AlignedCells, faces: NDArray[np.int64]) -> NDArray[np.int64]:
+    """For the face rows ``faces`` of cells towards a neighbour cell, the row of that
+    cell towards the owner (its last such row); ``faces`` themselves where none."""
+    n = cells.count
+    span = n + len(cells.region_normals) + 1
+    nb = cells.face_neighbors.astype(np.int64)
+    owner = np.repeat(np.arange(n, dtype=np.int64), np.diff(cells.cell_face_offsets))
+    gen = np.where(nb >= 0, nb, n + (-1 - nb))
+    key = owner * span + gen
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    want = gen[faces] * span + owner[faces]
+    pos = np.searchsorted(sk, want, side="right") - 1
+    ok = (pos >= 0) & (sk[np.maximum(pos, 0)] == want)
+    return np.where(ok, order[np.maximum(pos, 0)], faces).astype(np.int64)
 
-    def add(self, label: int, code: int, tri: NDArray[np.int64], flip: bool) -> None:
-        if len(tri) == 0:
-            return
-        self.t_lab.append(np.full(len(tri), label, dtype=np.int64))
-        self.t_code.append(np.full(len(tri), code, dtype=np.int64))
-        self.t_key.append(tri[:, [0, 2, 1]] if flip else tri)
-        self.t_mesh.append(np.zeros(len(tri), dtype=bool))
 
-    def key_id(self, key: tuple[int, ...], pos: FloatArray) -> int:
-        kid = self.extra.get(key)
-        if kid is None:
-            kid = self.n_keys + len(self.extra)
-            self.extra[key] = kid
-            self.kpos_list.append(pos[None, :])
-        return kid
-
-    def finish_keys(self) -> None:
-        if len(self.kpos_list) > 1:
-            self.kpos = np.vstack(self.kpos_list)
-            self.kpos_list = [self.kpos]
-
-    def rem_pieces(
-        self,
-        p: FloatArray,
-        e_tri: NDArray[np.int64],
-        e_cell: NDArray[np.int64],
-        e_gen: NDArray[np.int64],
-        e_from: NDArray[np.int64],
-        e_to: NDArray[np.int64],
-        crossing: NDArray[np.bool_],
-    ) -> None:
-        """The remainder's part of every split triangle."""
-        n = self.n
-        rem_edge = (e_gen >= n) | ~self.broken[np.minimum(e_gen, n - 1)]
-        lab = self.labels
-        tris = self.tris
-        vert_rem = (lab < 0) | ~self.broken[np.maximum(lab, 0)]
-        tri_rem_vertex: NDArray[np.bool_] = np.asarray(vert_rem[tris].any(axis=1))
-        rows_all = np.flatnonzero(rem_edge)
-        rows_all = rows_all[np.argsort(e_tri[rows_all], kind="stable")]
-        et = e_tri[rows_all]
-        ef = e_from[rows_all]
-        eo = e_to[rows_all]
-        # the triangle edge (0, 1, 2) each type-1 end point lies on, -1 otherwise
-        tv = tris[et]
-        edge_of_pt = []
-        for end in (ef, eo):
-            kk = self.keys[end]
-            lo_k, hi_k = kk[:, 1], kk[:, 2]
-            which = np.full(len(end), -1, dtype=np.int64)
-            for j in range(3):
-                u, w = tv[:, j], tv[:, (j + 1) % 3]
-                hit = (kk[:, 0] == 1) & (np.minimum(u, w) == lo_k) & (np.maximum(u, w) == hi_k)
-                which[hit] = j
-            edge_of_pt.append(which)
-        span: dict[int, tuple[int, int]] = {}
-        if len(et):
-            starts = np.flatnonzero(np.r_[True, et[1:] != et[:-1]])
-            ends = np.r_[starts[1:], len(et)]
-            span = {int(et[a]): (int(a), int(b)) for a, b in zip(starts, ends, strict=True)}
-        todo = set(span) | set(np.flatnonzero(crossing & tri_rem_vertex).tolist())
-        ef_l, eo_l = ef.tolist(), eo.tolist()
-        wf_l, wo_l = edge_of_pt[0].tolist(), edge_of_pt[1].tolist()
-        normals = self.tri_normals
-        for t in sorted(todo):
-            s0, s1 = span.get(t, (0, 0))
-            corner = tris[t].tolist()
-            bedge: dict[int, int] = {}
-            for r in range(s0, s1):
-                if wf_l[r] >= 0:
-                    bedge[ef_l[r]] = wf_l[r]
-                if wo_l[r] >= 0:
-                    bedge[eo_l[r]] = wo_l[r]
-            try:
-                loops = region_loops(
-                    corner,
-                    p[corner],
-                    ef_l[s0:s1],
-                    eo_l[s0:s1],
-                    bedge,
-                    self.kpos,
-                    bool(tri_rem_vertex[t]),
-                )
-            except WalkError as exc:
-                raise FastCutError(f"triangle {t}: {exc}") from exc
-            self.pending.append(("s", t, 0, 0))
-            self.batch.add(loops, self.kpos, normals[t])
-
-    def add_surface(self, t: int, tri: NDArray[np.int64]) -> None:
-        if len(tri) == 0:
-            return
-        self.t_lab.append(np.full(len(tri), -1, dtype=np.int64))
-        self.t_code.append(np.full(len(tri), t, dtype=np.int64))
-        self.t_key.append(tri)
-        self.t_mesh.append(np.ones(len(tri), dtype=bool))
-
-    def _cell_info(
-        self, c: int, ref: FloatArray
-    ) -> tuple[FloatArray, list[int], list[set[int]], list[int]]:
-        """Cell ``c``'s vertices (relative to ``ref``), face generators, vertex generator
-        sets and vertex key IDs (``-1`` for a vertex of degree > 3)."""
-        got = self._cells.get(c)
-        if got is not None:
-            return got
-        cells = self.cells
-        n = self.n
-        vo, fo = cells.cell_vertex_offsets, cells.cell_face_offsets
-        verts = cells.vertices[vo[c] : vo[c + 1]] - ref
-        nb = cells.face_neighbors[fo[c] : fo[c + 1]].tolist()
-        gens = [g if g >= 0 else n + (-1 - g) for g in nb]
-        vgen: list[set[int]] = [{c} for _ in range(len(verts))]
-        for fi, face in enumerate(cells.cell_faces(c)):
-            for v in face.tolist():
-                vgen[v].add(gens[fi])
-        vkey = self._weld[vo[c] : vo[c + 1]].tolist()
-        info = (verts, gens, vgen, vkey)
-        self._cells[c] = info
-        return info
-
-    def caps(
-        self,
-        source: Source,
-        p: FloatArray,
-        ref: FloatArray,
-        e_cell: NDArray[np.int64],
-        e_gen: NDArray[np.int64],
-        e_from: NDArray[np.int64],
-        e_to: NDArray[np.int64],
-    ) -> None:
-        """Every cap of a broken cell, built once and given (reversed) to the other side."""
-        cells = self.cells
-        n = self.n
-        self._cells: dict[int, tuple[FloatArray, list[int], list[set[int]], list[int]]] = {}
-        weld = _weld_vertices(cells, self.broken)
-        # one key per welded Voronoi vertex, appended to the key table in one go
-        used = weld >= 0
-        _, first, compact = np.unique(weld[used], return_index=True, return_inverse=True)
-        ids = np.full(len(weld), -1, dtype=np.int64)
-        ids[used] = len(self.kpos) + compact.reshape(-1)
-        self.kpos = np.vstack([self.kpos, cells.vertices[np.flatnonzero(used)[first]] - ref])
-        self.kpos_list = [self.kpos]
-        self._weld = ids
-        span = n + len(cells.region_normals) + 1
-        gkey = e_cell * span + e_gen
-        order = np.argsort(gkey, kind="stable")
-        gs = gkey[order]
-        groups: dict[int, tuple[int, int]] = {}
-        if len(gs):
-            starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]])
-            ends = np.r_[starts[1:], len(gs)]
-            groups = {int(gs[a]): (int(a), int(b)) for a, b in zip(starts, ends, strict=True)}
-        fo = cells.cell_face_offsets
-        nbr = cells.face_neighbors
-        owner = np.repeat(np.arange(n), np.diff(fo))
-        gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
-        owner_l, gen_l = owner.tolist(), gen_all.tolist()
-        row_of = dict(zip(zip(owner_l, gen_l, strict=True), range(len(owner_l)), strict=True))
-        mlo, mhi = source.bounds[0] - ref, source.bounds[1] - ref
-        fv_lo, fv_hi = _face_boxes(cells)
-        touch = np.all(fv_hi - ref >= mlo, axis=1) & np.all(fv_lo - ref <= mhi, axis=1)
-        brk = self.broken
-        other_broken = (gen_all < n) & brk[np.minimum(gen_all, n - 1)]
-        todo = brk[owner] & ~(other_broken & (gen_all < owner))  # lower cell builds a cap
-        queries: list[int] = []
-        for f in np.flatnonzero(todo).tolist():
-            c = owner_l[f]
-            g = gen_l[f]
-            grp = groups.get(c * span + g)
-            if grp is None:
-                if touch[f]:
-                    queries.append(f)
-                continue
-            rows = order[grp[0] : grp[1]]
-            self._cap(c, g, f, ref, e_from[rows], e_to[rows], row_of, False)
-        self.finish_keys()
-        if queries:
-            pts = _face_centres(cells, np.asarray(queries, dtype=np.int64))
-            inside = inside_mesh(source, pts)
-            empty = np.zeros(0, dtype=np.int64)
-            for f, ins in zip(queries, inside.tolist(), strict=True):
-                if ins:
-                    self._cap(owner_l[f], gen_l[f], f, ref, empty, empty, row_of, True)
-        self.finish_keys()
-
-    def _cap(
-        self,
-        c: int,
-        g: int,
-        f: int,
-        ref: FloatArray,
-        cf: NDArray[np.int64],
-        ct: NDArray[np.int64],
-        row_of: dict[tuple[int, int], int],
-        inside: bool,
-    ) -> None:
-        n = self.n
-        verts, _, vgen, vkey = self._cell_info(c, ref)
-        self.finish_keys()
-        fo = self.cells.face_vertex_offsets
-        idx = self.cells.face_vertices[fo[f] : fo[f + 1]].tolist()
-        corner = [vkey[v] for v in idx]
-        m = len(idx)
-        # polygon edge i (idx[i] -> idx[i+1]) lies on the face of the one generator its
-        # corners share besides c and g
-        edge_of: dict[int, int] = {}
-        for i in range(m):
-            common = (vgen[idx[i]] & vgen[idx[(i + 1) % m]]) - {c, g}
-            if len(common) != 1:
-                raise FastCutError("a face edge without a unique neighbour face")
-            edge_of[next(iter(common))] = i
-        bedge: dict[int, int] = {}
-        if len(cf):
-            ends = np.unique(np.concatenate([cf, ct]))
-            kk = self.keys[ends]
-            t2 = kk[:, 0] == 2
-            for k, row in zip(ends[t2].tolist(), kk[t2].tolist(), strict=True):
-                trip = row[2:]
-                if c in trip and g in trip:
-                    h = trip[0] + trip[1] + trip[2] - c - g
-                    e = edge_of.get(h)
-                    if e is not None:
-                        bedge[k] = e
-        try:
-            loops = region_loops(
-                corner, verts[idx], cf.tolist(), ct.tolist(), bedge, self.kpos, inside
-            )
-        except WalkError as exc:
-            raise FastCutError(f"cap of cell {c} towards {g}: {exc}") from exc
-        other = row_of[(g, c)] if g < n and self.broken[g] else -1
-        self.pending.append(("c", c, g, f if other < 0 else other))
-        self.pending_rows.append(f)
-        self.batch.add(loops, self.kpos, self.cells.face_normals[f])
-
-    def flush(self) -> None:
-        """Triangulate every queued region and hand the triangles to their fragments."""
-        try:
-            results = self.batch.run()
-        except WalkError as exc:
-            raise FastCutError(str(exc)) from exc
-        n = self.n
-        rows = iter(self.pending_rows)
-        for (kind, a, g, code), tri in zip(self.pending, results, strict=True):
-            if kind == "s":
-                self.add_surface(a, tri)
-                continue
-            f = next(rows)
-            self.add(a, f, tri, False)
-            if g < n and self.broken[g]:
-                self.add(g, code, tri, True)
-            else:
-                self.add(-1, f, tri, True)
-
-    def cells_normal(self, f: int) -> FloatArray:
-        return np.asarray(self.cells.face_normals[f])
+def _cap_regions(
+    source: Source,
+    cells: AlignedCells,
+    brk: NDArray[np.bool_],
+    ref: FloatArray,
+    keys: NDArray[np.int64],
+    kpos: FloatArray,
+    e_cell: NDArray[np.int64],
+    e_gen: NDArray[np.int64],
+    e_from: NDArray[np.int64],
+    e_to: NDArray[np.int64],
+) -> tuple[FloatArray, NDArray[np.int64], tuple[NDArray[Any], ...]]:
+    """The cap regions (face rows, then their :func:`_walk_kernel.walk` inputs): every
+    face of a broken cell that the lower cell of the face builds, with chain edges on it
+    or (without) inside the mesh. The key positions gain one key per welded Voronoi
+    vertex."""
+    n = cells.count
+    weld = _weld_vertices(cells, brk)
+    # one key per welded Voronoi vertex, appended to the key table in one go
+    used = weld >= 0
+    _, first, compact = np.unique(weld[used], return_index=True, return_inverse=True)
+    vkey = np.full(len(weld), -1, dtype=np.int64)
+    vkey[used] = len(kpos) + compact.reshape(-1)
+    kpos = np.vstack([kpos, cells.vertices[np.flatnonzero(used)[first]] - ref])
+    span = n + len(cells.region_normals) + 1
+    order = np.argsort(e_cell * span + e_gen, kind="stable")
+    gs = (e_cell * span + e_gen)[order]
+    fo = cells.cell_face_offsets
+    nbr = cells.face_neighbors
+    owner = np.repeat(np.arange(n, dtype=np.int64), np.diff(fo))
+    gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
+    mlo, mhi = source.bounds[0] - ref, source.bounds[1] - ref
+    fv_lo, fv_hi = _face_boxes(cells)
+    touch = np.all(fv_hi - ref >= mlo, axis=1) & np.all(fv_lo - ref <= mhi, axis=1)
+    other_broken = (gen_all < n) & brk[np.minimum(gen_all, n - 1)]
+    todo = np.flatnonzero(brk[owner] & ~(other_broken & (gen_all < owner)))  # lower builds
+    fk = owner[todo] * span + gen_all[todo]
+    e_lo = np.searchsorted(gs, fk, side="left")
+    e_hi = np.searchsorted(gs, fk, side="right")
+    has = e_hi > e_lo
+    query = todo[~has & touch[todo]]
+    if len(query):
+        query = query[inside_mesh(source, _face_centres(cells, query))]
+    faces = np.concatenate([todo[has], query]).astype(np.int64)
+    nq = len(query)
+    zero = np.zeros(nq, dtype=np.int64)
+    lo = np.concatenate([e_lo[has], zero]).astype(np.int64)
+    hi = np.concatenate([e_hi[has], zero]).astype(np.int64)
+    inside = np.concatenate([np.zeros(len(faces) - nq, dtype=bool), np.ones(nq, dtype=bool)])
+    status, _, *descr = wk.cap_regions(
+        faces,
+        lo,
+        hi,
+        order.astype(np.int64),
+        e_from,
+        e_to,
+        keys,
+        owner,
+        gen_all,
+        np.ascontiguousarray(fo, dtype=np.int64),
+        np.ascontiguousarray(cells.face_vertex_offsets, dtype=np.int64),
+        np.ascontiguousarray(cells.face_vertices, dtype=np.int64),
+        np.ascontiguousarray(cells.cell_vertex_offsets, dtype=np.int64),
+        np.ascontiguousarray(cells.vertices - ref),
+        vkey,
+    )
+    if status != 0:
+        raise FastCutError(wk.WALK_ERRORS[int(status)])
+    return kpos, faces, (*descr, inside)
 
 
 def _weld_vertices(cells: AlignedCells, broken: NDArray[np.bool_]) -> NDArray[np.int64]:

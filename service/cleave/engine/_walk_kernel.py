@@ -1,0 +1,512 @@
+"""Numba kernels of the fast cut's region building, over all regions at once.
+
+A *region* is a planar area inside a convex polygon: the remainder's part of a split
+mesh triangle, or a cap (a cell face ∩ the mesh volume). Each is described by flat
+arrays with CSR offsets:
+
+* corners: ``corner_off`` (R + 1), ``corner_keys``, ``corner_pos`` (the convex polygon,
+  counter-clockwise about the region's normal);
+* chains: ``edge_off`` (R + 1), ``e_from``/``e_to`` (directed edges with the region on
+  their left) and ``b_from``/``b_to`` (the polygon edge an end point lies on, -1 if
+  none);
+* ``inside`` (R): with no chain end on the boundary, whether the whole polygon boundary
+  belongs to the region.
+
+:func:`walk` turns them into boundary loops (key lists; outer loops counter-clockwise,
+holes clockwise): where a chain ends on the polygon's boundary, the loop continues
+counter-clockwise along the boundary to the next chain start. This module is private;
+:mod:`cleave.engine.kernel_fast` is its entry point.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+#: Status codes of :func:`walk` and :func:`cap_regions` (0: fine).
+WALK_ERRORS = {
+    1: "two chain edges leave one point",
+    2: "unbalanced chain ends",
+    3: "a chain ends off the polygon boundary",
+    4: "a chain ends on a polygon corner",
+    5: "two chain ends follow each other on the boundary",
+    6: "runaway loop",
+    7: "a loop does not close",
+    8: "a face edge without a unique neighbour face",
+}
+
+
+@nb.njit(cache=True)
+def _grow_i(a: np.ndarray, need: int) -> np.ndarray:
+    if need <= a.shape[0]:
+        return a
+    b = np.empty(max(need, 2 * a.shape[0]), dtype=a.dtype)
+    b[: a.shape[0]] = a
+    return b
+
+
+@nb.njit(cache=True)
+def _grow_f(a: np.ndarray, need: int) -> np.ndarray:
+    if need <= a.shape[0]:
+        return a
+    b = np.empty((max(need, 2 * a.shape[0]), a.shape[1]), dtype=a.dtype)
+    b[: a.shape[0]] = a
+    return b
+
+
+@nb.njit(cache=True)
+def rem_regions(
+    tris: np.ndarray,
+    labels: np.ndarray,
+    broken: np.ndarray,
+    keys: np.ndarray,
+    p: np.ndarray,
+    e_tri: np.ndarray,
+    e_gen: np.ndarray,
+    e_from: np.ndarray,
+    e_to: np.ndarray,
+    crossing: np.ndarray,
+) -> tuple[Any, ...]:
+    """The remainder's region of every split triangle that has one (ascending triangle
+    order): ``(tri, corner_off, corner_keys, corner_pos, edge_off, e_from, e_to, b_from,
+    b_to, inside)``."""
+    n = broken.shape[0]
+    n_t = tris.shape[0]
+    rem_vertex = np.zeros(n_t, dtype=np.bool_)
+    for t in range(n_t):
+        for j in range(3):
+            lb = labels[tris[t, j]]
+            if lb < 0 or not broken[lb]:
+                rem_vertex[t] = True
+                break
+    # the cap-boundary edges facing the remainder, grouped by triangle (stable)
+    ne = e_tri.shape[0]
+    sel = np.empty(ne, dtype=np.int64)
+    ns = 0
+    for r in range(ne):
+        g = e_gen[r]
+        if g >= n or not broken[g]:
+            sel[ns] = r
+            ns += 1
+    sel = sel[:ns]
+    sel = sel[np.argsort(e_tri[sel], kind="mergesort")]
+    count = np.zeros(n_t + 1, dtype=np.int64)
+    for i in range(ns):
+        count[e_tri[sel[i]] + 1] += 1
+    start = np.cumsum(count)
+    n_r = 0
+    for t in range(n_t):
+        if start[t + 1] > start[t] or (crossing[t] and rem_vertex[t]):
+            n_r += 1
+    r_tri = np.empty(n_r, dtype=np.int64)
+    corner_off = np.arange(n_r + 1) * 3
+    corner_keys = np.empty(3 * n_r, dtype=np.int64)
+    corner_pos = np.empty((3 * n_r, 3))
+    edge_off = np.zeros(n_r + 1, dtype=np.int64)
+    ef = np.empty(ns, dtype=np.int64)
+    et = np.empty(ns, dtype=np.int64)
+    bf = np.empty(ns, dtype=np.int64)
+    bt = np.empty(ns, dtype=np.int64)
+    inside = np.empty(n_r, dtype=np.bool_)
+    r = 0
+    q = 0
+    for t in range(n_t):
+        if not (start[t + 1] > start[t] or (crossing[t] and rem_vertex[t])):
+            continue
+        r_tri[r] = t
+        for j in range(3):
+            v = tris[t, j]
+            corner_keys[3 * r + j] = v
+            corner_pos[3 * r + j, 0] = p[v, 0]
+            corner_pos[3 * r + j, 1] = p[v, 1]
+            corner_pos[3 * r + j, 2] = p[v, 2]
+        for i in range(start[t], start[t + 1]):
+            row = sel[i]
+            ef[q] = e_from[row]
+            et[q] = e_to[row]
+            for side in range(2):
+                k = ef[q] if side == 0 else et[q]
+                which = -1
+                if keys[k, 0] == 1:
+                    for j in range(3):
+                        u = tris[t, j]
+                        w = tris[t, (j + 1) % 3]
+                        if min(u, w) == keys[k, 1] and max(u, w) == keys[k, 2]:
+                            which = j
+                if side == 0:
+                    bf[q] = which
+                else:
+                    bt[q] = which
+            q += 1
+        edge_off[r + 1] = q
+        inside[r] = rem_vertex[t]
+        r += 1
+    return r_tri, corner_off, corner_keys, corner_pos, edge_off, ef, et, bf, bt, inside
+
+
+@nb.njit(cache=True)
+def cap_regions(
+    faces: np.ndarray,
+    e_lo: np.ndarray,
+    e_hi: np.ndarray,
+    order: np.ndarray,
+    e_from: np.ndarray,
+    e_to: np.ndarray,
+    keys: np.ndarray,
+    owner: np.ndarray,
+    gen: np.ndarray,
+    cfo: np.ndarray,
+    fvo: np.ndarray,
+    fverts: np.ndarray,
+    cvo: np.ndarray,
+    verts: np.ndarray,
+    vkey: np.ndarray,
+) -> tuple[Any, ...]:
+    """The cap region of every face row in ``faces`` (its chain edges: ``order[e_lo[i]:
+    e_hi[i]]``): ``(status, bad, corner_off, corner_keys, corner_pos, edge_off, e_from,
+    e_to, b_from, b_to)``; ``status`` 8 when a face edge has no unique neighbour face
+    (``bad``: the region)."""
+    n_r = faces.shape[0]
+    corner_off = np.zeros(n_r + 1, dtype=np.int64)
+    edge_off = np.zeros(n_r + 1, dtype=np.int64)
+    for r in range(n_r):
+        f = faces[r]
+        corner_off[r + 1] = corner_off[r] + fvo[f + 1] - fvo[f]
+        edge_off[r + 1] = edge_off[r] + e_hi[r] - e_lo[r]
+    corner_keys = np.empty(corner_off[n_r], dtype=np.int64)
+    corner_pos = np.empty((corner_off[n_r], 3))
+    ne = edge_off[n_r]
+    ef = np.empty(ne, dtype=np.int64)
+    et = np.empty(ne, dtype=np.int64)
+    bf = np.empty(ne, dtype=np.int64)
+    bt = np.empty(ne, dtype=np.int64)
+    edge_gen = np.empty(max(1, fverts.shape[0]), dtype=np.int64)
+    for r in range(n_r):
+        f = faces[r]
+        c = owner[f]
+        g = gen[f]
+        f0 = fvo[f]
+        m = fvo[f + 1] - f0
+        base = cvo[c]
+        for i in range(m):
+            v = base + fverts[f0 + i]
+            corner_keys[corner_off[r] + i] = vkey[v]
+            corner_pos[corner_off[r] + i, 0] = verts[v, 0]
+            corner_pos[corner_off[r] + i, 1] = verts[v, 1]
+            corner_pos[corner_off[r] + i, 2] = verts[v, 2]
+        # polygon edge i (corner i -> i + 1) lies on the face of the one generator its
+        # corners share besides c and g
+        for i in range(m):
+            va = fverts[f0 + i]
+            vb = fverts[f0 + (i + 1) % m]
+            found = -1
+            cnt = 0
+            for h in range(cfo[c], cfo[c + 1]):
+                gh = gen[h]
+                if h == f or gh in (g, c):
+                    continue
+                has_a = False
+                has_b = False
+                for j in range(fvo[h], fvo[h + 1]):
+                    if fverts[j] == va:
+                        has_a = True
+                    if fverts[j] == vb:
+                        has_b = True
+                if has_a and has_b:
+                    if cnt == 0:
+                        found = gh
+                        cnt = 1
+                    elif gh != found:
+                        cnt = 2
+            if cnt != 1:
+                return 8, r, corner_off, corner_keys, corner_pos, edge_off, ef, et, bf, bt
+            edge_gen[i] = found
+        q = edge_off[r]
+        for s in range(e_lo[r], e_hi[r]):
+            row = order[s]
+            ef[q] = e_from[row]
+            et[q] = e_to[row]
+            for side in range(2):
+                k = ef[q] if side == 0 else et[q]
+                which = -1
+                if keys[k, 0] == 2:
+                    k2, k3, k4 = keys[k, 2], keys[k, 3], keys[k, 4]
+                    has_c = k2 == c or k3 == c or k4 == c
+                    has_g = k2 == g or k3 == g or k4 == g
+                    if has_c and has_g:
+                        h = k2 + k3 + k4 - c - g
+                        for i in range(m):
+                            if edge_gen[i] == h:
+                                which = i
+                if side == 0:
+                    bf[q] = which
+                else:
+                    bt[q] = which
+            q += 1
+    return 0, -1, corner_off, corner_keys, corner_pos, edge_off, ef, et, bf, bt
+
+
+@nb.njit(cache=True)
+def _find(sorted_keys: np.ndarray, lo: int, hi: int, k: int) -> int:
+    """Index of ``k`` in ``sorted_keys[lo:hi]`` (absolute), -1 if absent."""
+    a = lo
+    b = hi
+    while a < b:
+        mid = (a + b) >> 1
+        if sorted_keys[mid] < k:
+            a = mid + 1
+        else:
+            b = mid
+    if a < hi and sorted_keys[a] == k:
+        return a
+    return -1
+
+
+@nb.njit(cache=True)
+def _ev_less(
+    ei: np.ndarray, et_: np.ndarray, ek: np.ndarray, ekey: np.ndarray, x: int, y: int
+) -> bool:
+    """Event ``x`` sorts before event ``y``: by (edge, parameter, kind, key)."""
+    if ei[x] != ei[y]:
+        return bool(ei[x] < ei[y])
+    if et_[x] != et_[y]:
+        return bool(et_[x] < et_[y])
+    if ek[x] != ek[y]:
+        return bool(ek[x] < ek[y])
+    return bool(ekey[x] < ekey[y])
+
+
+@nb.njit(cache=True)
+def walk(
+    corner_off: np.ndarray,
+    corner_keys: np.ndarray,
+    corner_pos: np.ndarray,
+    edge_off: np.ndarray,
+    e_from: np.ndarray,
+    e_to: np.ndarray,
+    b_from: np.ndarray,
+    b_to: np.ndarray,
+    inside: np.ndarray,
+    kpos: np.ndarray,
+) -> tuple[Any, ...]:
+    """The boundary loops of every region: ``(status, bad, loop_keys, loop_off,
+    region_loop_off)``; ``status`` a :data:`WALK_ERRORS` code for region ``bad``."""
+    n_r = corner_off.shape[0] - 1
+    ne = e_from.shape[0]
+    loop_keys = np.empty(max(16, 2 * ne + corner_keys.shape[0]), dtype=np.int64)
+    loop_off = np.zeros(max(16, ne + n_r + 1), dtype=np.int64)
+    region_loop_off = np.zeros(n_r + 1, dtype=np.int64)
+    nk = 0
+    nl = 0
+    # per-region scratch (sized for the largest region)
+    big_e = 1
+    big_c = 1
+    for r in range(n_r):
+        big_e = max(big_e, edge_off[r + 1] - edge_off[r])
+        big_c = max(big_c, corner_off[r + 1] - corner_off[r])
+    f_sorted = np.empty(big_e, dtype=np.int64)
+    f_edge = np.empty(big_e, dtype=np.int64)
+    t_sorted = np.empty(big_e, dtype=np.int64)
+    seen = np.zeros(big_e, dtype=np.bool_)
+    n_ev = big_c + 2 * big_e
+    ev_i = np.empty(n_ev, dtype=np.int64)
+    ev_t = np.empty(n_ev)
+    ev_k = np.empty(n_ev, dtype=np.int64)
+    ev_key = np.empty(n_ev, dtype=np.int64)
+    ev_ord = np.empty(n_ev, dtype=np.int64)
+    end_keys = np.empty(big_e, dtype=np.int64)
+    end_ev = np.empty(big_e, dtype=np.int64)
+    end_sorted = np.empty(big_e, dtype=np.int64)
+    for r in range(n_r):
+        e0 = edge_off[r]
+        e1 = edge_off[r + 1]
+        m_e = e1 - e0
+        c0 = corner_off[r]
+        m = corner_off[r + 1] - c0
+        # successor lookup: from-keys sorted (with their edge), to-keys sorted
+        o = np.argsort(e_from[e0:e1], kind="mergesort")
+        for i in range(m_e):
+            f_sorted[i] = e_from[e0 + o[i]]
+            f_edge[i] = e0 + o[i]
+        for i in range(1, m_e):
+            if f_sorted[i] == f_sorted[i - 1]:
+                return 1, r, loop_keys, loop_off, region_loop_off
+        ot = np.argsort(e_to[e0:e1], kind="mergesort")
+        for i in range(m_e):
+            t_sorted[i] = e_to[e0 + ot[i]]
+        ne_ = 0
+        n_start = 0
+        for i in range(m_e):
+            k = e_from[e0 + i]
+            if _find(t_sorted, 0, m_e, k) < 0:
+                ev_k[ne_] = 1
+                ev_key[ne_] = k
+                ev_i[ne_] = b_from[e0 + i]
+                ne_ += 1
+                n_start += 1
+        n_end = 0
+        for i in range(m_e):
+            k = t_sorted[i]
+            if i > 0 and t_sorted[i - 1] == k:
+                continue
+            if _find(f_sorted, 0, m_e, k) < 0:
+                end_keys[n_end] = k
+                n_end += 1
+                ev_k[ne_] = 2
+                ev_key[ne_] = k
+                ev_i[ne_] = b_to[e0 + ot[i]]
+                ne_ += 1
+        if n_start != n_end:
+            return 2, r, loop_keys, loop_off, region_loop_off
+        if n_start > 0:
+            for x in range(ne_):
+                bi = ev_i[x]
+                k = ev_key[x]
+                if bi < 0:
+                    return 3, r, loop_keys, loop_off, region_loop_off
+                ia = c0 + bi
+                ib = c0 + (bi + 1) % m
+                a0, a1, a2 = corner_pos[ia, 0], corner_pos[ia, 1], corner_pos[ia, 2]
+                b0, b1, b2 = corner_pos[ib, 0], corner_pos[ib, 1], corner_pos[ib, 2]
+                d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+                den = d0 * d0 + d1 * d1 + d2 * d2
+                x0, x1, x2 = kpos[k, 0], kpos[k, 1], kpos[k, 2]
+                dot = (x0 - a0) * d0 + (x1 - a1) * d1 + (x2 - a2) * d2
+                t = dot / den if den > 0 else 0.0
+                if not 0.0 < t < 1.0:
+                    return 4, r, loop_keys, loop_off, region_loop_off
+                ev_t[x] = t
+            for i in range(m):
+                ev_i[ne_] = i
+                ev_t[ne_] = 0.0
+                ev_k[ne_] = 0
+                ev_key[ne_] = corner_keys[c0 + i]
+                ne_ += 1
+            # insertion sort of the events
+            for i in range(ne_):
+                ev_ord[i] = i
+            for i in range(1, ne_):
+                x = ev_ord[i]
+                j = i - 1
+                while j >= 0 and _ev_less(ev_i, ev_t, ev_k, ev_key, x, ev_ord[j]):
+                    ev_ord[j + 1] = ev_ord[j]
+                    j -= 1
+                ev_ord[j + 1] = x
+            # every end's position among the events; two ends in a row are an error
+            for j in range(ne_):
+                x = ev_ord[j]
+                if ev_k[x] != 2:
+                    continue
+                q = (j + 1) % ne_
+                while ev_k[ev_ord[q]] == 0:
+                    q = (q + 1) % ne_
+                if ev_k[ev_ord[q]] == 2:
+                    return 5, r, loop_keys, loop_off, region_loop_off
+            es = np.argsort(end_keys[:n_end], kind="mergesort")
+            for s in range(n_end):
+                end_sorted[s] = end_keys[es[s]]
+            for j in range(ne_):
+                x = ev_ord[j]
+                if ev_k[x] == 2:
+                    s = _find(end_sorted, 0, n_end, ev_key[x])
+                    end_ev[s] = j
+        # the loops, from every unseen chain start point (edge order)
+        seen[:m_e] = False
+        seen_end = np.zeros(n_end, dtype=np.bool_)
+        for i0 in range(m_e):
+            k0 = e_from[e0 + i0]
+            fi = _find(f_sorted, 0, m_e, k0)
+            if seen[fi]:
+                continue
+            k = k0
+            guard = 0
+            while True:
+                fi = _find(f_sorted, 0, m_e, k)
+                if fi >= 0:
+                    if seen[fi]:
+                        break
+                    seen[fi] = True
+                    loop_keys = _grow_i(loop_keys, nk + 1)
+                    loop_keys[nk] = k
+                    nk += 1
+                    k = e_to[f_edge[fi]]
+                else:
+                    s = _find(end_sorted, 0, n_end, k)
+                    if seen_end[s]:
+                        break
+                    seen_end[s] = True
+                    loop_keys = _grow_i(loop_keys, nk + 1)
+                    loop_keys[nk] = k
+                    nk += 1
+                    q = (end_ev[s] + 1) % ne_
+                    while ev_k[ev_ord[q]] == 0:
+                        loop_keys = _grow_i(loop_keys, nk + 1)
+                        loop_keys[nk] = ev_key[ev_ord[q]]
+                        nk += 1
+                        q = (q + 1) % ne_
+                    k = ev_key[ev_ord[q]]
+                guard += 1
+                if guard > 1_000_000:
+                    return 6, r, loop_keys, loop_off, region_loop_off
+            if k != k0:
+                return 7, r, loop_keys, loop_off, region_loop_off
+            loop_off = _grow_i(loop_off, nl + 2)
+            nl += 1
+            loop_off[nl] = nk
+        if n_start == 0 and inside[r]:
+            loop_keys = _grow_i(loop_keys, nk + m)
+            for i in range(m):
+                loop_keys[nk] = corner_keys[c0 + i]
+                nk += 1
+            loop_off = _grow_i(loop_off, nl + 2)
+            nl += 1
+            loop_off[nl] = nk
+        region_loop_off[r + 1] = nl
+    return 0, -1, loop_keys[:nk], loop_off[: nl + 1], region_loop_off
+
+
+@nb.njit(cache=True)
+def emit(
+    tri: np.ndarray,
+    tri_off: np.ndarray,
+    lab1: np.ndarray,
+    code1: np.ndarray,
+    lab2: np.ndarray,
+    code2: np.ndarray,
+    surface: np.ndarray,
+) -> tuple[Any, ...]:
+    """The soup triangles of every region: its triangles labelled ``lab1``/``code1``,
+    and (when ``lab2 > -2``) reversed for ``lab2``/``code2``; ``surface`` marks mesh
+    surface regions. Returns ``(lab, code, key, from_mesh)``."""
+    n_r = lab1.shape[0]
+    total = 0
+    for r in range(n_r):
+        cnt = tri_off[r + 1] - tri_off[r]
+        total += cnt if lab2[r] < -1 else 2 * cnt
+    lab = np.empty(total, dtype=np.int64)
+    code = np.empty(total, dtype=np.int64)
+    key = np.empty((total, 3), dtype=np.int64)
+    mesh = np.empty(total, dtype=np.bool_)
+    q = 0
+    for r in range(n_r):
+        for i in range(tri_off[r], tri_off[r + 1]):
+            lab[q] = lab1[r]
+            code[q] = code1[r]
+            key[q, 0] = tri[i, 0]
+            key[q, 1] = tri[i, 1]
+            key[q, 2] = tri[i, 2]
+            mesh[q] = surface[r]
+            q += 1
+        if lab2[r] < -1:
+            continue
+        for i in range(tri_off[r], tri_off[r + 1]):
+            lab[q] = lab2[r]
+            code[q] = code2[r]
+            key[q, 0] = tri[i, 0]
+            key[q, 1] = tri[i, 2]
+            key[q, 2] = tri[i, 1]
+            mesh[q] = surface[r]
+            q += 1
+    return lab, code, key, mesh
