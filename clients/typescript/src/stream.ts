@@ -126,6 +126,7 @@ export class FractureStream implements AsyncIterable<Fragment> {
   private readonly queue: Fragment[] = [];
   private readonly reader: ReadableStreamDefaultReader<Uint8Array>;
   private closed = false;
+  private delivered = 0;
   private iterator: AsyncGenerator<Fragment, void, undefined> | null = null;
 
   private constructor(
@@ -177,7 +178,7 @@ export class FractureStream implements AsyncIterable<Fragment> {
 
   /** Fragments handed out so far. */
   get fragmentCount(): number {
-    return this.state.fragments;
+    return this.delivered;
   }
 
   [Symbol.asyncIterator](): AsyncIterator<Fragment> {
@@ -207,7 +208,10 @@ export class FractureStream implements AsyncIterable<Fragment> {
   private async *iterate(): AsyncGenerator<Fragment, void, undefined> {
     try {
       for (;;) {
-        while (this.queue.length > 0) yield this.queue.shift()!;
+        while (this.queue.length > 0) {
+          this.delivered += 1;
+          yield this.queue.shift()!;
+        }
         if (this.state.trailer !== null) return;
         if (this.closed) throw new StreamError("the fragment stream was closed before its TAIL frame");
         if (!(await this.pump())) {

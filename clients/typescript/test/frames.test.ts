@@ -182,6 +182,7 @@ describe("FractureStream", () => {
       break;
     }
     assert.ok(cancelled);
+    assert.equal(stream.fragmentCount, 1);
   });
 
   test("a stream that falls silent times out", async () => {
