@@ -68,7 +68,6 @@ if TYPE_CHECKING:
     from mypy_boto3_s3 import S3Client
     from mypy_boto3_s3.literals import BucketLocationConstraintType
 
-SCHEME = "s3://"
 DEFAULT_REGION = "us-east-1"
 _ACCESS_CODES = frozenset(
     {
@@ -447,7 +446,7 @@ def _record(a: Artifact) -> dict[str, Any]:
 
 def open_s3(url: str, settings: S3Settings | None = None) -> S3Store:
     """The store at an ``s3://`` URL, with options from ``settings`` or the environment."""
-    options = S3Options.from_settings(settings) if settings else S3Options.from_env()
+    options = S3Options.from_env() if settings is None else S3Options.from_settings(settings)
     return S3Store.from_url(url, options)
 
 
