@@ -121,8 +121,18 @@ def polyhedral_integrals(p: np.ndarray, t: np.ndarray, ref: np.ndarray) -> np.nd
     """Eberly's ten polyhedral integrals (1, x, y, z, x², y², z², xy, yz, zx; not yet
     scaled) of a closed mesh, about ``ref``."""
     out = np.zeros(10)
-    for r in range(t.shape[0]):
-        i0, i1, i2 = t[r, 0], t[r, 1], t[r, 2]
+    accumulate_integrals(out, p, t, 0, t.shape[0], 0, ref)
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def accumulate_integrals(
+    out: np.ndarray, p: np.ndarray, t: np.ndarray, r0: int, r1: int, base: int, ref: np.ndarray
+) -> None:
+    """Add the integrals of triangles ``t[r0:r1]`` (vertex indices offset by ``base``)
+    about ``ref`` to ``out``."""
+    for r in range(r0, r1):
+        i0, i1, i2 = base + t[r, 0], base + t[r, 1], base + t[r, 2]
         x0, y0, z0 = p[i0, 0] - ref[0], p[i0, 1] - ref[1], p[i0, 2] - ref[2]
         x1, y1, z1 = p[i1, 0] - ref[0], p[i1, 1] - ref[1], p[i1, 2] - ref[2]
         x2, y2, z2 = p[i2, 0] - ref[0], p[i2, 1] - ref[1], p[i2, 2] - ref[2]
@@ -171,16 +181,23 @@ def polyhedral_integrals(p: np.ndarray, t: np.ndarray, ref: np.ndarray) -> np.nd
         out[7] += d0 * (y0 * g0x + y1 * g1x + y2 * g2x)
         out[8] += d1 * (z0 * g0y + z1 * g1y + z2 * g2y)
         out[9] += d2 * (x0 * g0z + x1 * g1z + x2 * g2z)
-    return out
 
 
 @nb.njit(cache=True)
 def split_areas(p: np.ndarray, t: np.ndarray, cut: np.ndarray) -> tuple[float, float]:
     """Total area of the triangles with ``cut`` false and of those with it true."""
+    return range_areas(p, t, cut, 0, t.shape[0], 0)
+
+
+@nb.njit(cache=True, inline="always")
+def range_areas(
+    p: np.ndarray, t: np.ndarray, cut: np.ndarray, r0: int, r1: int, base: int
+) -> tuple[float, float]:
+    """:func:`split_areas` of triangles ``t[r0:r1]`` (vertex indices offset by ``base``)."""
     ext = 0.0
     inner = 0.0
-    for r in range(t.shape[0]):
-        i0, i1, i2 = t[r, 0], t[r, 1], t[r, 2]
+    for r in range(r0, r1):
+        i0, i1, i2 = base + t[r, 0], base + t[r, 1], base + t[r, 2]
         a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
         b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
         x = a1 * b2 - a2 * b1
@@ -215,3 +232,43 @@ def support_box(pts: np.ndarray, dirs: np.ndarray) -> Any:
             if s > sup[j]:
                 sup[j] = s
     return sup, lo, hi
+
+
+@nb.njit(cache=True)
+def piece_sums(
+    p: np.ndarray,
+    t: np.ndarray,
+    cut: np.ndarray,
+    voff: np.ndarray,
+    toff: np.ndarray,
+    dirs: np.ndarray,
+) -> Any:
+    """For every piece ``i`` (vertices ``p[voff[i]:voff[i + 1]]``, triangles
+    ``t[toff[i]:toff[i + 1]]`` indexing its own vertices): ``(integrals, ref, areas,
+    support)``: the ten polyhedral integrals about its bounding-box centre ``ref``, the
+    exterior and cut areas, and the support along ``dirs``."""
+    k = voff.shape[0] - 1
+    nd = dirs.shape[0]
+    integ = np.zeros((k, 10))
+    ref = np.zeros((k, 3))
+    areas = np.zeros((k, 2))
+    support = np.full((k, nd), -np.inf)
+    c = np.zeros(3)
+    for i in range(k):
+        lo0, lo1, lo2 = np.inf, np.inf, np.inf
+        hi0, hi1, hi2 = -np.inf, -np.inf, -np.inf
+        for v in range(voff[i], voff[i + 1]):
+            x, y, z = p[v, 0], p[v, 1], p[v, 2]
+            lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
+            hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
+            for j in range(nd):
+                s = x * dirs[j, 0] + y * dirs[j, 1] + z * dirs[j, 2]
+                if s > support[i, j]:
+                    support[i, j] = s
+        c[0], c[1], c[2] = 0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)
+        ref[i, 0], ref[i, 1], ref[i, 2] = c[0], c[1], c[2]
+        accumulate_integrals(integ[i], p, t, toff[i], toff[i + 1], voff[i], c)
+        ext, inner = range_areas(p, t, cut, toff[i], toff[i + 1], voff[i])
+        areas[i, 0] = ext
+        areas[i, 1] = inner
+    return integ, ref, areas, support

@@ -13,7 +13,6 @@ import numpy as np
 
 from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine._gc import paused
-from cleave.engine._kdop_kernel import split_areas
 from cleave.engine.align import Alignment, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
@@ -22,10 +21,10 @@ from cleave.engine.islands import RawIsland, merge_tiny, order
 from cleave.engine.kernel_fast import FastCutError
 from cleave.engine.model import FractureResult, Fragment
 from cleave.engine.options import FractureOptions
-from cleave.engine.physics import collision_hull, initial_velocity, mass_properties
+from cleave.engine.physics import initial_velocities, piece_physics
 from cleave.engine.source import Source, source_from_prepared, source_from_surface
 from cleave.errors import FractureError
-from cleave.prep.model import ConvexPiece, PreparedMesh
+from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern
 
 #: Version of the cutting pipeline; part of every result's identity.
@@ -140,7 +139,23 @@ class FractureStream:
             self._ids.append(_digest([self.id, isl.cell, k], "frg_", 24))
         self._bonds = bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
         self.timings["assemble"] = time.perf_counter() - t2
-        self.timings["physics"] = 0.0
+        t3 = time.perf_counter()
+        self._physics = piece_physics(
+            [a.mesh for a in self._parts], opts.density, opts.hull_vertices
+        )
+        falloff = opts.falloff if opts.falloff is not None else self.alignment.scale
+        self._velocities = initial_velocities(
+            np.array([ph.mass.center_of_mass for ph in self._physics]).reshape(-1, 3),
+            np.array([ph.mass.mass for ph in self._physics]),
+            np.array([ph.mass.inertia for ph in self._physics]).reshape(-1, 3, 3),
+            self.alignment.origin,
+            self.alignment.direction,
+            opts.speed,
+            falloff,
+            opts.spread,
+            opts.spin,
+        )
+        self.timings["physics"] = time.perf_counter() - t3
         self.fragments_done: list[Fragment] = []
 
     def _cut(self) -> list[RawIsland]:
@@ -171,61 +186,38 @@ class FractureStream:
         }
 
     def fragments(self) -> Iterator[Fragment]:
-        """Yield every fragment, computing its physics data on the way."""
-        opts = self.options
-        falloff = opts.falloff if opts.falloff is not None else self.alignment.scale
+        """Yield every fragment with its physics data."""
         for i in range(len(self._raw)):
-            with paused():
-                frag = self._fragment(i, falloff)
+            frag = self._fragment(i)
             self.fragments_done.append(frag)
             yield frag
 
-    def _fragment(self, i: int, falloff: float) -> Fragment:
+    def _fragment(self, i: int) -> Fragment:
         """Fragment ``i`` with its physics data."""
-        opts = self.options
         isl = self._raw[i]
-        t = time.perf_counter()
-        mesh = self._parts[i].mesh
-        mp = mass_properties(mesh.positions, mesh.triangles, opts.density)
-        hull = collision_hull(mesh.positions, opts.hull_vertices)
-        hulls: tuple[ConvexPiece, ...] = () if hull is None else (hull,)
-        lin, ang = initial_velocity(
-            mp,
-            self.alignment.origin,
-            self.alignment.direction,
-            opts.speed,
-            falloff,
-            opts.spread,
-            opts.spin,
-        )
-        ext_area, int_area = split_areas(
-            np.ascontiguousarray(mesh.positions, dtype=np.float64),
-            np.ascontiguousarray(mesh.triangles),
-            np.ascontiguousarray(mesh.generated, dtype=np.bool_),
-        )
+        ph = self._physics[i]
+        mp = ph.mass
         bonds = tuple((self._ids[j], float(a)) for j, a in sorted(self._bonds[i].items()))
-        frag = Fragment(
+        return Fragment(
             id=self._ids[i],
             parent_id=self.source.id,
             cell=isl.cell,
             island=self._islands[i],
             remainder=isl.remainder,
-            mesh=mesh,
+            mesh=self._parts[i].mesh,
             volume=mp.volume,
             mass=mp.mass,
             center_of_mass=mp.center_of_mass,
             inertia=mp.inertia,
-            hulls=hulls,
+            hulls=() if ph.hull is None else (ph.hull,),
             bonds=bonds,
-            linear_velocity=lin,
-            angular_velocity=ang,
-            exterior_area=float(ext_area),
-            interior_area=float(int_area),
+            linear_velocity=self._velocities[0][i],
+            angular_velocity=self._velocities[1][i],
+            exterior_area=ph.exterior_area,
+            interior_area=ph.interior_area,
             interior_material=self.source.interior_material,
             merged_cells=tuple(sorted(set(isl.merged))),
         )
-        self.timings["physics"] += time.perf_counter() - t
-        return frag
 
     def result(self) -> FractureResult:
         """Consume the remaining fragments and return the whole result."""

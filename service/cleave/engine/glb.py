@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import orjson
 from numpy.typing import NDArray
 
 from cleave.engine._dedupe_kernel import render_vertices
@@ -104,6 +105,15 @@ _COLOURS = [
 ]
 
 
+def _json(doc: dict[str, Any]) -> bytes:
+    """Compact JSON with sorted keys. NaN and infinity are refused: orjson writes them as
+    ``null``, so a document with a ``null`` is checked again by the standard encoder."""
+    js = orjson.dumps(doc, option=orjson.OPT_SORT_KEYS)
+    if b"null" in js:
+        json.dumps(doc, allow_nan=False)  # ValueError on a non-finite number
+    return js
+
+
 def write_glb(
     nodes: Sequence[GlbNode], material_names: Sequence[str], interior: int, extras: dict[str, Any]
 ) -> bytes:
@@ -166,7 +176,7 @@ def write_glb(
     else:
         doc.pop("accessors")
         doc.pop("bufferViews")
-    js = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+    js = _json(doc)
     js += b" " * (-len(js) % 4)
     out = bytearray()
     total = 12 + 8 + len(js) + (8 + len(b.blob) if b.blob else 0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -10,8 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
-from cleave.engine._kdop_kernel import kdop, polyhedral_integrals, support_box
-from cleave.prep.model import ConvexPiece
+from cleave.engine._kdop_kernel import kdop, piece_sums, polyhedral_integrals, support_box
+from cleave.prep.model import ConvexPiece, SurfaceMesh
 
 FloatArray = NDArray[np.float64]
 
@@ -37,14 +38,13 @@ def mass_properties(
     pos = np.ascontiguousarray(positions, dtype=np.float64)
     _, lo, hi = support_box(pos, _NO_DIRS)
     ref = 0.5 * (lo + hi)
-    integ = (
-        polyhedral_integrals(
-            pos,
-            np.ascontiguousarray(triangles, dtype=np.int64),
-            ref,
-        )
-        * _MULT
-    )
+    raw = polyhedral_integrals(pos, np.ascontiguousarray(triangles, dtype=np.int64), ref)
+    return from_integrals(raw, ref, density)
+
+
+def from_integrals(raw: FloatArray, ref: FloatArray, density: float) -> MassProperties:
+    """Mass properties from the (unscaled) polyhedral integrals about ``ref``."""
+    integ = raw * _MULT
     vol = float(integ[0])
     if not vol > 0:
         return MassProperties(vol, vol * density, ref.copy(), np.zeros((3, 3)))
@@ -57,6 +57,38 @@ def mass_properties(
     ixz = -(integ[9] - vol * cm[2] * cm[0])
     inertia = density * np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     return MassProperties(vol, vol * density, cm + ref, inertia)
+
+
+@dataclass(frozen=True)
+class PiecePhysics:
+    """Mass properties, collision hull and surface areas of one fragment's mesh."""
+
+    mass: MassProperties
+    hull: ConvexPiece | None
+    exterior_area: float
+    interior_area: float
+
+
+def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) -> list[PiecePhysics]:
+    """:func:`mass_properties`, :func:`collision_hull` and the exterior and cut
+    (``generated``) areas of many closed meshes, their sums taken in one compiled pass."""
+    if not meshes:
+        return []
+    voff = np.zeros(len(meshes) + 1, dtype=np.int64)
+    toff = np.zeros(len(meshes) + 1, dtype=np.int64)
+    np.cumsum([len(m.positions) for m in meshes], out=voff[1:])
+    np.cumsum([len(m.triangles) for m in meshes], out=toff[1:])
+    pos = np.ascontiguousarray(np.concatenate([m.positions for m in meshes]), dtype=np.float64)
+    tri = np.ascontiguousarray(np.concatenate([m.triangles for m in meshes]), dtype=np.int64)
+    cut = np.ascontiguousarray(np.concatenate([m.generated for m in meshes]), dtype=np.bool_)
+    dirs = hull_directions(budget)
+    raw, ref, areas, support = piece_sums(pos, tri, cut, voff, toff, dirs)
+    out = []
+    for i, m in enumerate(meshes):
+        hull = collision_hull(m.positions, budget, support[i])
+        mp = from_integrals(raw[i], ref[i], density)
+        out.append(PiecePhysics(mp, hull, float(areas[i, 0]), float(areas[i, 1])))
+    return out
 
 
 def _directions(count: int) -> FloatArray:
@@ -82,15 +114,26 @@ def _hull_piece(points: FloatArray) -> ConvexPiece | None:
     return ConvexPiece(vertices=points[used].copy(), triangles=remap[tris].astype(np.int32))
 
 
-def collision_hull(points: FloatArray, budget: int) -> ConvexPiece | None:
+def hull_directions(budget: int) -> FloatArray:
+    """The k-DOP directions :func:`collision_hull` uses for a vertex ``budget``."""
+    return _kdop_directions(max(4, min(26, (budget + 4) // 2)))
+
+
+def collision_hull(
+    points: FloatArray, budget: int, support: FloatArray | None = None
+) -> ConvexPiece | None:
     """A convex hull covering ``points`` with at most ``budget`` vertices: the exact hull
     when there are few points, else the k-DOP of the points (their support planes along
-    ``(budget + 4) // 2`` fixed directions, at most ``budget`` vertices)."""
+    ``(budget + 4) // 2`` fixed directions, at most ``budget`` vertices). ``support``:
+    the points' support along :func:`hull_directions`, when already known."""
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) <= budget:
         return _hull_piece(pts)
-    dirs = _kdop_directions(max(4, min(26, (budget + 4) // 2)))
-    support, lo, hi = support_box(np.ascontiguousarray(pts), dirs)
+    dirs = hull_directions(budget)
+    if support is None:
+        support, lo, hi = support_box(np.ascontiguousarray(pts), dirs)
+    else:
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
     size = float(np.max(hi - lo))
     verts, tris = kdop(dirs, support, 1e-9 * max(size, 1e-300))
     if 4 <= len(verts) <= budget and len(tris) >= 4:
@@ -142,21 +185,53 @@ def initial_velocity(
     the radial direction; the angular velocity is ``spin · I⁻¹ (r × m v)`` with ``r`` the
     lever arm from the centre of mass to the impact point.
     """
-    r = mass.center_of_mass - impact
-    dist = math.sqrt(float(r @ r))
-    radial = r / dist if dist > 0 else direction
-    push = (1.0 - spread) * direction + spread * radial
-    norm = math.sqrt(float(push @ push))
-    push = push / norm if norm > 0 else direction
+    lin, ang = initial_velocities(
+        mass.center_of_mass[None, :],
+        np.array([mass.mass]),
+        np.asarray(mass.inertia)[None, :, :],
+        impact,
+        direction,
+        speed,
+        falloff,
+        spread,
+        spin,
+    )
+    return lin[0], ang[0]
+
+
+def initial_velocities(
+    com: FloatArray,
+    mass: FloatArray,
+    inertia: FloatArray,
+    impact: FloatArray,
+    direction: FloatArray,
+    speed: float,
+    falloff: float,
+    spread: float,
+    spin: float,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`initial_velocity` of many fragments at once: centres of mass ``(k, 3)``,
+    masses ``(k,)``, inertia tensors ``(k, 3, 3)``; returns ``(k, 3)`` twice."""
+    d = np.asarray(direction, dtype=np.float64)
+    r = com - np.asarray(impact, dtype=np.float64)
+    dist = np.sqrt(np.einsum("ij,ij->i", r, r))
+    far = dist > 0
+    radial = np.where(far[:, None], r / np.where(far, dist, 1.0)[:, None], d)
+    push = (1.0 - spread) * d + spread * radial
+    norm = np.sqrt(np.einsum("ij,ij->i", push, push))
+    push = np.where((norm > 0)[:, None], push / np.where(norm > 0, norm, 1.0)[:, None], d)
     w = 1.0 / (1.0 + (dist / falloff) ** 2)
-    lin = speed * w * push
-    if mass.mass > 0 and spin > 0:
-        (ax, ay, az), (bx, by, bz) = (-r).tolist(), (mass.mass * lin).tolist()
-        moment = np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+    lin = (speed * w)[:, None] * push
+    ang = np.zeros_like(lin)
+    spinning = np.flatnonzero(mass > 0) if spin > 0 else np.zeros(0, dtype=np.int64)
+    if len(spinning):
+        moment = np.cross(-r[spinning], mass[spinning, None] * lin[spinning])
         try:
-            ang = spin * np.linalg.solve(mass.inertia, moment)
-        except np.linalg.LinAlgError:
-            ang = np.zeros(3)
-    else:
-        ang = np.zeros(3)
-    return np.asarray(lin), np.asarray(ang)
+            ang[spinning] = spin * np.linalg.solve(inertia[spinning], moment[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:  # a singular tensor: solve one by one
+            for i, m in zip(spinning.tolist(), moment, strict=True):
+                try:
+                    ang[i] = spin * np.linalg.solve(inertia[i], m)
+                except np.linalg.LinAlgError:
+                    ang[i] = 0.0
+    return lin, ang
