@@ -46,7 +46,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        core = Core(cfg, store if store is not None else open_store(cfg.store))
+        core = Core(cfg, store if store is not None else open_store(cfg.store, cfg))
         core.on_job_done = lambda job: metrics.jobs.labels(job.kind, job.status).inc()
         app.state.core = core
         try:
