@@ -87,7 +87,9 @@ export async function run(baseUrl: string, apiKey: string, spot: string): Promis
   doc["errors"] = [
     await expectError("unknown_mesh", () => cleave.getMesh(UNKNOWN_MESH)),
     await expectError("bad_pattern", () => cleave.createPattern("uniform", 0)),
-    await expectError("no_api_key", () => drain(anonymous.fracture(mesh.id, pattern.id, IMPACT, { seed: 3 }))),
+    await expectError("no_api_key", () =>
+      drain(anonymous.fracture(mesh.id, pattern.id, IMPACT, { seed: 3 })),
+    ),
     await expectError("unknown_pattern", () =>
       drain(cleave.fracture(mesh.id, UNKNOWN_PATTERN, IMPACT, { seed: 3 })),
     ),
@@ -98,11 +100,17 @@ export async function run(baseUrl: string, apiKey: string, spot: string): Promis
 
 /** JSON with every object's keys sorted (as Python's `json.dumps(sort_keys=True)`). */
 export function sortedJson(value: unknown, indent = 1): string {
-  return JSON.stringify(value, (_key, v: unknown) => {
-    if (v === null || typeof v !== "object" || Array.isArray(v)) return v;
-    const entries = Object.entries(v as Record<string, unknown>).sort(([a], [b]) => (a < b ? -1 : a > b ? 1 : 0));
-    return Object.fromEntries(entries);
-  }, indent);
+  return JSON.stringify(
+    value,
+    (_key, v: unknown) => {
+      if (v === null || typeof v !== "object" || Array.isArray(v)) return v;
+      const entries = Object.entries(v as Record<string, unknown>).sort(([a], [b]) =>
+        a < b ? -1 : a > b ? 1 : 0,
+      );
+      return Object.fromEntries(entries);
+    },
+    indent,
+  );
 }
 
 async function main(argv: string[]): Promise<number> {

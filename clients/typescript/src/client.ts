@@ -170,11 +170,7 @@ export class CleaveClient {
 
   /** Generate a pattern on the service; its metadata. */
   createPattern(spec: PatternParams, opts?: RequestOptions): Promise<PatternInfo>;
-  createPattern(
-    kind: PatternKind,
-    cells?: number | null,
-    opts?: CreatePatternOptions,
-  ): Promise<PatternInfo>;
+  createPattern(kind: PatternKind, cells?: number | null, opts?: CreatePatternOptions): Promise<PatternInfo>;
   createPattern(
     kindOrSpec: PatternKind | PatternParams,
     cellsOrOpts?: number | null | RequestOptions,
@@ -394,7 +390,12 @@ export class CleaveClient {
   // -- plumbing -------------------------------------------------------------------------
 
   private async json<T>(method: string, path: string, call: Call, opts?: RequestOptions): Promise<T> {
-    const { response, watchdog } = await this.send(method, path, { accept: "application/json", ...call }, opts);
+    const { response, watchdog } = await this.send(
+      method,
+      path,
+      { accept: "application/json", ...call },
+      opts,
+    );
     const data = await finish(watchdog, () => response.json() as Promise<unknown>);
     if (data === null || typeof data !== "object") {
       throw new CleaveClientError(`expected a JSON object from ${method} ${path}`);
@@ -437,7 +438,9 @@ export class CleaveClient {
       const reason = watchdog.reason();
       if (reason !== undefined) throw reason;
       const cause = (error as { cause?: { message?: string } }).cause?.message;
-      throw new TransportError(`${method} ${url.href}: ${cause ?? (error as Error).message}`, { cause: error });
+      throw new TransportError(`${method} ${url.href}: ${cause ?? (error as Error).message}`, {
+        cause: error,
+      });
     }
     if (response.status >= 400) {
       const text = await finish(watchdog, () => response.text());
@@ -473,7 +476,8 @@ async function finish<T>(watchdog: Watchdog, read: () => Promise<T>): Promise<T>
   } catch (error) {
     const reason = watchdog.reason();
     if (reason !== undefined) throw reason;
-    if (error instanceof SyntaxError) throw new CleaveClientError(`malformed JSON response: ${error.message}`);
+    if (error instanceof SyntaxError)
+      throw new CleaveClientError(`malformed JSON response: ${error.message}`);
     throw new TransportError(`reading the response failed: ${(error as Error).message}`, { cause: error });
   } finally {
     watchdog.done();

@@ -26,8 +26,7 @@ export type VariantSetInfo = Schemas["VariantSetInfo"];
 export type VariantSetList = Schemas["VariantSetList"];
 export type VariantEntry = Schemas["VariantEntry"];
 export type SwapAnswer = Schemas["SwapAnswer"];
-export type SwapRequest =
-  operations["swapVariant"]["requestBody"]["content"]["application/json"];
+export type SwapRequest = operations["swapVariant"]["requestBody"]["content"]["application/json"];
 export type MeshUploadQuery = NonNullable<operations["uploadMesh"]["parameters"]["query"]>;
 
 /** A pattern kind (`uniform`, `clustered`, `radial`, …). */

@@ -25,9 +25,15 @@ function decodeAll(pieces: Uint8Array[]): { frames: Frame[]; pending: number } {
 }
 
 /** A client whose every fracture answers with `body` (a frame stream). */
-function streamingClient(body: () => ReadableStream<Uint8Array> | Uint8Array, timeoutMs?: number): CleaveClient {
+function streamingClient(
+  body: () => ReadableStream<Uint8Array> | Uint8Array,
+  timeoutMs?: number,
+): CleaveClient {
   const { fetch } = fakeFetch(() => frameResponse(body()));
-  return new CleaveClient("http://cleave.invalid", timeoutMs === undefined ? { fetch } : { fetch, timeoutMs });
+  return new CleaveClient(
+    "http://cleave.invalid",
+    timeoutMs === undefined ? { fetch } : { fetch, timeoutMs },
+  );
 }
 
 describe("FrameDecoder", () => {
@@ -108,7 +114,12 @@ describe("FractureStream", () => {
   });
 
   test("a FAIL frame after some fragments throws a StreamError with the problem", async () => {
-    const problem = { type: "urn:cleave:problem:engine-error", title: "Fracture failed", status: 500, detail: "boom" };
+    const problem = {
+      type: "urn:cleave:problem:engine-error",
+      title: "Fracture failed",
+      status: 500,
+      detail: "boom",
+    };
     const body = concat([bytes[0]!, bytes[1]!, encodeFrame("FAIL", problem)]);
     const stream = await streamingClient(() => chunkedBody(split(body, [50]))).fracture("m", "p", [0, 0, 0]);
     const seen: string[] = [];
@@ -151,7 +162,10 @@ describe("FractureStream", () => {
   });
 
   test("an empty body is refused when opened", async () => {
-    await assert.rejects(streamingClient(() => new Uint8Array(0)).fracture("m", "p", [0, 0, 0]), /before its HEAD/);
+    await assert.rejects(
+      streamingClient(() => new Uint8Array(0)).fracture("m", "p", [0, 0, 0]),
+      /before its HEAD/,
+    );
   });
 
   test("a frame after TAIL is an error; a second HEAD too", async () => {
@@ -160,7 +174,9 @@ describe("FractureStream", () => {
     await assert.rejects(after.fracture("m", "p", [0, 0, 0]), /FRAG frame after TAIL/);
     // a later chunk is never read: the TAIL ends the stream and releases the connection
     let cancelled = false;
-    const later = streamingClient(() => chunkedBody([...bytes, bytes[1]!], { onCancel: () => (cancelled = true) }));
+    const later = streamingClient(() =>
+      chunkedBody([...bytes, bytes[1]!], { onCancel: () => (cancelled = true) }),
+    );
     assert.equal((await (await later.fracture("m", "p", [0, 0, 0])).toArray()).length, 4);
     assert.ok(cancelled);
     const twice = streamingClient(() => concat([bytes[0]!, bytes[0]!]));
@@ -168,14 +184,21 @@ describe("FractureStream", () => {
   });
 
   test("a response of another media type is refused", async () => {
-    const { fetch } = fakeFetch(() => new Response("{}", { headers: { "content-type": "application/json" } }));
+    const { fetch } = fakeFetch(
+      () => new Response("{}", { headers: { "content-type": "application/json" } }),
+    );
     const cleave = new CleaveClient("http://cleave.invalid", { fetch });
-    await assert.rejects(cleave.fracture("m", "p", [0, 0, 0]), /expected a application\/vnd.cleave.fragments/);
+    await assert.rejects(
+      cleave.fracture("m", "p", [0, 0, 0]),
+      /expected a application\/vnd.cleave.fragments/,
+    );
   });
 
   test("breaking out of the loop cancels the body", async () => {
     let cancelled = false;
-    const cleave = streamingClient(() => chunkedBody(bytes, { stall: true, onCancel: () => (cancelled = true) }));
+    const cleave = streamingClient(() =>
+      chunkedBody(bytes, { stall: true, onCancel: () => (cancelled = true) }),
+    );
     const stream = await cleave.fracture("m", "p", [0, 0, 0]);
     for await (const fragment of stream) {
       assert.equal(fragment.id, "frg_0");
@@ -219,10 +242,13 @@ describe("FractureStream", () => {
 
 describe("errors", () => {
   const problem = (status: number, extra: Record<string, unknown> = {}): Response =>
-    new Response(JSON.stringify({ type: "urn:cleave:problem:x", title: "T", status, detail: "D", ...extra }), {
-      status,
-      headers: { "content-type": "application/problem+json", "retry-after": "3" },
-    });
+    new Response(
+      JSON.stringify({ type: "urn:cleave:problem:x", title: "T", status, detail: "D", ...extra }),
+      {
+        status,
+        headers: { "content-type": "application/problem+json", "retry-after": "3" },
+      },
+    );
 
   test("a problem response becomes the ApiError subclass for its status", async () => {
     for (const [status, Class] of [
@@ -232,7 +258,9 @@ describe("errors", () => {
       [409, ApiError],
     ] as const) {
       const { fetch } = fakeFetch(() => problem(status, { extra: 1 }));
-      const error = await new CleaveClient("http://x.invalid", { fetch }).getMesh("m").catch((e: unknown) => e);
+      const error = await new CleaveClient("http://x.invalid", { fetch })
+        .getMesh("m")
+        .catch((e: unknown) => e);
       assert.ok(error instanceof Class, `${status}`);
       assert.ok(error instanceof ApiError);
       assert.equal(error.status, status);
@@ -253,7 +281,9 @@ describe("errors", () => {
   });
 
   test("an error without a problem body still carries a problem", async () => {
-    const { fetch } = fakeFetch(() => new Response("upstream down", { status: 502, statusText: "Bad Gateway" }));
+    const { fetch } = fakeFetch(
+      () => new Response("upstream down", { status: 502, statusText: "Bad Gateway" }),
+    );
     const error = await new CleaveClient("http://x.invalid", { fetch }).health().catch((e: unknown) => e);
     assert.ok(error instanceof ApiError);
     assert.equal(error.status, 502);
@@ -271,7 +301,9 @@ describe("errors", () => {
   test("an already aborted signal rejects with its reason", async () => {
     const { fetch } = fakeFetch(() => new Response("{}"));
     const reason = new Error("cancelled");
-    const call = new CleaveClient("http://x.invalid", { fetch }).health({ signal: AbortSignal.abort(reason) });
+    const call = new CleaveClient("http://x.invalid", { fetch }).health({
+      signal: AbortSignal.abort(reason),
+    });
     await assert.rejects(call, (error) => error === reason);
   });
 });

@@ -33,9 +33,10 @@ export function assertGlb(data: Uint8Array): void {
 }
 
 /** A `fetch` that answers every request with `respond(url, init)`; records requests. */
-export function fakeFetch(
-  respond: (url: URL, init: RequestInit) => Response | Promise<Response>,
-): { fetch: typeof globalThis.fetch; requests: { url: URL; init: RequestInit }[] } {
+export function fakeFetch(respond: (url: URL, init: RequestInit) => Response | Promise<Response>): {
+  fetch: typeof globalThis.fetch;
+  requests: { url: URL; init: RequestInit }[];
+} {
   const requests: { url: URL; init: RequestInit }[] = [];
   const fetch = async (input: string | URL | Request, init: RequestInit = {}): Promise<Response> => {
     const url = new URL(input instanceof Request ? input.url : input);
@@ -85,13 +86,24 @@ export function syntheticFrames(count: number): { frames: Frame[]; bytes: Uint8A
   const frames: Frame[] = [
     {
       kind: "HEAD",
-      meta: { schema: "cleave.fragments", version: 1, mesh: "mesh_1", pattern: "pat_1", result: "res_abc", cells: count },
+      meta: {
+        schema: "cleave.fragments",
+        version: 1,
+        mesh: "mesh_1",
+        pattern: "pat_1",
+        result: "res_abc",
+        cells: count,
+      },
       binary: new Uint8Array(0),
     },
   ];
   for (let i = 0; i < count; i += 1) {
     const glb = new Uint8Array(100 + i * 37).map((_, j) => (j * 7 + i) & 0xff);
-    frames.push({ kind: "FRAG", meta: { id: `frg_${i}`, cell: i, triangles: 10 + i, volume: 0.5 }, binary: glb });
+    frames.push({
+      kind: "FRAG",
+      meta: { id: `frg_${i}`, cell: i, triangles: 10 + i, volume: 0.5 },
+      binary: glb,
+    });
   }
   frames.push({ kind: "TAIL", meta: { status: "ok", fragments: count }, binary: new Uint8Array(0) });
   return { frames, bytes: frames.map((f) => encodeFrame(f.kind, f.meta, f.binary)) };

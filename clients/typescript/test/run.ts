@@ -41,7 +41,10 @@ for (const signal of ["SIGINT", "SIGTERM"] as const) {
 }
 
 const code = await new Promise<number>((done) => {
-  const runner = spawn(process.execPath, ["--test", ...process.argv.slice(2), ...files], { stdio: "inherit", env });
+  const runner = spawn(process.execPath, ["--test", ...process.argv.slice(2), ...files], {
+    stdio: "inherit",
+    env,
+  });
   runner.once("exit", (status, signal) => done(status ?? (signal ? 1 : 0)));
 });
 await stopServer();

@@ -51,7 +51,17 @@ export async function startServer(apiKey = "ts-client-key", readyMs = 180_000): 
   if (!existsSync(cleave)) throw new Error(`${cleave} is missing: run \`make setup\` at the repository root`);
   const store = mkdtempSync(join(tmpdir(), "cleave-ts-store-"));
   const port = await freePort();
-  const args = ["serve", "--host", "127.0.0.1", "--port", String(port), "--store", store, "--api-key", apiKey];
+  const args = [
+    "serve",
+    "--host",
+    "127.0.0.1",
+    "--port",
+    String(port),
+    "--store",
+    store,
+    "--api-key",
+    apiKey,
+  ];
   const child = spawn(cleave, args, { stdio: ["ignore", "ignore", "pipe"] });
   let log = "";
   child.stderr!.setEncoding("utf8");
@@ -72,7 +82,9 @@ export async function startServer(apiKey = "ts-client-key", readyMs = 180_000): 
   for (;;) {
     if (child.exitCode !== null || child.signalCode !== null) {
       await stop();
-      throw new Error(`cleave serve exited (${child.exitCode ?? child.signalCode}) before it was ready:\n${log}`);
+      throw new Error(
+        `cleave serve exited (${child.exitCode ?? child.signalCode}) before it was ready:\n${log}`,
+      );
     }
     try {
       const response = await fetch(`${url}/readyz`, { signal: AbortSignal.timeout(5_000) });
