@@ -41,7 +41,8 @@ have_header() {  # have_header RELATIVE_PATH...: found system-wide or in the pre
 upstream() { echo "$1" | sed -e 's/^[0-9]*://' -e 's/-[^-]*$//'; }
 
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT INT TERM
+trap 'rm -rf "$tmp"' EXIT
+trap 'exit 130' INT TERM
 
 download() {  # download PACKAGE VERSION: the .deb into $tmp, or fail
     (cd "$tmp" && apt-get download -q "$1=$2" >/dev/null 2>"$tmp/apt.err") || return 1

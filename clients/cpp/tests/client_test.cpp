@@ -205,6 +205,9 @@ TEST(fracture_as_one_glb) {
   cleave::FractureOptions o = seeded(5);
   o.direction = cleave::Vec3{0.0, 0.0, 1.0};
   CHECK(isGlb(cleave.fractureGlb(s.mesh_id, s.pattern_id, kImpact, o)));
+  std::size_t n = 0;
+  auto summary = cleave.fracture(s.mesh_id, "uniform-200", kImpact, [&](Fragment&&) { ++n; });
+  CHECK_EQ(summary.fragments, n);
 }
 
 TEST(variants_and_swap) {

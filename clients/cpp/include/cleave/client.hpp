@@ -181,6 +181,11 @@ class Client {
   /// object.
   FractureSummary fracture(const std::string& mesh_id, const json& pattern, const Vec3& impact,
                            const FractureOptions& options, const FragmentCallback& on_fragment);
+  /// fracture() with the default options (seed 0).
+  FractureSummary fracture(const std::string& mesh_id, const json& pattern, const Vec3& impact,
+                           const FragmentCallback& on_fragment) {
+    return fracture(mesh_id, pattern, impact, FractureOptions{}, on_fragment);
+  }
   /// Fracture a fragment of an earlier result again (blocking, like fracture()).
   FractureSummary fractureFragment(const std::string& fragment_id, const json& pattern,
                                    const Vec3& impact, const FractureOptions& options,
