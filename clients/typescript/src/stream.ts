@@ -22,9 +22,9 @@ export class Fragment {
     return value === undefined || value === null ? null : String(value);
   }
 
-  /** Its pattern cell (`null` for a remainder piece). */
-  get cell(): number | null {
-    return this.meta.cell ?? null;
+  /** Its pattern cell (-1 for a remainder piece). */
+  get cell(): number {
+    return Number(this.meta.cell);
   }
 
   /** Its volume. */
@@ -96,6 +96,12 @@ export class Watchdog {
     this.timer = setTimeout(() => {
       this.controller.abort(new RequestTimeoutError(`${this.what}: no answer within ${this.ms} ms`));
     }, this.ms);
+  }
+
+  /** Stop counting until the next `touch()` (nothing is being waited for). */
+  pause(): void {
+    if (this.timer !== undefined) clearTimeout(this.timer);
+    this.timer = undefined;
   }
 
   /** Stop watching (the request is done). */
@@ -225,11 +231,15 @@ export class FractureStream implements AsyncIterable<Fragment> {
     }
   }
 
-  /** The next chunk, or the abort reason as soon as the request is aborted (even by a
-   * `fetch` whose body does not watch the signal). */
+  /**
+   * The next chunk, or the abort reason as soon as the request is aborted (even by a
+   * `fetch` whose body does not watch the signal). The timeout counts only while a read
+   * waits: a slow consumer between two fragments is not a silent server.
+   */
   private read(): Promise<Awaited<ReturnType<typeof this.reader.read>>> {
     const signal = this.watchdog.signal;
     if (signal.aborted) return Promise.reject(signal.reason);
+    this.watchdog.touch();
     return new Promise((resolve, reject) => {
       const abort = (): void => {
         reject(signal.reason);
@@ -261,8 +271,8 @@ export class FractureStream implements AsyncIterable<Fragment> {
         cause: error,
       });
     }
+    this.watchdog.pause();
     if (chunk.done) return false;
-    this.watchdog.touch();
     for (const frame of this.decoder.feed(chunk.value)) {
       const fragment = this.state.accept(frame);
       if (fragment !== null) this.queue.push(fragment);

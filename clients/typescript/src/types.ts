@@ -39,8 +39,8 @@ export type Vec3 = readonly [number, number, number];
 /** One fragment's metadata: a FRAG frame's JSON, or `GET /v1/fragments/{id}`. */
 export interface FragmentMeta {
   id: string;
-  /** The pattern cell it came from; `null` for a remainder piece. */
-  cell: number | null;
+  /** The pattern cell it came from (-1 for a piece outside every cell: see `remainder`). */
+  cell: number;
   /** The mesh or fragment it was cut from. */
   parent_id: string;
   triangles: number;

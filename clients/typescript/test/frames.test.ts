@@ -214,6 +214,18 @@ describe("FractureStream", () => {
     await assert.rejects(stream.toArray(), RequestTimeoutError);
   });
 
+  test("a slow consumer is not a silent server", async () => {
+    const cleave = streamingClient(() => chunkedBody(bytes), 100);
+    const stream = await cleave.fracture("m", "p", [0, 0, 0]);
+    await new Promise((done) => setTimeout(done, 150));
+    let count = 0;
+    for await (const _ of stream) {
+      count += 1;
+      await new Promise((done) => setTimeout(done, 150));
+    }
+    assert.equal(count, 4);
+  });
+
   test("the caller's AbortSignal stops the reading", async () => {
     const controller = new AbortController();
     const cleave = streamingClient(() => chunkedBody(bytes.slice(0, 2), { stall: true }));
