@@ -23,16 +23,24 @@ from cleave.store import open_store
 
 
 def bake(store_dir: str) -> tuple[list[str], int]:
-    """Seed ``store_dir`` and warm the engine; the built-in names and the mesh count."""
+    """Seed ``store_dir`` and warm the engine; the built-in names and the mesh count.
+
+    Start-up runs twice: the first seeds the store (the warm-up fracture then runs on the
+    freshly made, in-memory artifacts); the second is exactly a container's start on the
+    seeded store, whose artifacts are loaded from their bytes (read-only arrays, which
+    numba compiles as other types), so its kernels are in the cache too.
+    """
     settings = replace(Settings.from_env(), store=store_dir, seed=True, warm=True)
-    core = Core(settings, open_store(settings.store))
-    try:
-        startup(core)
-        core.flush()
-        names = sorted(a.meta["name"] for a in core.store.list("patterns") if a.meta.get("name"))
-        meshes = len(core.store.list("meshes"))
-    finally:
-        core.shutdown()
+    for _ in range(2):
+        core = Core(settings, open_store(settings.store))
+        try:
+            startup(core)
+            core.flush()
+            patterns = core.store.list("patterns")
+            names = sorted(a.meta["name"] for a in patterns if a.meta.get("name"))
+            meshes = len(core.store.list("meshes"))
+        finally:
+            core.shutdown()
     return names, meshes
 
 
