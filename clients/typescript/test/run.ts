@@ -1,6 +1,7 @@
 /**
  * `npm test`: start a real Cleave server, run every `*.test.js` with Node's test runner
- * against it (`CLEAVE_TEST_URL`, `CLEAVE_TEST_API_KEY`), stop the server.
+ * against it (`CLEAVE_TEST_URL`, `CLEAVE_TEST_API_KEY`), one file at a time (they share
+ * the server's store), stop the server.
  *
  * With `CLEAVE_TEST_URL` already set, that server is used and none is started.
  * Arguments are passed to `node --test` (e.g. `--test-name-pattern=swap`).
@@ -41,10 +42,14 @@ for (const signal of ["SIGINT", "SIGTERM"] as const) {
 }
 
 const code = await new Promise<number>((done) => {
-  const runner = spawn(process.execPath, ["--test", ...process.argv.slice(2), ...files], {
-    stdio: "inherit",
-    env,
-  });
+  const runner = spawn(
+    process.execPath,
+    ["--test", "--test-concurrency=1", ...process.argv.slice(2), ...files],
+    {
+      stdio: "inherit",
+      env,
+    },
+  );
   runner.once("exit", (status, signal) => done(status ?? (signal ? 1 : 0)));
 });
 await stopServer();
