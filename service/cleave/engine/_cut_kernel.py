@@ -153,6 +153,41 @@ def vertex_labels(
 
 
 @nb.njit(cache=True)
+def _slot(table: np.ndarray, keys: np.ndarray, key: tuple[int, int, int, int, int]) -> int:
+    """The slot of ``key`` in the open-addressing ``table`` (of key IDs into ``keys``, -1
+    empty): where it is, or the empty slot where it goes."""
+    h = np.uint64(0x9E3779B97F4A7C15)
+    for q in range(5):
+        h = (h ^ np.uint64(key[q])) * np.uint64(0xBF58476D1CE4E5B9)
+        h ^= h >> np.uint64(29)
+    mask = table.shape[0] - 1
+    i = np.int64(h & np.uint64(mask))
+    while True:
+        kid = table[i]
+        if kid < 0:
+            return i
+        if (
+            keys[kid, 0] == key[0]
+            and keys[kid, 1] == key[1]
+            and keys[kid, 2] == key[2]
+            and keys[kid, 3] == key[3]
+            and keys[kid, 4] == key[4]
+        ):
+            return i
+        i = (i + 1) & mask
+
+
+@nb.njit(cache=True)
+def _rehash(table: np.ndarray, keys: np.ndarray, first: int, nk: int) -> np.ndarray:
+    """A table twice the size holding the key IDs ``first..nk-1``."""
+    out = np.full(2 * table.shape[0], -1, dtype=np.int64)
+    for kid in range(first, nk):
+        key = (keys[kid, 0], keys[kid, 1], keys[kid, 2], keys[kid, 3], keys[kid, 4])
+        out[_slot(out, keys, key)] = kid
+    return out
+
+
+@nb.njit(cache=True)
 def _row(c: int, g: int, n: int, cfo: np.ndarray, fnb: np.ndarray) -> int:
     """Face row of cell ``c`` towards generator ``g`` (-1 if none)."""
     for f in range(cfo[c], cfo[c + 1]):
@@ -192,8 +227,7 @@ def cut_triangles(
     n = cell_face_off.shape[0] - 1
     n_t = tris.shape[0]
     # only new points (types 1 and 2) are looked up; mesh vertex v has key ID v
-    keymap = dict()  # noqa: C408 (numba infers the typed dict from its first use)
-    keymap[(-1, 0, 0, 0, 0)] = -1  # types the dict; never looked up
+    table = np.full(4096, -1, dtype=np.int64)  # open addressing: slot -> key ID
     keys = np.empty((max(16, 2 * p.shape[0]), 5), dtype=np.int64)
     kpos = np.empty((max(16, 2 * p.shape[0]), 3))
     nk = 0
@@ -326,8 +360,12 @@ def cut_triangles(
                                 if g0 > g1:
                                     g0, g1 = g1, g0
                                 key = (2, t, g0, g1, g2)
-                            kid = keymap.get(key, -1)
+                            slot = _slot(table, keys, key)
+                            kid = table[slot]
                             if kid < 0:
+                                if 2 * (nk - p.shape[0] + 1) > table.shape[0]:
+                                    table = _rehash(table, keys, p.shape[0], nk)
+                                    slot = _slot(table, keys, key)
                                 if nk >= keys.shape[0]:
                                     keys2 = np.empty((2 * keys.shape[0], 5), dtype=np.int64)
                                     keys2[:nk] = keys[:nk]
@@ -337,7 +375,7 @@ def cut_triangles(
                                     kpos = kpos2
                                 kid = nk
                                 nk += 1
-                                keymap[key] = kid
+                                table[slot] = kid
                                 for q in range(5):
                                     keys[kid, q] = key[q]
                                 x0 = 0.0
