@@ -24,44 +24,99 @@ def interpolate(
     """For triangle ``rows[i]`` (source triangle ``src[i]``): barycentric UVs and unit
     normals of its corners, written into ``uv_out``/``nrm_out``."""
     for i in range(rows.shape[0]):
-        r = rows[i]
-        s = src[i]
-        a0 = spos[stri[s, 0], 0]
-        a1 = spos[stri[s, 0], 1]
-        a2 = spos[stri[s, 0], 2]
-        v00 = spos[stri[s, 1], 0] - a0
-        v01 = spos[stri[s, 1], 1] - a1
-        v02 = spos[stri[s, 1], 2] - a2
-        v10 = spos[stri[s, 2], 0] - a0
-        v11 = spos[stri[s, 2], 1] - a1
-        v12 = spos[stri[s, 2], 2] - a2
-        d00 = v00 * v00 + v01 * v01 + v02 * v02
-        d01 = v00 * v10 + v01 * v11 + v02 * v12
-        d11 = v10 * v10 + v11 * v11 + v12 * v12
-        den = d00 * d11 - d01 * d01
-        if den == 0.0:
-            den = 1.0
-        for k in range(3):
-            q = tri[r, k]
-            w0 = pos[q, 0] - a0
-            w1 = pos[q, 1] - a1
-            w2 = pos[q, 2] - a2
-            d20 = w0 * v00 + w1 * v01 + w2 * v02
-            d21 = w0 * v10 + w1 * v11 + w2 * v12
-            bv = (d11 * d20 - d01 * d21) / den
-            bw = (d00 * d21 - d01 * d20) / den
-            bu = 1.0 - bv - bw
-            for d in range(2):
-                uv_out[r, k, d] = bu * suv[s, 0, d] + bv * suv[s, 1, d] + bw * suv[s, 2, d]
-            n0 = bu * snrm[s, 0, 0] + bv * snrm[s, 1, 0] + bw * snrm[s, 2, 0]
-            n1 = bu * snrm[s, 0, 1] + bv * snrm[s, 1, 1] + bw * snrm[s, 2, 1]
-            n2 = bu * snrm[s, 0, 2] + bv * snrm[s, 1, 2] + bw * snrm[s, 2, 2]
-            ln = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            if ln > 0.0:
-                n0 /= ln
-                n1 /= ln
-                n2 /= ln
-            nrm_out[r, k, 0] = n0
-            nrm_out[r, k, 1] = n1
-            nrm_out[r, k, 2] = n2
+        _interpolate_row(pos, tri, rows[i], src[i], spos, stri, suv, snrm, uv_out, nrm_out)
     return None
+
+
+@nb.njit(cache=True)
+def exterior(
+    pos: np.ndarray,
+    tri: np.ndarray,
+    src: np.ndarray,
+    from_mesh: np.ndarray,
+    whole: np.ndarray,
+    spos: np.ndarray,
+    stri: np.ndarray,
+    suv: np.ndarray,
+    snrm: np.ndarray,
+    sunit: np.ndarray,
+    smat: np.ndarray,
+    sgen: np.ndarray,
+    uv_out: np.ndarray,
+    nrm_out: np.ndarray,
+    mat_out: np.ndarray,
+    gen_out: np.ndarray,
+) -> Any:
+    """Render attributes of every ``from_mesh`` row ``r`` (source triangle ``src[r]``):
+    copied when ``whole[r]`` (the source triangle itself: ``sunit`` holds its unit corner
+    normals), else interpolated; its material and generated flag."""
+    for r in range(tri.shape[0]):
+        if not from_mesh[r]:
+            continue
+        s = src[r]
+        mat_out[r] = smat[s]
+        gen_out[r] = sgen[s]
+        if whole[r]:
+            for k in range(3):
+                uv_out[r, k, 0] = suv[s, k, 0]
+                uv_out[r, k, 1] = suv[s, k, 1]
+                nrm_out[r, k, 0] = sunit[s, k, 0]
+                nrm_out[r, k, 1] = sunit[s, k, 1]
+                nrm_out[r, k, 2] = sunit[s, k, 2]
+        else:
+            _interpolate_row(pos, tri, r, s, spos, stri, suv, snrm, uv_out, nrm_out)
+    return None
+
+
+@nb.njit(cache=True, inline="always")
+def _interpolate_row(
+    pos: np.ndarray,
+    tri: np.ndarray,
+    r: int,
+    s: int,
+    spos: np.ndarray,
+    stri: np.ndarray,
+    suv: np.ndarray,
+    snrm: np.ndarray,
+    uv_out: np.ndarray,
+    nrm_out: np.ndarray,
+) -> None:
+    """Barycentric UVs and unit normals of row ``r``'s corners in source triangle ``s``."""
+    a0 = spos[stri[s, 0], 0]
+    a1 = spos[stri[s, 0], 1]
+    a2 = spos[stri[s, 0], 2]
+    v00 = spos[stri[s, 1], 0] - a0
+    v01 = spos[stri[s, 1], 1] - a1
+    v02 = spos[stri[s, 1], 2] - a2
+    v10 = spos[stri[s, 2], 0] - a0
+    v11 = spos[stri[s, 2], 1] - a1
+    v12 = spos[stri[s, 2], 2] - a2
+    d00 = v00 * v00 + v01 * v01 + v02 * v02
+    d01 = v00 * v10 + v01 * v11 + v02 * v12
+    d11 = v10 * v10 + v11 * v11 + v12 * v12
+    den = d00 * d11 - d01 * d01
+    if den == 0.0:
+        den = 1.0
+    for k in range(3):
+        q = tri[r, k]
+        w0 = pos[q, 0] - a0
+        w1 = pos[q, 1] - a1
+        w2 = pos[q, 2] - a2
+        d20 = w0 * v00 + w1 * v01 + w2 * v02
+        d21 = w0 * v10 + w1 * v11 + w2 * v12
+        bv = (d11 * d20 - d01 * d21) / den
+        bw = (d00 * d21 - d01 * d20) / den
+        bu = 1.0 - bv - bw
+        for d in range(2):
+            uv_out[r, k, d] = bu * suv[s, 0, d] + bv * suv[s, 1, d] + bw * suv[s, 2, d]
+        n0 = bu * snrm[s, 0, 0] + bv * snrm[s, 1, 0] + bw * snrm[s, 2, 0]
+        n1 = bu * snrm[s, 0, 1] + bv * snrm[s, 1, 1] + bw * snrm[s, 2, 1]
+        n2 = bu * snrm[s, 0, 2] + bv * snrm[s, 1, 2] + bw * snrm[s, 2, 2]
+        ln = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        if ln > 0.0:
+            n0 /= ln
+            n1 /= ln
+            n2 /= ln
+        nrm_out[r, k, 0] = n0
+        nrm_out[r, k, 1] = n1
+        nrm_out[r, k, 2] = n2

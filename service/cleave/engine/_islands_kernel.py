@@ -23,11 +23,27 @@ def components(tk: np.ndarray, lab: np.ndarray, n_keys: int) -> Any:
     repeated directed edge, 2 for an edge without its twin; ``comp`` numbers the
     edge-connected components of the triangles in order of first appearance."""
     n = tk.shape[0]
-    m = 3 * n
+    return components_masked(
+        tk, lab, n_keys, np.ones((n, 3), dtype=np.bool_), np.zeros((0, 2), dtype=np.int64)
+    )
+
+
+@nb.njit(cache=True)
+def components_masked(
+    tk: np.ndarray, lab: np.ndarray, n_keys: int, check: np.ndarray, joined: np.ndarray
+) -> Any:
+    """:func:`components` where only the half-edges with ``check[t, k]`` (edge
+    ``tk[t, k] -> tk[t, (k + 1) % 3]``) are matched with their twins, among themselves,
+    and the row pairs ``joined`` are known to share a closed edge (they are joined
+    without a check)."""
+    n = tk.shape[0]
     start = np.zeros(n_keys + 1, dtype=np.int64)
+    m = 0
     for t in range(n):
         for k in range(3):
-            start[tk[t, k] + 1] += 1
+            if check[t, k]:
+                start[tk[t, k] + 1] += 1
+                m += 1
     for v in range(n_keys):
         start[v + 1] += start[v]
     fill = start[:-1].copy()
@@ -35,13 +51,22 @@ def components(tk: np.ndarray, lab: np.ndarray, n_keys: int) -> Any:
     he_tri = np.empty(m, dtype=np.int64)
     for t in range(n):
         for k in range(3):
-            a = tk[t, k]
-            j = fill[a]
-            fill[a] += 1
-            he_to[j] = tk[t, (k + 1) % 3]
-            he_tri[j] = t
+            if check[t, k]:
+                a = tk[t, k]
+                j = fill[a]
+                fill[a] += 1
+                he_to[j] = tk[t, (k + 1) % 3]
+                he_tri[j] = t
     parent = np.arange(n)
     comp = np.empty(n, dtype=np.int64)
+    for i in range(joined.shape[0]):
+        ra = _find(parent, joined[i, 0])
+        rb = _find(parent, joined[i, 1])
+        if ra != rb:
+            if ra < rb:
+                parent[rb] = ra
+            else:
+                parent[ra] = rb
     for a in range(n_keys):
         for j in range(start[a], start[a + 1]):
             b = he_to[j]
@@ -128,3 +153,45 @@ def island_volumes(p: np.ndarray, t: np.ndarray, tstart: np.ndarray, c: np.ndarr
             acc += x0 * (y1 * z2 - z1 * y2) + y0 * (z1 * x2 - x1 * z2) + z0 * (x1 * y2 - y1 * x2)
         out[g] = acc / 6.0
     return out
+
+
+@nb.njit(cache=True)
+def known_edges(
+    tk: np.ndarray,
+    fid: np.ndarray,
+    from_mesh: np.ndarray,
+    lab: np.ndarray,
+    stri: np.ndarray,
+    pairs: np.ndarray,
+) -> Any:
+    """``(whole, check, joined)``: the rows that are a source triangle unchanged (its
+    vertices in its own order; mesh vertex ``v`` has key ``v``; each source triangle at
+    most once, else none is), the half-edges still to be matched, and the row pairs that
+    share a source edge with the same label (``pairs``: :meth:`Source.edge_pairs`; the
+    source is a closed oriented 2-manifold, so those edges are matched already)."""
+    n = tk.shape[0]
+    whole = np.zeros(n, dtype=np.bool_)
+    row_of = np.full(stri.shape[0], -1, dtype=np.int64)
+    for r in range(n):
+        if not from_mesh[r]:
+            continue
+        s = fid[r]
+        if tk[r, 0] == stri[s, 0] and tk[r, 1] == stri[s, 1] and tk[r, 2] == stri[s, 2]:
+            if row_of[s] >= 0:  # a source triangle twice: trust no row
+                whole[:] = False
+                return whole, np.ones((n, 3), dtype=np.bool_), np.zeros((0, 2), dtype=np.int64)
+            whole[r] = True
+            row_of[s] = r
+    check = np.ones((n, 3), dtype=np.bool_)
+    joined = np.empty((pairs.shape[0], 2), dtype=np.int64)
+    nj = 0
+    for e in range(pairs.shape[0]):
+        ra = row_of[pairs[e, 0]]
+        rb = row_of[pairs[e, 2]]
+        if ra >= 0 and rb >= 0 and lab[ra] == lab[rb]:
+            check[ra, pairs[e, 1]] = False
+            check[rb, pairs[e, 3]] = False
+            joined[nj, 0] = ra
+            joined[nj, 1] = rb
+            nj += 1
+    return whole, check, joined[:nj]

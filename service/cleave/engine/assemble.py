@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._attr_kernel import interpolate
+from cleave.engine._attr_kernel import exterior
 from cleave.engine._manifold import Piece
 from cleave.engine.cells import AlignedCells
 from cleave.engine.source import Source
@@ -66,34 +66,37 @@ def attributes(
     face_id: NDArray[np.int64],
     from_mesh: NDArray[np.bool_],
     uv_scale: float,
+    whole: NDArray[np.bool_] | None = None,
 ) -> Attributes:
     """Corner UVs, corner normals, materials and the generated flag of every triangle
-    (exterior: interpolated from its source triangle; cut: interior, planar UVs)."""
+    (exterior: interpolated from its source triangle — copied when ``whole``, the source
+    triangle itself; cut: interior, planar UVs)."""
     n = len(tri)
     uvs = np.empty((n, 3, 2), dtype=np.float32)
     nrm = np.empty((n, 3, 3), dtype=np.float32)
     mats = np.empty(n, dtype=np.int32)
     gen = np.empty(n, dtype=bool)
-    ext = from_mesh
-    if ext.any():
-        rows = np.flatnonzero(ext)
-        src = face_id[rows]
+    if from_mesh.any():
         surf = source.surface
-        interpolate(
+        exterior(
             np.ascontiguousarray(pos, dtype=np.float64),
             np.ascontiguousarray(tri, dtype=np.int64),
-            rows,
-            np.ascontiguousarray(src, dtype=np.int64),
+            np.ascontiguousarray(face_id, dtype=np.int64),
+            np.ascontiguousarray(from_mesh, dtype=np.bool_),
+            np.zeros(n, dtype=np.bool_) if whole is None else whole,
             np.ascontiguousarray(surf.positions, dtype=np.float64),
             source._cache_tris(),
             source.corner_uvs,
             source.corner_normals,
+            source.unit_corner_normals(),
+            source.materials,
+            source.generated,
             uvs,
             nrm,
+            mats,
+            gen,
         )
-        mats[rows] = source.materials[src]
-        gen[rows] = source.generated[src]
-    cut = ~ext
+    cut = ~from_mesh
     if cut.any():
         plane_n = cutter_normals(cells, face_id[cut])
         c = pos[tri[cut]]  # (m, 3, 3) corners of the cut triangles

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._islands_kernel import components, island_volumes, split
+from cleave.engine._islands_kernel import components_masked, island_volumes, known_edges, split
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import attributes
 from cleave.engine.cells import AlignedCells
@@ -34,7 +34,14 @@ def islands_from_soup(
     attributes computed once, for the triangles already grouped by island)."""
     n_keys = len(kpos)
     tk = np.ascontiguousarray(tk, dtype=np.int64)
-    status, comp, ncomp = components(tk, np.ascontiguousarray(lab, dtype=np.int64), n_keys)
+    lab = np.ascontiguousarray(lab, dtype=np.int64)
+    pairs = source.edge_pairs()
+    if pairs is None:  # not a closed oriented 2-manifold: match every edge
+        pairs = np.zeros((0, 4), dtype=np.int64)
+    whole, check, joined = known_edges(
+        tk, np.ascontiguousarray(fid, dtype=np.int64), from_mesh, lab, source._cache_tris(), pairs
+    )
+    status, comp, ncomp = components_masked(tk, lab, n_keys, check, joined)
     if status == 1:
         raise SoupError("a fragment has an edge used twice in one direction")
     if status == 2:
@@ -46,7 +53,7 @@ def islands_from_soup(
     t3 = tk[order_c]
     # signed volume of every island in one pass (relative to the mesh centre)
     vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
-    uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale)
+    uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale, whole[order_c])
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
         piece = Piece(

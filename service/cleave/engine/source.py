@@ -42,6 +42,26 @@ class Source:
     exterior_area: float
     _cache: dict[str, Any] = field(default_factory=dict)
 
+    def edge_pairs(self) -> NDArray[np.int64] | None:
+        """``(E, 4)`` rows ``(t, k, u, j)``: triangle ``t``'s edge ``k`` (from corner ``k``
+        to ``k + 1``) is triangle ``u``'s edge ``j`` reversed, for every edge; ``None``
+        unless every edge has exactly two triangles using it in opposite directions
+        (computed once)."""
+        if "edge_pairs" not in self._cache:
+            self._cache["edge_pairs"] = _edge_pairs(self._cache_tris(), len(self.surface.positions))
+        pairs: NDArray[np.int64] | None = self._cache["edge_pairs"]
+        return pairs
+
+    def unit_corner_normals(self) -> NDArray[np.float32]:
+        """The corner normals scaled to unit length (zero ones kept; computed once)."""
+        out: NDArray[np.float32] | None = self._cache.get("unit_normals")
+        if out is None:
+            nrm = self.corner_normals.astype(np.float64)
+            ln = np.sqrt(np.einsum("ijk,ijk->ij", nrm, nrm))[..., None]
+            out = np.where(ln > 0, nrm / np.where(ln > 0, ln, 1.0), nrm).astype(np.float32)
+            self._cache["unit_normals"] = out
+        return out
+
     def _cache_tris(self) -> NDArray[np.int64]:
         """The triangles as a contiguous int64 array (cached)."""
         t: NDArray[np.int64] | None = self._cache.get("tris64")
@@ -122,6 +142,21 @@ def _resolve(
         tri_normals=tri_n,
         exterior_area=float(0.5 * dbl[~gen].sum()),
     )
+
+
+def _edge_pairs(tris: NDArray[np.int64], n_vertices: int) -> NDArray[np.int64] | None:
+    """See :meth:`Source.edge_pairs`."""
+    a = tris.reshape(-1)
+    b = tris[:, [1, 2, 0]].reshape(-1)
+    key = np.minimum(a, b) * n_vertices + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    if len(ks) % 2 or np.any(ks[0::2] != ks[1::2]) or np.any(ks[1:-1:2] == ks[2::2]):
+        return None
+    first, second = order[0::2], order[1::2]
+    if np.any(a[first] != b[second]) or np.any(b[first] != a[second]):
+        return None  # two triangles using the edge in the same direction
+    return np.column_stack([first // 3, first % 3, second // 3, second % 3]).astype(np.int64)
 
 
 _PREPARED: weakref.WeakKeyDictionary[PreparedMesh, dict[float, Source]] = (
