@@ -70,6 +70,7 @@ struct FractureStream::Impl {
         error = std::current_exception();
       }
       close();
+      break;
     }
   }
 
@@ -80,12 +81,8 @@ struct FractureStream::Impl {
       out.push_back(std::move(sink.queue.front()));
       sink.queue.pop_front();
     }
-    // Fragments completed before a failure are handed out first; the error on the next call.
-    if (out.empty() && error) {
-      auto e = error;
-      error = nullptr;
-      std::rethrow_exception(e);
-    }
+    // Fragments completed before a failure are handed out first; then every call throws.
+    if (out.empty() && error) std::rethrow_exception(error);
     return out;
   }
 };
@@ -110,6 +107,10 @@ std::vector<Fragment> FractureStream::wait(int timeout_ms) {
 bool FractureStream::done() const noexcept {
   return impl_->finished && impl_->ok && impl_->sink.queue.empty();
 }
+bool FractureStream::finished() const noexcept {
+  return impl_->finished && impl_->sink.queue.empty();
+}
+bool FractureStream::failed() const noexcept { return impl_->error != nullptr; }
 bool FractureStream::hasHeader() const noexcept { return impl_->sink.state.hasHeader(); }
 const json& FractureStream::header() const noexcept { return impl_->sink.state.header(); }
 const json& FractureStream::trailer() const noexcept { return impl_->sink.state.trailer(); }

@@ -163,13 +163,15 @@ TEST(polled_stream_gives_the_same_fragments) {
     CHECK(std::chrono::steady_clock::now() < deadline);
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  CHECK(polls > 1);
+  CHECK(polls >= 1);  // a cached result may arrive whole before the first poll
   CHECK(stream.hasHeader());
   CHECK(polled == blocking);
   CHECK_EQ(stream.trailer().at("fragments").get<std::size_t>(), polled.size());
   CHECK(stream.resultId().rfind("res_", 0) == 0);
   CHECK(stream.bytesReceived() > 0);
   CHECK(stream.poll().empty());  // done: nothing more, no error
+  CHECK(stream.finished());
+  CHECK(!stream.failed());
 }
 
 TEST(wait_drives_a_stream_without_busy_polling) {
@@ -265,6 +267,9 @@ TEST(errors_carry_problem_details) {
   });
   CHECK_EQ(polled.status(), 401);
   CHECK(!stream.done());
+  CHECK(stream.failed());
+  CHECK(stream.finished());
+  CHECK_EQ(expectApiError([&] { stream.poll(); }).status(), 401);  // sticky
 
   // The client stays usable after errors.
   CHECK(cleave.health().is_object());
@@ -296,6 +301,8 @@ TEST(cancel_a_stream) {
   stream.poll();
   stream.cancel();
   CHECK(!stream.done());
+  CHECK(stream.finished());
+  CHECK(!stream.failed());
   CHECK(stream.poll().empty());
   // Moving a stream keeps it working; destroying one mid-transfer is fine.
   auto other = cleave.openFracture(s.mesh_id, "uniform-200", {0.2, 0.0, 0.0}, seeded(9));
@@ -309,7 +316,7 @@ TEST(connection_refused_is_a_transport_error) {
   auto stream = nowhere.openFracture("mesh_x", "uniform-200", kImpact);
   bool thrown = false;
   try {
-    for (int i = 0; i < 100 && !stream.done(); ++i) stream.wait(50);
+    for (int i = 0; i < 100 && !stream.finished(); ++i) stream.wait(50);
   } catch (const cleave::TransportError&) {
     thrown = true;
   }

@@ -95,7 +95,8 @@ struct FractureSummary {
 ///     }
 ///
 /// poll() throws ApiError (the request was refused), StreamError (FAIL frame, cut off or
-/// malformed) or TransportError. Destroying the stream cancels the transfer.
+/// malformed) or TransportError; a failed stream keeps throwing that error (failed() is
+/// true, done() stays false). Destroying the stream cancels the transfer.
 class FractureStream {
  public:
   FractureStream(FractureStream&&) noexcept;
@@ -108,8 +109,13 @@ class FractureStream {
   std::vector<Fragment> poll();
   /// Block up to `timeout_ms` for network activity (for loops that may sleep), then poll().
   std::vector<Fragment> wait(int timeout_ms);
-  /// TAIL was reached and the transfer finished (no more fragments will come).
+  /// TAIL was reached, the transfer finished and every fragment was taken.
   bool done() const noexcept;
+  /// Nothing more will come: done, failed or cancelled (every fragment taken).
+  bool finished() const noexcept;
+  /// The stream failed: poll() throws its error (every time, once the fragments completed
+  /// before the failure were taken).
+  bool failed() const noexcept;
   /// HEAD arrived (header(), resultId() are known).
   bool hasHeader() const noexcept;
   const json& header() const noexcept;
