@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from cleave.engine._islands_kernel import components
+from cleave.engine._islands_kernel import components_masked
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import Attributes
 
@@ -59,17 +59,30 @@ def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
             drop[order[i]] = drop[order[i + 1]] = True
     keep = ~drop
     fused = wt[keep]
-    if drop.any() and _closed(fused, n):
+    if drop.any() and _closed(fused, n, len(a.triangles), wt):
         used, remap = np.unique(fused.reshape(-1), return_inverse=True)
         piece = Piece(uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep])
         return piece, keep
     return Piece(pos, tri, fid, fm), None
 
 
-def _closed(tri: np.ndarray, n_keys: int) -> bool:
-    """Whether every directed edge occurs once and its reverse once."""
-    status, _, _ = components(
-        np.ascontiguousarray(tri, dtype=np.int64), np.zeros(len(tri), dtype=np.int64), n_keys
+def _closed(fused: np.ndarray, n_keys: int, n_a: int, wt: np.ndarray) -> bool:
+    """Whether every directed edge of ``fused`` (the kept rows of ``wt``: two closed
+    pieces, ``a``'s ``n_a`` rows then ``b``'s) occurs once and its reverse once. Only
+    edges between vertices both pieces use can fail, so only those are matched."""
+    in_a = np.zeros(n_keys, dtype=bool)
+    in_b = np.zeros(n_keys, dtype=bool)
+    in_a[wt[:n_a].reshape(-1)] = True
+    in_b[wt[n_a:].reshape(-1)] = True
+    shared = in_a & in_b
+    s = shared[fused]
+    check = s & s[:, [1, 2, 0]]
+    status, _, _ = components_masked(
+        np.ascontiguousarray(fused, dtype=np.int64),
+        np.zeros(len(fused), dtype=np.int64),
+        n_keys,
+        np.ascontiguousarray(check),
+        np.zeros((0, 2), dtype=np.int64),
     )
     return bool(status == 0)
 
