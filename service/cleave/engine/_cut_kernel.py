@@ -153,7 +153,7 @@ def vertex_labels(
 
 
 @nb.njit(cache=True)
-def _slot(table: np.ndarray, keys: np.ndarray, key: tuple[int, int, int, int, int]) -> int:
+def _slot(table: np.ndarray, keys: np.ndarray, key: tuple[int, int, int, int, int]) -> np.int64:
     """The slot of ``key`` in the open-addressing ``table`` (of key IDs into ``keys``, -1
     empty): where it is, or the empty slot where it goes."""
     h = np.uint64(0x9E3779B97F4A7C15)
