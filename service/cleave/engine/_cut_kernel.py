@@ -224,7 +224,6 @@ def cut_triangles(
     reversed: the cap of cell ``e_cell`` towards generator ``e_gen``) with their source
     triangle; per triangle whether it was split; status 0, or 1 on a buffer overflow.
     """
-    n = cell_face_off.shape[0] - 1
     n_t = tris.shape[0]
     # only new points (types 1 and 2) are looked up; mesh vertex v has key ID v
     table = np.full(4096, -1, dtype=np.int64)  # open addressing: slot -> key ID
@@ -266,7 +265,140 @@ def cut_triangles(
     new_k = np.empty(MAXP, dtype=np.int64)
     new_s = np.empty(MAXP, dtype=np.int64)
 
-    for t in range(n_t):
+    cnt = np.zeros(4, dtype=np.int64)
+    cnt[0] = nk
+    while True:
+        code = _cut_range(
+            p,
+            tris,
+            labels,
+            pn,
+            pd,
+            crow,
+            rn,
+            rd,
+            cell_face_off,
+            face_nb,
+            lo,
+            hi,
+            broken,
+            rlo,
+            rhi,
+            table,
+            keys,
+            kpos,
+            s_lab,
+            s_tri,
+            s_key,
+            e_tri,
+            e_cell,
+            e_gen,
+            e_from,
+            e_to,
+            crossing,
+            poly_k,
+            poly_s,
+            poly_in,
+            poly_v,
+            new_k,
+            new_s,
+            cnt,
+        )
+        nk, ns, ne = cnt[0], cnt[1], cnt[2]
+        if code <= 1:
+            break
+        # a buffer was full: grow it and redo the triangle (its keys are found again)
+        if code == 2:
+            keys = _grow2(keys, nk)
+            kpos = _grow2(kpos, nk)
+        elif code == 3:
+            table = _rehash(table, keys, p.shape[0], nk)
+        elif code == 4:
+            s_lab = _grow1(s_lab, ns)
+            s_tri = _grow1(s_tri, ns)
+            s_key = _grow2(s_key, ns)
+        else:
+            e_tri = _grow1(e_tri, ne)
+            e_cell = _grow1(e_cell, ne)
+            e_gen = _grow1(e_gen, ne)
+            e_from = _grow1(e_from, ne)
+            e_to = _grow1(e_to, ne)
+    return (
+        keys[:nk],
+        kpos[:nk],
+        s_lab[:ns],
+        s_tri[:ns],
+        s_key[:ns],
+        e_tri[:ne],
+        e_cell[:ne],
+        e_gen[:ne],
+        e_from[:ne],
+        e_to[:ne],
+        crossing,
+        1 if code == 1 else 0,
+    )
+
+
+@nb.njit(cache=True)
+def _pause(cnt: np.ndarray, code: int, t: int, nk: int, ns: int, ne: int) -> int:
+    """Leave :func:`_cut_range` at triangle ``t`` (its output rows dropped)."""
+    cnt[0] = nk
+    cnt[1] = ns
+    cnt[2] = ne
+    cnt[3] = t
+    return code
+
+
+@nb.njit(cache=True)
+def _cut_range(
+    p: np.ndarray,
+    tris: np.ndarray,
+    labels: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    crow: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+    cell_face_off: np.ndarray,
+    face_nb: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    broken: np.ndarray,
+    rlo: np.ndarray,
+    rhi: np.ndarray,
+    table: np.ndarray,
+    keys: np.ndarray,
+    kpos: np.ndarray,
+    s_lab: np.ndarray,
+    s_tri: np.ndarray,
+    s_key: np.ndarray,
+    e_tri: np.ndarray,
+    e_cell: np.ndarray,
+    e_gen: np.ndarray,
+    e_from: np.ndarray,
+    e_to: np.ndarray,
+    crossing: np.ndarray,
+    poly_k: np.ndarray,
+    poly_s: np.ndarray,
+    poly_in: np.ndarray,
+    poly_v: np.ndarray,
+    new_k: np.ndarray,
+    new_s: np.ndarray,
+    cnt: np.ndarray,
+) -> int:
+    """The triangles from ``cnt[3]`` on, into the given buffers (counts ``cnt[0:3]``: keys,
+    surface triangles, edges). Returns 0 when done; 1 on a polygon buffer overflow; 2, 3,
+    4, 5 when the key, key table, surface or edge buffers are full (``cnt`` then holds the
+    counts before the triangle ``cnt[3]`` to redo; its new keys stay)."""
+    n = cell_face_off.shape[0] - 1
+    n_t = tris.shape[0]
+    nk = cnt[0]
+    ns = cnt[1]
+    ne = cnt[2]
+    t0 = cnt[3]
+    for t in range(t0, n_t):
+        ns0 = ns
+        ne0 = ne
         a = tris[t, 0]
         b = tris[t, 1]
         c = tris[t, 2]
@@ -364,15 +496,9 @@ def cut_triangles(
                             kid = table[slot]
                             if kid < 0:
                                 if 2 * (nk - p.shape[0] + 1) > table.shape[0]:
-                                    table = _rehash(table, keys, p.shape[0], nk)
-                                    slot = _slot(table, keys, key)
+                                    return _pause(cnt, 3, t, nk, ns0, ne0)
                                 if nk >= keys.shape[0]:
-                                    keys2 = np.empty((2 * keys.shape[0], 5), dtype=np.int64)
-                                    keys2[:nk] = keys[:nk]
-                                    keys = keys2
-                                    kpos2 = np.empty((2 * kpos.shape[0], 3))
-                                    kpos2[:nk] = kpos[:nk]
-                                    kpos = kpos2
+                                    return _pause(cnt, 2, t, nk, ns0, ne0)
                                 kid = nk
                                 nk += 1
                                 table[slot] = kid
@@ -452,20 +578,7 @@ def cut_triangles(
                                 kpos[kid, 1] = x1
                                 kpos[kid, 2] = x2
                             if mm >= MAXP - 1:
-                                return (
-                                    keys[:nk],
-                                    kpos[:nk],
-                                    s_lab[:ns],
-                                    s_tri[:ns],
-                                    s_key[:ns],
-                                    e_tri[:ne],
-                                    e_cell[:ne],
-                                    e_gen[:ne],
-                                    e_from[:ne],
-                                    e_to[:ne],
-                                    crossing,
-                                    1,
-                                )
+                                return _pause(cnt, 1, t, nk, ns0, ne0)
                             new_k[mm] = kid
                             new_s[mm] = g if poly_in[i] else sup
                             mm += 1
@@ -482,9 +595,7 @@ def cut_triangles(
                 # fan-triangulate the convex piece
                 for i in range(1, m - 1):
                     if ns >= s_lab.shape[0]:
-                        s_lab = _grow1(s_lab, ns)
-                        s_tri = _grow1(s_tri, ns)
-                        s_key = _grow2(s_key, ns)
+                        return _pause(cnt, 4, t, nk, ns0, ne0)
                     s_lab[ns] = cell
                     s_tri[ns] = t
                     s_key[ns, 0] = poly_k[0]
@@ -494,11 +605,7 @@ def cut_triangles(
                 for i in range(m):
                     if poly_s[i] >= 0:
                         if ne >= e_tri.shape[0]:
-                            e_tri = _grow1(e_tri, ne)
-                            e_cell = _grow1(e_cell, ne)
-                            e_gen = _grow1(e_gen, ne)
-                            e_from = _grow1(e_from, ne)
-                            e_to = _grow1(e_to, ne)
+                            return _pause(cnt, 5, t, nk, ns0, ne0)
                         j = i + 1 if i + 1 < m else 0
                         e_tri[ne] = t
                         e_cell[ne] = cell
@@ -512,29 +619,14 @@ def cut_triangles(
                 whole = -1
         if whole != -2:
             if ns >= s_lab.shape[0]:
-                s_lab = _grow1(s_lab, ns)
-                s_tri = _grow1(s_tri, ns)
-                s_key = _grow2(s_key, ns)
+                return _pause(cnt, 4, t, nk, ns0, ne0)
             s_lab[ns] = whole
             s_tri[ns] = t
             s_key[ns, 0] = a
             s_key[ns, 1] = b
             s_key[ns, 2] = c
             ns += 1
-    return (
-        keys[:nk],
-        kpos[:nk],
-        s_lab[:ns],
-        s_tri[:ns],
-        s_key[:ns],
-        e_tri[:ne],
-        e_cell[:ne],
-        e_gen[:ne],
-        e_from[:ne],
-        e_to[:ne],
-        crossing,
-        0,
-    )
+    return _pause(cnt, 0, n_t, nk, ns, ne)
 
 
 @nb.njit(cache=True)
