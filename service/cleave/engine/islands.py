@@ -117,20 +117,30 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
     """Merge every island below ``threshold`` volume into the island it touches most
     (most vertices within ``tol``); an island touching none is kept as it is."""
     live = list(islands)
+    boxes: list[NDArray[np.float64]] = []
     while True:
         tiny = [i for i, isl in enumerate(live) if isl.piece.volume < threshold]
         if not tiny:
             return live
+        if not boxes:
+            boxes = [_box(isl) for isl in live]
         merged = False
         for i in tiny:
-            target = _best_neighbour(live, i, tol)
+            target = _best_neighbour(live, boxes, i, tol)
             if target is None:
                 continue
             keep = live[target]
             keep.piece, rows = merge_rows(keep.piece, live[i].piece)
             keep.attrs = _merged_attrs(keep.attrs, live[i].attrs, rows)
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
+            boxes[target] = np.array(
+                [
+                    np.minimum(boxes[target][0], boxes[i][0]),
+                    np.maximum(boxes[target][1], boxes[i][1]),
+                ]
+            )
             del live[i]
+            del boxes[i]
             merged = True
             break
         if not merged:
@@ -151,15 +161,26 @@ def _merged_attrs(
     return uvs, nrm, mats, gen
 
 
-def _best_neighbour(live: list[RawIsland], i: int, tol: float) -> int | None:
+def _box(isl: RawIsland) -> NDArray[np.float64]:
+    pos = isl.piece.positions
+    return np.array([pos.min(axis=0), pos.max(axis=0)]) if len(pos) else np.full((2, 3), np.nan)
+
+
+def _best_neighbour(
+    live: list[RawIsland], boxes: list[NDArray[np.float64]], i: int, tol: float
+) -> int | None:
+    """The island sharing the most vertices (within ``tol``) with island ``i``; only
+    islands whose boxes (``boxes``, one per island) touch ``i``'s are searched."""
     pts = live[i].piece.positions
-    lo, hi = pts.min(axis=0) - tol, pts.max(axis=0) + tol
+    lo, hi = boxes[i][0] - tol, boxes[i][1] + tol
+    b = np.asarray(boxes)
+    near = np.flatnonzero(np.all(b[:, 1] >= lo, axis=1) & np.all(b[:, 0] <= hi, axis=1))
     tree = cKDTree(pts)
     best, best_count = None, 0
-    for j, other in enumerate(live):
+    for j in near.tolist():
         if j == i:
             continue
-        q = other.piece.positions
+        q = live[j].piece.positions
         near_box = np.all((q >= lo) & (q <= hi), axis=1)
         if not near_box.any():
             continue
