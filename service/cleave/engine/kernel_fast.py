@@ -12,10 +12,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from cleave.engine import _cap_kernel as cap_kernel
 from cleave.engine import _cut_kernel as ck
 from cleave.engine import _walk_kernel as wk
 from cleave.engine._gc import paused
@@ -205,22 +203,22 @@ def _cap_regions(
     or (without) inside the mesh. The key positions gain one key per welded Voronoi
     vertex."""
     n = cells.count
-    weld = _weld_vertices(cells, brk)
+    cvo = np.ascontiguousarray(cells.cell_vertex_offsets, dtype=np.int64)
+    fvo = np.ascontiguousarray(cells.face_vertex_offsets, dtype=np.int64)
+    fverts = np.ascontiguousarray(cells.face_vertices, dtype=np.int64)
+    fo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
+    verts = np.ascontiguousarray(cells.vertices)
     # one key per welded Voronoi vertex, appended to the key table in one go
-    used = weld >= 0
-    _, first, compact = np.unique(weld[used], return_index=True, return_inverse=True)
-    vkey = np.full(len(weld), -1, dtype=np.int64)
-    vkey[used] = len(kpos) + compact.reshape(-1)
-    kpos = np.vstack([kpos, cells.vertices[np.flatnonzero(used)[first]] - ref])
+    vkey, new_rows = cap_kernel.weld_keys(verts, cvo, brk, len(kpos))
+    kpos = np.vstack([kpos, verts[new_rows] - ref])
     span = n + len(cells.region_normals) + 1
     order = np.argsort(e_cell * span + e_gen, kind="stable")
     gs = (e_cell * span + e_gen)[order]
-    fo = cells.cell_face_offsets
     nbr = cells.face_neighbors
     owner = np.repeat(np.arange(n, dtype=np.int64), np.diff(fo))
     gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
     mlo, mhi = source.bounds[0] - ref, source.bounds[1] - ref
-    fv_lo, fv_hi = _face_boxes(cells)
+    fv_lo, fv_hi = cap_kernel.face_boxes(verts, fo, fvo, fverts, cvo)
     touch = np.all(fv_hi - ref >= mlo, axis=1) & np.all(fv_lo - ref <= mhi, axis=1)
     other_broken = (gen_all < n) & brk[np.minimum(gen_all, n - 1)]
     todo = np.flatnonzero(brk[owner] & ~(other_broken & (gen_all < owner)))  # lower builds
@@ -247,51 +245,16 @@ def _cap_regions(
         keys,
         owner,
         gen_all,
-        np.ascontiguousarray(fo, dtype=np.int64),
-        np.ascontiguousarray(cells.face_vertex_offsets, dtype=np.int64),
-        np.ascontiguousarray(cells.face_vertices, dtype=np.int64),
-        np.ascontiguousarray(cells.cell_vertex_offsets, dtype=np.int64),
-        np.ascontiguousarray(cells.vertices - ref),
+        fo,
+        fvo,
+        fverts,
+        cvo,
+        np.ascontiguousarray(verts - ref),
         vkey,
     )
     if status != 0:
         raise FastCutError(wk.WALK_ERRORS[int(status)])
     return kpos, faces, (*descr, inside)
-
-
-def _weld_vertices(cells: AlignedCells, broken: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """One ID per Voronoi vertex: the broken cells' copies of a vertex (equal to rounding)
-    share it; other rows get -1."""
-    vo = cells.cell_vertex_offsets
-    owner = np.repeat(np.arange(cells.count), np.diff(vo))
-    rows = np.flatnonzero(broken[owner])
-    out = np.full(len(owner), -1, dtype=np.int64)
-    if len(rows) == 0:
-        return out
-    pts = cells.vertices[rows]
-    size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    pairs = cKDTree(pts).query_pairs(1e-9 * max(size, 1e-300), output_type="ndarray")
-    m = len(rows)
-    graph = coo_matrix(
-        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(m, m)
-    )
-    _, comp = connected_components(graph, directed=False)
-    # every row's ID: the lowest row of its component
-    low = np.full(m, m, dtype=np.int64)
-    np.minimum.at(low, comp, np.arange(m))
-    parent = low[comp]
-    out[rows] = parent
-    return out
-
-
-def _face_boxes(cells: AlignedCells) -> tuple[FloatArray, FloatArray]:
-    """Bounding box of every face polygon."""
-    owner = np.repeat(np.arange(cells.count), np.diff(cells.cell_face_offsets))
-    lens = np.diff(cells.face_vertex_offsets)
-    base = np.repeat(cells.cell_vertex_offsets[owner], lens)
-    pts = cells.vertices[cells.face_vertices.astype(np.int64) + base]
-    st = cells.face_vertex_offsets[:-1]
-    return np.minimum.reduceat(pts, st), np.maximum.reduceat(pts, st)
 
 
 def _face_centres(cells: AlignedCells, faces: NDArray[np.int64]) -> FloatArray:

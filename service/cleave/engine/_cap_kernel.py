@@ -1,0 +1,116 @@
+"""Numba kernels of the fast cut's cap set-up: welded Voronoi vertex keys and face boxes.
+This module is private; :mod:`cleave.engine.kernel_fast` is its entry point.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def _find(parent: np.ndarray, i: int) -> int:
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@nb.njit(cache=True)
+def weld_keys(
+    vertices: np.ndarray, cvo: np.ndarray, broken: np.ndarray, first_key: int
+) -> tuple[Any, ...]:
+    """One key per Voronoi vertex of the broken cells, their copies within ``1e-9`` of
+    the vertices' extent sharing it: ``(vkey, rows)``, the key of every cell-vertex row
+    (-1 outside the broken cells; keys from ``first_key`` on, in the order of each
+    group's lowest row) and the vertex row of every new key."""
+    n_rows = vertices.shape[0]
+    vkey = np.full(n_rows, -1, dtype=np.int64)
+    m = 0
+    for c in range(broken.shape[0]):
+        if broken[c]:
+            m += cvo[c + 1] - cvo[c]
+    rows = np.empty(m, dtype=np.int64)
+    q = 0
+    for c in range(broken.shape[0]):
+        if broken[c]:
+            for v in range(cvo[c], cvo[c + 1]):
+                rows[q] = v
+                q += 1
+    if m == 0:
+        return vkey, rows
+    lo0, lo1, lo2 = np.inf, np.inf, np.inf
+    hi0, hi1, hi2 = -np.inf, -np.inf, -np.inf
+    for i in range(m):
+        v = rows[i]
+        lo0 = min(lo0, vertices[v, 0])
+        lo1 = min(lo1, vertices[v, 1])
+        lo2 = min(lo2, vertices[v, 2])
+        hi0 = max(hi0, vertices[v, 0])
+        hi1 = max(hi1, vertices[v, 1])
+        hi2 = max(hi2, vertices[v, 2])
+    d0, d1, d2 = hi0 - lo0, hi1 - lo1, hi2 - lo2
+    size = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    tol = 1e-9 * max(size, 1e-300)
+    tol2 = tol * tol
+    # pairs within tol (a sweep along x), joined into groups rooted at their lowest row
+    xs = np.empty(m)
+    for i in range(m):
+        xs[i] = vertices[rows[i], 0]
+    order = np.argsort(xs, kind="mergesort")
+    parent = np.arange(m)
+    for ii in range(m):
+        i = order[ii]
+        vi = rows[i]
+        for jj in range(ii + 1, m):
+            j = order[jj]
+            vj = rows[j]
+            if vertices[vj, 0] - vertices[vi, 0] > tol:
+                break
+            e0 = vertices[vj, 0] - vertices[vi, 0]
+            e1 = vertices[vj, 1] - vertices[vi, 1]
+            e2 = vertices[vj, 2] - vertices[vi, 2]
+            if e0 * e0 + e1 * e1 + e2 * e2 <= tol2:
+                ri = _find(parent, i)
+                rj = _find(parent, j)
+                if ri < rj:
+                    parent[rj] = ri
+                elif rj < ri:
+                    parent[ri] = rj
+    rank = np.empty(m, dtype=np.int64)
+    n_keys = 0
+    for i in range(m):
+        if _find(parent, i) == i:
+            rank[i] = n_keys
+            n_keys += 1
+    new_rows = np.empty(n_keys, dtype=np.int64)
+    for i in range(m):
+        root = _find(parent, i)
+        vkey[rows[i]] = first_key + rank[root]
+        if root == i:
+            new_rows[rank[i]] = rows[i]
+    return vkey, new_rows
+
+
+@nb.njit(cache=True)
+def face_boxes(
+    vertices: np.ndarray, cfo: np.ndarray, fvo: np.ndarray, fverts: np.ndarray, cvo: np.ndarray
+) -> tuple[Any, ...]:
+    """Bounding box ``(lo, hi)`` of every face polygon."""
+    n_f = fvo.shape[0] - 1
+    lo = np.empty((n_f, 3))
+    hi = np.empty((n_f, 3))
+    for c in range(cfo.shape[0] - 1):
+        base = cvo[c]
+        for f in range(cfo[c], cfo[c + 1]):
+            for k in range(3):
+                lo[f, k] = np.inf
+                hi[f, k] = -np.inf
+            for j in range(fvo[f], fvo[f + 1]):
+                v = base + fverts[j]
+                for k in range(3):
+                    lo[f, k] = min(lo[f, k], vertices[v, k])
+                    hi[f, k] = max(hi[f, k], vertices[v, k])
+    return lo, hi
