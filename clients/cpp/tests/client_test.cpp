@@ -132,8 +132,10 @@ TEST(blocking_fracture_streams_every_fragment) {
     CHECK(isGlb(f.glb));
     CHECK(f.volume() > 0);
     ids.insert(f.id());
-    CHECK(cleave.downloadFragment(f.id()) == f.glb);
+    // Metadata first, as the contract scenario does: GET /v1/fragments/{id} waits for the
+    // result's background store write, GET .../glb (at the time of writing) does not.
     CHECK_EQ(cleave.getFragment(f.id()).at("id").get<std::string>(), f.id());
+    CHECK(cleave.downloadFragment(f.id()) == f.glb);
   }
   CHECK_EQ(ids.size(), fragments.size());
   CHECK(isGlb(cleave.downloadResult(summary.result_id)));
