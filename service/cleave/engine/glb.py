@@ -62,8 +62,11 @@ def _render(mesh: SurfaceMesh, origin: NDArray[np.float64]) -> tuple[Any, ...]:
 
 
 class _Builder:
+    """The binary chunk (a list of buffers, joined once) with its views and accessors."""
+
     def __init__(self) -> None:
-        self.blob = bytearray()
+        self.chunks: list[bytes | memoryview] = []
+        self.size = 0
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
@@ -73,16 +76,15 @@ class _Builder:
         kind: str,
         ctype: int,
         target: int,
-        minmax: bool,
         bounds: tuple[NDArray[Any], NDArray[Any]] | None = None,
     ) -> int:
-        raw = np.ascontiguousarray(data).tobytes()
-        while len(self.blob) % 4:
-            self.blob.append(0)
+        """One accessor over ``data`` (4-byte components: every view stays aligned)."""
+        raw = np.ascontiguousarray(data).reshape(-1).view(np.uint8).data
         self.views.append(
-            {"buffer": 0, "byteOffset": len(self.blob), "byteLength": len(raw), "target": target}
+            {"buffer": 0, "byteOffset": self.size, "byteLength": raw.nbytes, "target": target}
         )
-        self.blob.extend(raw)
+        self.chunks.append(raw)
+        self.size += raw.nbytes
         acc: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": ctype,
@@ -92,9 +94,6 @@ class _Builder:
         if bounds is not None:
             acc["min"] = [float(x) for x in bounds[0]]
             acc["max"] = [float(x) for x in bounds[1]]
-        elif minmax:
-            acc["min"] = [float(x) for x in data.min(axis=0)]
-            acc["max"] = [float(x) for x in data.max(axis=0)]
         self.accessors.append(acc)
         return len(self.accessors) - 1
 
@@ -123,19 +122,20 @@ def write_glb(
     gl_meshes: list[dict[str, Any]] = []
     for node in nodes:
         pos, nrm, uv, tri, lo, hi = _render(node.mesh, node.translation)
-        a_pos = b.add(pos, "VEC3", _FLOAT, _ARRAY_BUFFER, True, (lo, hi) if len(pos) else None)
-        a_nrm = b.add(nrm, "VEC3", _FLOAT, _ARRAY_BUFFER, False)
-        a_uv = b.add(uv, "VEC2", _FLOAT, _ARRAY_BUFFER, False)
+        a_pos = b.add(pos, "VEC3", _FLOAT, _ARRAY_BUFFER, (lo, hi) if len(pos) else None)
+        a_nrm = b.add(nrm, "VEC3", _FLOAT, _ARRAY_BUFFER)
+        a_uv = b.add(uv, "VEC2", _FLOAT, _ARRAY_BUFFER)
         mats = np.asarray(node.mesh.materials)
+        used = np.flatnonzero(np.bincount(mats)) if len(mats) else np.zeros(0, dtype=np.int64)
         prims = []
-        for m in np.unique(mats):
-            idx = tri[mats == m].reshape(-1)
-            a_idx = b.add(idx, "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER, False)
+        for m in used.tolist():
+            idx = (tri[mats == m] if len(used) > 1 else tri).reshape(-1)
+            a_idx = b.add(idx, "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER)
             prims.append(
                 {
                     "attributes": {"POSITION": a_pos, "NORMAL": a_nrm, "TEXCOORD_0": a_uv},
                     "indices": a_idx,
-                    "material": int(m),
+                    "material": m,
                     "mode": 4,
                 }
             )
@@ -148,8 +148,6 @@ def write_glb(
                 "extras": node.extras,
             }
         )
-    while len(b.blob) % 4:
-        b.blob.append(0)
     materials = [
         {
             "name": name,
@@ -171,17 +169,19 @@ def write_glb(
         "accessors": b.accessors,
         "bufferViews": b.views,
     }
-    if b.blob:
-        doc["buffers"] = [{"byteLength": len(b.blob)}]
+    if b.size:
+        doc["buffers"] = [{"byteLength": b.size}]
     else:
         doc.pop("accessors")
         doc.pop("bufferViews")
     js = _json(doc)
     js += b" " * (-len(js) % 4)
-    out = bytearray()
-    total = 12 + 8 + len(js) + (8 + len(b.blob) if b.blob else 0)
-    out += struct.pack("<III", 0x46546C67, 2, total)
-    out += struct.pack("<II", len(js), 0x4E4F534A) + js
-    if b.blob:
-        out += struct.pack("<II", len(b.blob), 0x004E4942) + bytes(b.blob)
-    return bytes(out)
+    total = 12 + 8 + len(js) + (8 + b.size if b.size else 0)
+    parts: list[bytes | memoryview] = [
+        struct.pack("<III", 0x46546C67, 2, total),
+        struct.pack("<II", len(js), 0x4E4F534A),
+        js,
+    ]
+    if b.size:
+        parts += [struct.pack("<II", b.size, 0x004E4942), *b.chunks]
+    return b"".join(parts)
