@@ -240,6 +240,7 @@ async def get_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep)
     },
 )
 async def download_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
+    await core.settle(fragment_id)  # a stream's fragments may still be being stored
     art = core.store.info("fragments", fragment_id)
     load = partial(core.store.get, "fragments", art.id)
     return await immutable_loaded(request, f"{art.id}.glb", load, GLB)
