@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine._bonds_kernel import contact_pairs
 from cleave.engine.assemble import Assembled
 from cleave.engine.cells import AlignedCells
 
@@ -68,47 +69,28 @@ def bond_graph(
     side is one island).
     """
     out: list[dict[int, float]] = [{} for _ in parts]
-    owner_l, code_l, corner_l = [], [], []
-    for i, part in enumerate(parts):
-        cut = np.flatnonzero(part.cut)
-        if len(cut) == 0:
-            continue
-        owner_l.append(np.full(len(cut), i, dtype=np.int64))
-        code_l.append(part.code[cut])
-        corner_l.append(part.mesh.positions[part.mesh.triangles[cut]])
-    if not owner_l:
+    if not parts:
         return out
-    owner = np.concatenate(owner_l)
-    c = np.concatenate(corner_l)
-    key = _key_codes(cells, np.concatenate(code_l), broken)
-    area = 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
-    order = np.lexsort((owner, key))
-    key, owner, area, c = key[order], owner[order], area[order], c[order]
-    start = np.flatnonzero(np.r_[True, (key[1:] != key[:-1]) | (owner[1:] != owner[:-1])])
-    g_key, g_owner = key[start], owner[start]
-    g_area = np.add.reduceat(area, start)
-    g_lo = np.minimum.reduceat(c.min(axis=1), start)
-    g_hi = np.maximum.reduceat(c.max(axis=1), start)
-    kstart = np.flatnonzero(np.r_[True, g_key[1:] != g_key[:-1]])
-    kend = np.r_[kstart[1:], len(g_key)]
-    lo_l, hi_l = (g_lo - tol).tolist(), g_hi.tolist()
-    own_l, area_l = g_owner.tolist(), g_area.tolist()
-    for s0, s1 in zip(kstart.tolist(), kend.tolist(), strict=True):
-        for x in range(s0, s1):
-            hx, lx = hi_l[x], lo_l[x]
-            for y in range(x + 1, s1):
-                hy, ly = hi_l[y], lo_l[y]
-                if (
-                    hx[0] < ly[0]
-                    or hx[1] < ly[1]
-                    or hx[2] < ly[2]
-                    or hy[0] < lx[0]
-                    or hy[1] < lx[1]
-                    or hy[2] < lx[2]
-                ):
-                    continue
-                i, j = own_l[x], own_l[y]
-                a = min(area_l[x], area_l[y])
-                out[i][j] = out[i].get(j, 0.0) + a
-                out[j][i] = out[j].get(i, 0.0) + a
+    voff = np.zeros(len(parts) + 1, dtype=np.int64)
+    toff = np.zeros(len(parts) + 1, dtype=np.int64)
+    np.cumsum([len(p.mesh.positions) for p in parts], out=voff[1:])
+    np.cumsum([len(p.mesh.triangles) for p in parts], out=toff[1:])
+    cut = np.concatenate([p.cut for p in parts])
+    if not cut.any():
+        return out
+    code = np.concatenate([p.code for p in parts])
+    key = np.zeros(len(code), dtype=np.int64)
+    key[cut] = _key_codes(cells, code[cut], broken)
+    pa, pb, area = contact_pairs(
+        np.ascontiguousarray(np.concatenate([p.mesh.positions for p in parts]), dtype=np.float64),
+        np.ascontiguousarray(np.concatenate([p.mesh.triangles for p in parts]), dtype=np.int64),
+        cut,
+        key,
+        voff,
+        toff,
+        tol,
+    )
+    for i, j, a in zip(pa.tolist(), pb.tolist(), area.tolist(), strict=True):
+        out[i][j] = out[i].get(j, 0.0) + a
+        out[j][i] = out[j].get(i, 0.0) + a
     return out
