@@ -198,6 +198,68 @@ def _row(c: int, g: int, n: int, cfo: np.ndarray, fnb: np.ndarray) -> int:
     return -1
 
 
+@nb.njit(cache=True, inline="always")
+def _bin(x: float, lo: float, inv: float, gdim: int) -> int:
+    """Grid bin of coordinate ``x`` (clamped; monotone in ``x``)."""
+    i = int((x - lo) * inv)
+    return min(max(i, 0), gdim - 1)
+
+
+@nb.njit(cache=True)
+def _cell_grid(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, broken: np.ndarray) -> Any:
+    """A uniform grid over the mesh box listing, per bin, the broken cells (ascending)
+    whose box covers it: ``(grid, gdim, bin_off, bin_cells)``, ``grid`` rows the grid's
+    lower corner and bins per unit. A cell box meeting a triangle box shares a bin with
+    it (the bin is monotone in each coordinate)."""
+    n = broken.shape[0]
+    nb_ = 0
+    for c in range(n):
+        if broken[c]:
+            nb_ += 1
+    gdim = 1
+    while gdim < 24 and gdim * gdim * gdim < 2 * nb_:
+        gdim += 1
+    grid = np.zeros((2, 3))
+    for k in range(3):
+        a = np.inf
+        b = -np.inf
+        for v in range(p.shape[0]):
+            a = min(a, p[v, k])
+            b = max(b, p[v, k])
+        if not b > a:
+            a = 0.0 if not np.isfinite(a) else a
+            b = a
+        grid[0, k] = a
+        grid[1, k] = gdim / (b - a) if b > a else 0.0
+    n_bins = gdim * gdim * gdim
+    box = np.zeros((n, 6), dtype=np.int64)
+    count = np.zeros(n_bins + 1, dtype=np.int64)
+    for c in range(n):
+        if not broken[c]:
+            continue
+        for k in range(3):
+            box[c, k] = _bin(lo[c, k], grid[0, k], grid[1, k], gdim)
+            box[c, 3 + k] = _bin(hi[c, k], grid[0, k], grid[1, k], gdim)
+        for bx in range(box[c, 0], box[c, 3] + 1):
+            for by in range(box[c, 1], box[c, 4] + 1):
+                for bz in range(box[c, 2], box[c, 5] + 1):
+                    count[(bx * gdim + by) * gdim + bz + 1] += 1
+    for i in range(n_bins):
+        count[i + 1] += count[i]
+    bin_cells = np.empty(count[n_bins], dtype=np.int64)
+    fill = count[:-1].copy()
+    for c in range(n):
+        if not broken[c]:
+            continue
+        for bx in range(box[c, 0], box[c, 3] + 1):
+            for by in range(box[c, 1], box[c, 4] + 1):
+                for bz in range(box[c, 2], box[c, 5] + 1):
+                    bb = (bx * gdim + by) * gdim + bz
+                    bin_cells[fill[bb]] = c
+                    fill[bb] += 1
+    return grid, gdim, count, bin_cells
+
+
 @nb.njit(cache=True)
 def cut_triangles(
     p: np.ndarray,
@@ -265,6 +327,9 @@ def cut_triangles(
     new_k = np.empty(MAXP, dtype=np.int64)
     new_s = np.empty(MAXP, dtype=np.int64)
 
+    grid, gdim, bin_off, bin_cells = _cell_grid(p, lo, hi, broken)
+    mark = np.empty(broken.shape[0], dtype=np.int64)
+    cand = np.empty(broken.shape[0], dtype=np.int64)
     cnt = np.zeros(4, dtype=np.int64)
     cnt[0] = nk
     while True:
@@ -302,6 +367,12 @@ def cut_triangles(
             poly_v,
             new_k,
             new_s,
+            grid,
+            gdim,
+            bin_off,
+            bin_cells,
+            mark,
+            cand,
             cnt,
         )
         nk, ns, ne = cnt[0], cnt[1], cnt[2]
@@ -384,6 +455,12 @@ def _cut_range(
     poly_v: np.ndarray,
     new_k: np.ndarray,
     new_s: np.ndarray,
+    grid: np.ndarray,
+    gdim: int,
+    bin_off: np.ndarray,
+    bin_cells: np.ndarray,
+    mark: np.ndarray,
+    cand: np.ndarray,
     cnt: np.ndarray,
 ) -> int:
     """The triangles from ``cnt[3]`` on, into the given buffers (counts ``cnt[0:3]``: keys,
@@ -396,6 +473,7 @@ def _cut_range(
     ns = cnt[1]
     ne = cnt[2]
     t0 = cnt[3]
+    mark[:] = -1  # a redone triangle meets its cells again
     for t in range(t0, n_t):
         ns0 = ns
         ne0 = ne
@@ -427,9 +505,34 @@ def _cut_range(
         if whole == -2:
             # crossing triangle: clip against every broken cell whose box meets it
             any_piece = False
-            for cell in range(n):
-                if not broken[cell]:
-                    continue
+            # the broken cells listed in the grid bins the triangle's box covers
+            bx0 = _bin(tlo0, grid[0, 0], grid[1, 0], gdim)
+            bx1 = _bin(thi0, grid[0, 0], grid[1, 0], gdim)
+            by0 = _bin(tlo1, grid[0, 1], grid[1, 1], gdim)
+            by1 = _bin(thi1, grid[0, 1], grid[1, 1], gdim)
+            bz0 = _bin(tlo2, grid[0, 2], grid[1, 2], gdim)
+            bz1 = _bin(thi2, grid[0, 2], grid[1, 2], gdim)
+            nc = 0
+            for bx in range(bx0, bx1 + 1):
+                for by in range(by0, by1 + 1):
+                    for bz in range(bz0, bz1 + 1):
+                        bb = (bx * gdim + by) * gdim + bz
+                        for j in range(bin_off[bb], bin_off[bb + 1]):
+                            cell = bin_cells[j]
+                            if mark[cell] != t:
+                                mark[cell] = t
+                                cand[nc] = cell
+                                nc += 1
+            # in ascending order, as a scan of all cells would meet them
+            for i in range(1, nc):
+                x = cand[i]
+                j = i - 1
+                while j >= 0 and cand[j] > x:
+                    cand[j + 1] = cand[j]
+                    j -= 1
+                cand[j + 1] = x
+            for ci in range(nc):
+                cell = cand[ci]
                 if (
                     hi[cell, 0] < tlo0
                     or hi[cell, 1] < tlo1
