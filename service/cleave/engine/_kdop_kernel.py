@@ -245,14 +245,15 @@ def piece_sums(
 ) -> Any:
     """For every piece ``i`` (vertices ``p[voff[i]:voff[i + 1]]``, triangles
     ``t[toff[i]:toff[i + 1]]`` indexing its own vertices): ``(integrals, ref, areas,
-    support)``: the ten polyhedral integrals about its bounding-box centre ``ref``, the
-    exterior and cut areas, and the support along ``dirs``."""
+    support, size)``: the ten polyhedral integrals about its bounding-box centre ``ref``,
+    the exterior and cut areas, the support along ``dirs`` and the box's largest side."""
     k = voff.shape[0] - 1
     nd = dirs.shape[0]
     integ = np.zeros((k, 10))
     ref = np.zeros((k, 3))
     areas = np.zeros((k, 2))
     support = np.full((k, nd), -np.inf)
+    size = np.zeros(k)
     c = np.zeros(3)
     for i in range(k):
         lo0, lo1, lo2 = np.inf, np.inf, np.inf
@@ -267,8 +268,9 @@ def piece_sums(
                     support[i, j] = s
         c[0], c[1], c[2] = 0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)
         ref[i, 0], ref[i, 1], ref[i, 2] = c[0], c[1], c[2]
+        size[i] = max(hi0 - lo0, hi1 - lo1, hi2 - lo2)
         accumulate_integrals(integ[i], p, t, toff[i], toff[i + 1], voff[i], c)
         ext, inner = range_areas(p, t, cut, toff[i], toff[i + 1], voff[i])
         areas[i, 0] = ext
         areas[i, 1] = inner
-    return integ, ref, areas, support
+    return integ, ref, areas, support, size

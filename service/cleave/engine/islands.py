@@ -95,6 +95,8 @@ class RawIsland:
     piece: Piece
     merged: tuple[int, ...] = ()
     attrs: Attributes | None = None
+    #: The mean of the piece's vertices, when the kernel already knows it.
+    mean: NDArray[np.float64] | None = None
 
     @property
     def remainder(self) -> bool:
@@ -107,7 +109,7 @@ def order(islands: list[RawIsland]) -> list[RawIsland]:
     the lexicographic order of the islands' vertex means."""
 
     def key(isl: RawIsland) -> tuple[int, int, float, float, float]:
-        m = isl.piece.positions.mean(axis=0)
+        m = isl.piece.positions.mean(axis=0) if isl.mean is None else isl.mean
         return (int(isl.remainder), isl.cell, float(m[0]), float(m[1]), float(m[2]))
 
     return sorted(islands, key=key)
@@ -133,6 +135,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
             keep.piece, rows = merge_rows(keep.piece, live[i].piece)
             keep.attrs = _merged_attrs(keep.attrs, live[i].attrs, rows)
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
+            keep.mean = None
             boxes[target] = np.array(
                 [
                     np.minimum(boxes[target][0], boxes[i][0]),

@@ -82,10 +82,10 @@ def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) ->
     tri = np.ascontiguousarray(np.concatenate([m.triangles for m in meshes]), dtype=np.int64)
     cut = np.ascontiguousarray(np.concatenate([m.generated for m in meshes]), dtype=np.bool_)
     dirs = hull_directions(budget)
-    raw, ref, areas, support = piece_sums(pos, tri, cut, voff, toff, dirs)
+    raw, ref, areas, support, size = piece_sums(pos, tri, cut, voff, toff, dirs)
     out = []
     for i, m in enumerate(meshes):
-        hull = collision_hull(m.positions, budget, support[i])
+        hull = collision_hull(m.positions, budget, (support[i], float(size[i])))
         mp = from_integrals(raw[i], ref[i], density)
         out.append(PiecePhysics(mp, hull, float(areas[i, 0]), float(areas[i, 1])))
     return out
@@ -120,22 +120,23 @@ def hull_directions(budget: int) -> FloatArray:
 
 
 def collision_hull(
-    points: FloatArray, budget: int, support: FloatArray | None = None
+    points: FloatArray, budget: int, support: tuple[FloatArray, float] | None = None
 ) -> ConvexPiece | None:
     """A convex hull covering ``points`` with at most ``budget`` vertices: the exact hull
     when there are few points, else the k-DOP of the points (their support planes along
     ``(budget + 4) // 2`` fixed directions, at most ``budget`` vertices). ``support``:
-    the points' support along :func:`hull_directions`, when already known."""
+    the points' support along :func:`hull_directions` and their bounding box's largest
+    side, when already known."""
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) <= budget:
         return _hull_piece(pts)
     dirs = hull_directions(budget)
     if support is None:
-        support, lo, hi = support_box(np.ascontiguousarray(pts), dirs)
+        sup, lo, hi = support_box(np.ascontiguousarray(pts), dirs)
+        size = float(np.max(hi - lo))
     else:
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-    size = float(np.max(hi - lo))
-    verts, tris = kdop(dirs, support, 1e-9 * max(size, 1e-300))
+        sup, size = support
+    verts, tris = kdop(dirs, sup, 1e-9 * max(size, 1e-300))
     if 4 <= len(verts) <= budget and len(tris) >= 4:
         return ConvexPiece(vertices=verts, triangles=tris.astype(np.int32))
     return _hull_piece(pts)

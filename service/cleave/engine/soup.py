@@ -54,6 +54,8 @@ def islands_from_soup(
     # signed volume of every island in one pass (relative to the mesh centre)
     vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
     uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale, whole[order_c])
+    counts = np.diff(vstart)
+    means = np.add.reduceat(vpos, vstart[:-1], axis=0) / np.maximum(counts, 1)[:, None]
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
         piece = Piece(
@@ -64,5 +66,5 @@ def islands_from_soup(
             float(vols[ci]),
         )
         sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
-        out.append(RawIsland(int(lab_s[t0]), piece, (), sub))
+        out.append(RawIsland(int(lab_s[t0]), piece, (), sub, means[ci]))
     return out
