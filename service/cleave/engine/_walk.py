@@ -122,7 +122,8 @@ def _ears(
     total = 0
     for r in range(n_r):
         if mode[r] == 2:
-            total += loop_off[region_loop_off[r + 1]] - loop_off[region_loop_off[r]] - 2
+            m = loop_off[region_loop_off[r + 1]] - loop_off[region_loop_off[r]]
+            total += max(m - 2, 0)
     local = np.empty((max(total, 1), 3), dtype=np.int64)
     tri = np.empty((max(total, 1), 3), dtype=np.int64)
     q = 0

@@ -249,22 +249,6 @@ def cap_regions(
 
 
 @nb.njit(cache=True)
-def _find(sorted_keys: np.ndarray, lo: int, hi: int, k: int) -> int:
-    """Index of ``k`` in ``sorted_keys[lo:hi]`` (absolute), -1 if absent."""
-    a = lo
-    b = hi
-    while a < b:
-        mid = (a + b) >> 1
-        if sorted_keys[mid] < k:
-            a = mid + 1
-        else:
-            b = mid
-    if a < hi and sorted_keys[a] == k:
-        return a
-    return -1
-
-
-@nb.njit(cache=True)
 def _ev_less(
     ei: np.ndarray, et_: np.ndarray, ek: np.ndarray, ekey: np.ndarray, x: int, y: int
 ) -> bool:
@@ -292,71 +276,70 @@ def walk(
     kpos: np.ndarray,
 ) -> tuple[Any, ...]:
     """The boundary loops of every region: ``(status, bad, loop_keys, loop_off,
-    region_loop_off)``; ``status`` a :data:`WALK_ERRORS` code for region ``bad``."""
+    region_loop_off)``; ``status`` a :data:`WALK_ERRORS` code for region ``bad``.
+
+    Per region: the chain edge leaving each point; the chain starts (points without an
+    incoming edge) and ends (without an outgoing one) placed on the polygon boundary by
+    their edge and parameter, sorted with the corners; each end continues along the
+    boundary (through the corners) to the next start. Loops are walked from every
+    unseen chain point in edge order; with no chain end on the boundary and ``inside``,
+    the polygon itself is a loop."""
     n_r = corner_off.shape[0] - 1
     ne = e_from.shape[0]
+    n_keys = kpos.shape[0]
     loop_keys = np.empty(max(16, 2 * ne + corner_keys.shape[0]), dtype=np.int64)
     loop_off = np.zeros(max(16, ne + n_r + 1), dtype=np.int64)
     region_loop_off = np.zeros(n_r + 1, dtype=np.int64)
     nk = 0
     nl = 0
-    # per-region scratch (sized for the largest region)
+    # per key (reset after each region): its outgoing chain edge, whether it has an
+    # incoming one, its end number, whether the walk has met it
+    out_edge = np.full(n_keys, -1, dtype=np.int64)
+    has_in = np.zeros(n_keys, dtype=np.bool_)
+    end_no = np.full(n_keys, -1, dtype=np.int64)
+    seen = np.zeros(n_keys, dtype=np.bool_)
     big_e = 1
     big_c = 1
     for r in range(n_r):
         big_e = max(big_e, edge_off[r + 1] - edge_off[r])
         big_c = max(big_c, corner_off[r + 1] - corner_off[r])
-    f_sorted = np.empty(big_e, dtype=np.int64)
-    f_edge = np.empty(big_e, dtype=np.int64)
-    t_sorted = np.empty(big_e, dtype=np.int64)
-    seen = np.zeros(big_e, dtype=np.bool_)
     n_ev = big_c + 2 * big_e
     ev_i = np.empty(n_ev, dtype=np.int64)
     ev_t = np.empty(n_ev)
     ev_k = np.empty(n_ev, dtype=np.int64)
     ev_key = np.empty(n_ev, dtype=np.int64)
     ev_ord = np.empty(n_ev, dtype=np.int64)
-    end_keys = np.empty(big_e, dtype=np.int64)
     end_ev = np.empty(big_e, dtype=np.int64)
-    end_sorted = np.empty(big_e, dtype=np.int64)
     for r in range(n_r):
         e0 = edge_off[r]
         e1 = edge_off[r + 1]
-        m_e = e1 - e0
         c0 = corner_off[r]
         m = corner_off[r + 1] - c0
-        # successor lookup: from-keys sorted (with their edge), to-keys sorted
-        o = np.argsort(e_from[e0:e1], kind="mergesort")
-        for i in range(m_e):
-            f_sorted[i] = e_from[e0 + o[i]]
-            f_edge[i] = e0 + o[i]
-        for i in range(1, m_e):
-            if f_sorted[i] == f_sorted[i - 1]:
+        for i in range(e0, e1):
+            k = e_from[i]
+            if out_edge[k] >= 0:
                 return 1, r, loop_keys, loop_off, region_loop_off
-        ot = np.argsort(e_to[e0:e1], kind="mergesort")
-        for i in range(m_e):
-            t_sorted[i] = e_to[e0 + ot[i]]
+            out_edge[k] = i
+            has_in[e_to[i]] = True
         ne_ = 0
         n_start = 0
-        for i in range(m_e):
-            k = e_from[e0 + i]
-            if _find(t_sorted, 0, m_e, k) < 0:
+        for i in range(e0, e1):
+            k = e_from[i]
+            if not has_in[k]:
                 ev_k[ne_] = 1
                 ev_key[ne_] = k
-                ev_i[ne_] = b_from[e0 + i]
+                ev_i[ne_] = b_from[i]
                 ne_ += 1
                 n_start += 1
         n_end = 0
-        for i in range(m_e):
-            k = t_sorted[i]
-            if i > 0 and t_sorted[i - 1] == k:
-                continue
-            if _find(f_sorted, 0, m_e, k) < 0:
-                end_keys[n_end] = k
+        for i in range(e0, e1):
+            k = e_to[i]
+            if out_edge[k] < 0 and end_no[k] < 0:
+                end_no[k] = n_end
                 n_end += 1
                 ev_k[ne_] = 2
                 ev_key[ne_] = k
-                ev_i[ne_] = b_to[e0 + ot[i]]
+                ev_i[ne_] = b_to[i]
                 ne_ += 1
         if n_start != n_end:
             return 2, r, loop_keys, loop_off, region_loop_off
@@ -399,48 +382,28 @@ def walk(
                 x = ev_ord[j]
                 if ev_k[x] != 2:
                     continue
+                end_ev[end_no[ev_key[x]]] = j
                 q = (j + 1) % ne_
                 while ev_k[ev_ord[q]] == 0:
                     q = (q + 1) % ne_
                 if ev_k[ev_ord[q]] == 2:
                     return 5, r, loop_keys, loop_off, region_loop_off
-            es = np.argsort(end_keys[:n_end], kind="mergesort")
-            for s in range(n_end):
-                end_sorted[s] = end_keys[es[s]]
-            for j in range(ne_):
-                x = ev_ord[j]
-                if ev_k[x] == 2:
-                    s = _find(end_sorted, 0, n_end, ev_key[x])
-                    end_ev[s] = j
-        # the loops, from every unseen chain start point (edge order)
-        seen[:m_e] = False
-        seen_end = np.zeros(n_end, dtype=np.bool_)
-        for i0 in range(m_e):
-            k0 = e_from[e0 + i0]
-            fi = _find(f_sorted, 0, m_e, k0)
-            if seen[fi]:
+        # the loops, from every unseen chain point (edge order)
+        for i0 in range(e0, e1):
+            k0 = e_from[i0]
+            if seen[k0]:
                 continue
             k = k0
             guard = 0
-            while True:
-                fi = _find(f_sorted, 0, m_e, k)
-                if fi >= 0:
-                    if seen[fi]:
-                        break
-                    seen[fi] = True
-                    loop_keys = _grow_i(loop_keys, nk + 1)
-                    loop_keys[nk] = k
-                    nk += 1
-                    k = e_to[f_edge[fi]]
+            while not seen[k]:
+                seen[k] = True
+                loop_keys = _grow_i(loop_keys, nk + 1)
+                loop_keys[nk] = k
+                nk += 1
+                if out_edge[k] >= 0:
+                    k = e_to[out_edge[k]]
                 else:
-                    s = _find(end_sorted, 0, n_end, k)
-                    if seen_end[s]:
-                        break
-                    seen_end[s] = True
-                    loop_keys = _grow_i(loop_keys, nk + 1)
-                    loop_keys[nk] = k
-                    nk += 1
-                    q = (end_ev[s] + 1) % ne_
+                    q = (end_ev[end_no[k]] + 1) % ne_
                     while ev_k[ev_ord[q]] == 0:
                         loop_keys = _grow_i(loop_keys, nk + 1)
                         loop_keys[nk] = ev_key[ev_ord[q]]
@@ -464,6 +427,12 @@ def walk(
             nl += 1
             loop_off[nl] = nk
         region_loop_off[r + 1] = nl
+        for i in range(e0, e1):
+            out_edge[e_from[i]] = -1
+            has_in[e_to[i]] = False
+            end_no[e_to[i]] = -1
+            seen[e_from[i]] = False
+            seen[e_to[i]] = False
     return 0, -1, loop_keys[:nk], loop_off[: nl + 1], region_loop_off
 
 
