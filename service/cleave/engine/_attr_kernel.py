@@ -9,26 +9,6 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def interpolate(
-    pos: np.ndarray,
-    tri: np.ndarray,
-    rows: np.ndarray,
-    src: np.ndarray,
-    spos: np.ndarray,
-    stri: np.ndarray,
-    suv: np.ndarray,
-    snrm: np.ndarray,
-    uv_out: np.ndarray,
-    nrm_out: np.ndarray,
-) -> Any:
-    """For triangle ``rows[i]`` (source triangle ``src[i]``): barycentric UVs and unit
-    normals of its corners, written into ``uv_out``/``nrm_out``."""
-    for i in range(rows.shape[0]):
-        _interpolate_row(pos, tri, rows[i], src[i], spos, stri, suv, snrm, uv_out, nrm_out)
-    return None
-
-
-@nb.njit(cache=True)
 def exterior(
     pos: np.ndarray,
     tri: np.ndarray,
@@ -46,25 +26,28 @@ def exterior(
     nrm_out: np.ndarray,
     mat_out: np.ndarray,
     gen_out: np.ndarray,
+    dest: np.ndarray,
 ) -> Any:
-    """Render attributes of every ``from_mesh`` row ``r`` (source triangle ``src[r]``):
-    copied when ``whole[r]`` (the source triangle itself: ``sunit`` holds its unit corner
-    normals), else interpolated; its material and generated flag."""
+    """Render attributes of every ``from_mesh`` row ``r`` (source triangle ``src[r]``),
+    written to output row ``dest[r]``: copied when ``whole[r]`` (the source triangle
+    itself: ``sunit`` holds its unit corner normals), else interpolated; its material and
+    generated flag. (Rows in source order read the source nearly sequentially.)"""
     for r in range(tri.shape[0]):
         if not from_mesh[r]:
             continue
         s = src[r]
-        mat_out[r] = smat[s]
-        gen_out[r] = sgen[s]
+        d = dest[r]
+        mat_out[d] = smat[s]
+        gen_out[d] = sgen[s]
         if whole[r]:
             for k in range(3):
-                uv_out[r, k, 0] = suv[s, k, 0]
-                uv_out[r, k, 1] = suv[s, k, 1]
-                nrm_out[r, k, 0] = sunit[s, k, 0]
-                nrm_out[r, k, 1] = sunit[s, k, 1]
-                nrm_out[r, k, 2] = sunit[s, k, 2]
+                uv_out[d, k, 0] = suv[s, k, 0]
+                uv_out[d, k, 1] = suv[s, k, 1]
+                nrm_out[d, k, 0] = sunit[s, k, 0]
+                nrm_out[d, k, 1] = sunit[s, k, 1]
+                nrm_out[d, k, 2] = sunit[s, k, 2]
         else:
-            _interpolate_row(pos, tri, r, s, spos, stri, suv, snrm, uv_out, nrm_out)
+            _interpolate_row(pos, tri, r, d, s, spos, stri, suv, snrm, uv_out, nrm_out)
     return None
 
 
@@ -73,6 +56,7 @@ def _interpolate_row(
     pos: np.ndarray,
     tri: np.ndarray,
     r: int,
+    d: int,
     s: int,
     spos: np.ndarray,
     stri: np.ndarray,
@@ -81,7 +65,8 @@ def _interpolate_row(
     uv_out: np.ndarray,
     nrm_out: np.ndarray,
 ) -> None:
-    """Barycentric UVs and unit normals of row ``r``'s corners in source triangle ``s``."""
+    """Barycentric UVs and unit normals of row ``r``'s corners in source triangle ``s``,
+    written to output row ``d``."""
     a0 = spos[stri[s, 0], 0]
     a1 = spos[stri[s, 0], 1]
     a2 = spos[stri[s, 0], 2]
@@ -107,8 +92,8 @@ def _interpolate_row(
         bv = (d11 * d20 - d01 * d21) / den
         bw = (d00 * d21 - d01 * d20) / den
         bu = 1.0 - bv - bw
-        for d in range(2):
-            uv_out[r, k, d] = bu * suv[s, 0, d] + bv * suv[s, 1, d] + bw * suv[s, 2, d]
+        for j in range(2):
+            uv_out[d, k, j] = bu * suv[s, 0, j] + bv * suv[s, 1, j] + bw * suv[s, 2, j]
         n0 = bu * snrm[s, 0, 0] + bv * snrm[s, 1, 0] + bw * snrm[s, 2, 0]
         n1 = bu * snrm[s, 0, 1] + bv * snrm[s, 1, 1] + bw * snrm[s, 2, 1]
         n2 = bu * snrm[s, 0, 2] + bv * snrm[s, 1, 2] + bw * snrm[s, 2, 2]
@@ -117,6 +102,6 @@ def _interpolate_row(
             n0 /= ln
             n1 /= ln
             n2 /= ln
-        nrm_out[r, k, 0] = n0
-        nrm_out[r, k, 1] = n1
-        nrm_out[r, k, 2] = n2
+        nrm_out[d, k, 0] = n0
+        nrm_out[d, k, 1] = n1
+        nrm_out[d, k, 2] = n2

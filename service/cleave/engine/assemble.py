@@ -67,11 +67,15 @@ def attributes(
     from_mesh: NDArray[np.bool_],
     uv_scale: float,
     whole: NDArray[np.bool_] | None = None,
+    dest: NDArray[np.int64] | None = None,
 ) -> Attributes:
     """Corner UVs, corner normals, materials and the generated flag of every triangle
     (exterior: interpolated from its source triangle — copied when ``whole``, the source
-    triangle itself; cut: interior, planar UVs)."""
+    triangle itself; cut: interior, planar UVs); triangle ``r``'s go to row ``dest[r]``
+    (default: row ``r``)."""
     n = len(tri)
+    if dest is None:
+        dest = np.arange(n, dtype=np.int64)
     uvs = np.empty((n, 3, 2), dtype=np.float32)
     nrm = np.empty((n, 3, 3), dtype=np.float32)
     mats = np.empty(n, dtype=np.int32)
@@ -95,6 +99,7 @@ def attributes(
             nrm,
             mats,
             gen,
+            np.ascontiguousarray(dest, dtype=np.int64),
         )
     cut = ~from_mesh
     if cut.any():
@@ -103,12 +108,13 @@ def attributes(
         geo = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
         sign = np.where(np.einsum("ij,ij->i", geo, plane_n) < 0, -1.0, 1.0)
         flat = plane_n * sign[:, None]
-        nrm[cut] = np.repeat(flat[:, None, :], 3, axis=1)
-        uvs[cut] = planar_uvs(c.reshape(-1, 3), np.repeat(plane_n, 3, axis=0), uv_scale).reshape(
+        rows = dest[cut]
+        nrm[rows] = np.repeat(flat[:, None, :], 3, axis=1)
+        uvs[rows] = planar_uvs(c.reshape(-1, 3), np.repeat(plane_n, 3, axis=0), uv_scale).reshape(
             -1, 3, 2
         )
-        mats[cut] = source.interior_material
-        gen[cut] = True
+        mats[rows] = source.interior_material
+        gen[rows] = True
     return uvs, nrm, mats, gen
 
 

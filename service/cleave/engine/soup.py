@@ -53,7 +53,10 @@ def islands_from_soup(
     t3 = tk[order_c]
     # signed volume of every island in one pass (relative to the mesh centre)
     vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
-    uvs, nrm, mats, gen = attributes(source, cells, kpos, t3, fid_s, fm_s, uv_scale, whole[order_c])
+    # in soup order (the source is read nearly in order), written in island order
+    dest = np.empty(len(order_c), dtype=np.int64)
+    dest[order_c] = np.arange(len(order_c))
+    uvs, nrm, mats, gen = attributes(source, cells, kpos, tk, fid, from_mesh, uv_scale, whole, dest)
     counts = np.diff(vstart)
     means = np.add.reduceat(vpos, vstart[:-1], axis=0) / np.maximum(counts, 1)[:, None]
     for ci in range(int(ncomp)):
