@@ -114,3 +114,84 @@ def face_boxes(
                     lo[f, k] = min(lo[f, k], vertices[v, k])
                     hi[f, k] = max(hi[f, k], vertices[v, k])
     return lo, hi
+
+
+@nb.njit(cache=True)
+def cap_faces(
+    e_cell: np.ndarray,
+    e_gen: np.ndarray,
+    broken: np.ndarray,
+    cfo: np.ndarray,
+    fnb: np.ndarray,
+    fv_lo: np.ndarray,
+    fv_hi: np.ndarray,
+    ref: np.ndarray,
+    mlo: np.ndarray,
+    mhi: np.ndarray,
+) -> tuple[Any, ...]:
+    """The faces that get a cap: every face row of a broken cell that the lower cell of
+    the face builds (ascending). Returns ``(chained, lo, hi, order, query, owner, gen)``:
+    the faces with chain edges, theirs being ``order[lo[i]:hi[i]]`` (the edges of the
+    face's cell towards its generator, in edge order); the faces without any whose box
+    meets the mesh box (to be tested for being inside); every face row's cell and
+    generator (region ``k``: ``n + k``)."""
+    n = broken.shape[0]
+    n_f = fnb.shape[0]
+    owner = np.empty(n_f, dtype=np.int64)
+    gen = np.empty(n_f, dtype=np.int64)
+    for c in range(n):
+        for f in range(cfo[c], cfo[c + 1]):
+            owner[f] = c
+            g = fnb[f]
+            gen[f] = g if g >= 0 else n + (-1 - g)
+    # the edges of (cell, generator), grouped on the cell's first row towards it
+    ne = e_cell.shape[0]
+    row = np.empty(ne, dtype=np.int64)
+    count = np.zeros(n_f + 1, dtype=np.int64)
+    for i in range(ne):
+        c = e_cell[i]
+        row[i] = -1
+        for f in range(cfo[c], cfo[c + 1]):
+            if gen[f] == e_gen[i]:
+                row[i] = f
+                count[f + 1] += 1
+                break
+    for f in range(n_f):
+        count[f + 1] += count[f]
+    order = np.empty(count[n_f], dtype=np.int64)
+    fill = count[:-1].copy()
+    for i in range(ne):
+        f = row[i]
+        if f >= 0:
+            order[fill[f]] = i
+            fill[f] += 1
+    chained = np.empty(n_f, dtype=np.int64)
+    lo = np.empty(n_f, dtype=np.int64)
+    hi = np.empty(n_f, dtype=np.int64)
+    query = np.empty(n_f, dtype=np.int64)
+    n_c = 0
+    n_q = 0
+    for f in range(n_f):
+        c = owner[f]
+        g = gen[f]
+        if not broken[c] or (g < n and broken[g] and g < c):
+            continue
+        first = -1
+        for h in range(cfo[c], cfo[c + 1]):
+            if gen[h] == g:
+                first = h
+                break
+        if count[first + 1] > count[first]:
+            chained[n_c] = f
+            lo[n_c] = count[first]
+            hi[n_c] = count[first + 1]
+            n_c += 1
+            continue
+        touch = True
+        for k in range(3):
+            if not (fv_hi[f, k] - ref[k] >= mlo[k] and fv_lo[f, k] - ref[k] <= mhi[k]):
+                touch = False
+        if touch:
+            query[n_q] = f
+            n_q += 1
+    return chained[:n_c], lo[:n_c], hi[:n_c], order, query[:n_q], owner, gen

@@ -79,12 +79,9 @@ def _soup(
     if status != 0:
         raise FastCutError(f"triangle {int(r_tri[bad])}: {wk.WALK_ERRORS[int(status)]}")
     # every cap of a broken cell, built once and given (reversed) to the other side
-    kpos, faces, cap = _cap_regions(
+    kpos, faces, owner, gen, cap = _cap_regions(
         source, cells, brk, ref, keys, kpos, e_cell, e_gen, e_from, e_to
     )
-    fc = cells.face_neighbors[faces].astype(np.int64)
-    gen = np.where(fc >= 0, fc, n + (-1 - fc))
-    owner = np.searchsorted(cells.cell_face_offsets, faces, side="right") - 1
     status, bad, lk_c, lo_c, rlo_c = _loops(cap, kpos)
     if status != 0:
         why = wk.WALK_ERRORS[int(status)]
@@ -197,12 +194,14 @@ def _cap_regions(
     e_gen: NDArray[np.int64],
     e_from: NDArray[np.int64],
     e_to: NDArray[np.int64],
-) -> tuple[FloatArray, NDArray[np.int64], tuple[NDArray[Any], ...]]:
-    """The cap regions (face rows, then their :func:`_walk_kernel.walk` inputs): every
+) -> tuple[
+    FloatArray, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], tuple[NDArray[Any], ...]
+]:
+    """The cap regions (face rows, their cells and generators, then their
+    :func:`_walk_kernel.walk` inputs): every
     face of a broken cell that the lower cell of the face builds, with chain edges on it
     or (without) inside the mesh. The key positions gain one key per welded Voronoi
     vertex."""
-    n = cells.count
     cvo = np.ascontiguousarray(cells.cell_vertex_offsets, dtype=np.int64)
     fvo = np.ascontiguousarray(cells.face_vertex_offsets, dtype=np.int64)
     fverts = np.ascontiguousarray(cells.face_vertices, dtype=np.int64)
@@ -211,35 +210,33 @@ def _cap_regions(
     # one key per welded Voronoi vertex, appended to the key table in one go
     vkey, new_rows = cap_kernel.weld_keys(verts, cvo, brk, len(kpos))
     kpos = np.vstack([kpos, verts[new_rows] - ref])
-    span = n + len(cells.region_normals) + 1
-    order = np.argsort(e_cell * span + e_gen, kind="stable")
-    gs = (e_cell * span + e_gen)[order]
-    nbr = cells.face_neighbors
-    owner = np.repeat(np.arange(n, dtype=np.int64), np.diff(fo))
-    gen_all = np.where(nbr >= 0, nbr, n + (-1 - nbr)).astype(np.int64)
     mlo, mhi = source.bounds[0] - ref, source.bounds[1] - ref
     fv_lo, fv_hi = cap_kernel.face_boxes(verts, fo, fvo, fverts, cvo)
-    touch = np.all(fv_hi - ref >= mlo, axis=1) & np.all(fv_lo - ref <= mhi, axis=1)
-    other_broken = (gen_all < n) & brk[np.minimum(gen_all, n - 1)]
-    todo = np.flatnonzero(brk[owner] & ~(other_broken & (gen_all < owner)))  # lower builds
-    fk = owner[todo] * span + gen_all[todo]
-    e_lo = np.searchsorted(gs, fk, side="left")
-    e_hi = np.searchsorted(gs, fk, side="right")
-    has = e_hi > e_lo
-    query = todo[~has & touch[todo]]
+    chained, e_lo, e_hi, order, query, owner, gen_all = cap_kernel.cap_faces(
+        e_cell,
+        e_gen,
+        brk,
+        fo,
+        np.ascontiguousarray(cells.face_neighbors, dtype=np.int64),
+        fv_lo,
+        fv_hi,
+        np.ascontiguousarray(ref, dtype=np.float64),
+        np.ascontiguousarray(mlo, dtype=np.float64),
+        np.ascontiguousarray(mhi, dtype=np.float64),
+    )
     if len(query):
         query = query[inside_mesh(source, _face_centres(cells, query))]
-    faces = np.concatenate([todo[has], query]).astype(np.int64)
+    faces = np.concatenate([chained, query]).astype(np.int64)
     nq = len(query)
     zero = np.zeros(nq, dtype=np.int64)
-    lo = np.concatenate([e_lo[has], zero]).astype(np.int64)
-    hi = np.concatenate([e_hi[has], zero]).astype(np.int64)
+    lo = np.concatenate([e_lo, zero])
+    hi = np.concatenate([e_hi, zero])
     inside = np.concatenate([np.zeros(len(faces) - nq, dtype=bool), np.ones(nq, dtype=bool)])
     status, _, *descr = wk.cap_regions(
         faces,
         lo,
         hi,
-        order.astype(np.int64),
+        order,
         e_from,
         e_to,
         keys,
@@ -254,7 +251,7 @@ def _cap_regions(
     )
     if status != 0:
         raise FastCutError(wk.WALK_ERRORS[int(status)])
-    return kpos, faces, (*descr, inside)
+    return kpos, faces, owner[faces], gen_all[faces], (*descr, inside)
 
 
 def _face_centres(cells: AlignedCells, faces: NDArray[np.int64]) -> FloatArray:
