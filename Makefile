@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.cleave-installed
 
-.PHONY: setup run test lint typecheck unit bench clean
+.PHONY: setup test-setup run test lint typecheck unit bench clean
 
 setup: $(STAMP)
 
@@ -26,11 +26,14 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-unit: setup
+unit: test-setup
 	$(BIN)/pytest -n 2 -q
 
-# Further checks live in mk/*.mk, one file per part (deployment, S3 store, clients). Each
-# adds its set-up to `setup` and its check targets to CHECKS, which `make test` runs too.
+# `setup` is what the service needs (the virtualenv); `test-setup` adds what the tests
+# need. Further checks live in mk/*.mk, one file per part (deployment, S3 store, clients):
+# each adds its set-up to `test-setup` and its check targets to CHECKS (run by `make test`).
+test-setup: setup
+
 CHECKS :=
 include $(sort $(wildcard mk/*.mk))
 

@@ -17,7 +17,7 @@ SCALED="$CHART/ci/scaled-values.yaml"
 
 for tool in "$BIN/hadolint" "$HELM" "$BIN/kubernetes-validate"; do
     if [ ! -x "$tool" ]; then
-        echo "deploy-check: $tool is missing: run \`make setup\`" >&2
+        echo "deploy-check: $tool is missing: run \`make test-setup\`" >&2
         exit 1
     fi
 done

@@ -10,7 +10,7 @@ CPP_DIR   := clients/cpp
 CPP_BUILD := $(CPP_DIR)/build
 
 .PHONY: cpp-build cpp-test
-setup: cpp-build
+test-setup: cpp-build
 
 cpp-build:
 	sh $(CPP_DIR)/scripts/fetch-deps.sh
@@ -19,5 +19,5 @@ cpp-build:
 
 CHECKS += cpp-test
 
-cpp-test: setup
+cpp-test: test-setup
 	ctest --test-dir $(CPP_BUILD) --output-on-failure

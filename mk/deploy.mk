@@ -7,7 +7,7 @@
 HELM_VERSION := v4.3.2
 HELM := .tools/bin/helm
 
-setup: $(HELM)
+test-setup: $(HELM)
 
 $(HELM):
 	@command -v go >/dev/null 2>&1 || { echo "deploy: go is needed to build helm into $(HELM)" >&2; exit 1; }
@@ -18,5 +18,5 @@ $(HELM):
 .PHONY: deploy-check
 CHECKS += deploy-check
 
-deploy-check: setup
+deploy-check: test-setup
 	BIN=$(BIN) HELM=$(HELM) bash docker/check.sh

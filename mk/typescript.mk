@@ -10,7 +10,7 @@ TS_BUILT     := $(TS_DIR)/dist/.cleave-built
 TS_SOURCES   := $(TS_DIR)/tsconfig.json $(wildcard $(TS_DIR)/src/*.ts $(TS_DIR)/test/*.ts $(TS_DIR)/examples/*.ts)
 
 .PHONY: typescript-test
-setup: $(TS_BUILT)
+test-setup: $(TS_BUILT)
 
 $(TS_INSTALLED): $(TS_DIR)/package.json $(TS_DIR)/package-lock.json
 	@command -v npm >/dev/null 2>&1 || { echo "typescript: npm (Node 20+) is needed to build $(TS_DIR)" >&2; exit 1; }
@@ -23,5 +23,5 @@ $(TS_BUILT): $(TS_INSTALLED) $(TS_SOURCES)
 
 CHECKS += typescript-test
 
-typescript-test: setup
+typescript-test: test-setup
 	cd $(TS_DIR) && CLEAVE_BIN=$(abspath $(BIN))/cleave CLEAVE_PYTHON=$(abspath $(BIN))/python npm test

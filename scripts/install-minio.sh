@@ -15,7 +15,7 @@ if [ -x "$TOOLS_BIN/minio" ]; then
     exit 0
 fi
 if ! command -v go >/dev/null 2>&1; then
-    echo "minio: Go is not installed; install Go (https://go.dev/dl/) and re-run make setup" >&2
+    echo "minio: Go is not installed; install Go (https://go.dev/dl/) and re-run make test-setup" >&2
     exit 1
 fi
 mkdir -p "$TOOLS_BIN"

@@ -75,12 +75,12 @@ def test_python_scenario_is_complete(python_doc: dict[str, Any]) -> None:
 
 
 def test_typescript_client_agrees(server: LiveServer, python_doc: dict[str, Any]) -> None:
-    program = _require(TS_PROGRAM, "run `make setup` (builds clients/typescript)")
+    program = _require(TS_PROGRAM, "run `make test-setup` (builds clients/typescript)")
     assert _run(["node", str(program)], server) == python_doc
 
 
 def test_cpp_client_agrees(server: LiveServer, python_doc: dict[str, Any]) -> None:
-    program = _require(CPP_PROGRAM, "run `make setup` (builds clients/cpp)")
+    program = _require(CPP_PROGRAM, "run `make test-setup` (builds clients/cpp)")
     assert _run([str(program)], server) == python_doc
 
 

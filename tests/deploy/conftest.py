@@ -26,7 +26,7 @@ def tool(path: Path) -> Path:
     """``path`` when the tool is there; otherwise the test fails (it does not skip)."""
     if not path.is_file():
         pytest.fail(
-            f"{path.relative_to(REPO)} is missing: run `make setup` (it builds/installs it)"
+            f"{path.relative_to(REPO)} is missing: run `make test-setup` (it builds/installs it)"
         )
     return path
 

@@ -1,6 +1,6 @@
 """A real MinIO server on 127.0.0.1 for the S3 store tests, one per test process.
 
-The binary is built by ``make setup`` (``scripts/install-minio.sh``) into ``.tools/bin``;
+The binary is built by ``make test-setup`` (``scripts/install-minio.sh``) into ``.tools/bin``;
 ``CLEAVE_MINIO`` names another one. When it is missing the S3 tests fail (they are never
 run only against a mock) unless ``CLEAVE_SKIP_S3=1`` asks to skip them.
 """
@@ -56,7 +56,7 @@ def minio_binary() -> Path:
         pytest.skip("CLEAVE_SKIP_S3=1: the S3 store tests are skipped")
     if not (MINIO.is_file() and os.access(MINIO, os.X_OK)):
         pytest.fail(
-            f"the MinIO server for the S3 store tests is missing ({MINIO}): run `make setup` "
+            f"the MinIO server for the S3 store tests is missing ({MINIO}): run `make test-setup` "
             "(it builds MinIO into .tools/bin), or set CLEAVE_SKIP_S3=1 to skip these tests",
             pytrace=False,
         )
