@@ -35,7 +35,7 @@ def bench_patterns(repeats: int, sizes: str) -> None:
 
 
 @bench.command("fracture")
-@click.option("--repeats", default=7, show_default=True, type=click.IntRange(1, 100))
+@click.option("--repeats", default=9, show_default=True, type=click.IntRange(1, 100))
 @click.option(
     "--mesh",
     "mesh_path",
@@ -59,7 +59,8 @@ def bench_fracture(repeats: int, mesh_path: str | None, as_json: bool) -> None:
         click.echo(
             f"{c['case']:>13}: naive {c['naive_ms']:9.1f} ms  cleave {c['cleave_ms']:7.1f} ms  "
             f"ratio {c['ratio']:6.1f}x  fragments {c['fragments']:4d}  "
-            f"triangles {c['triangles']:7d}  mesh {c['mesh_triangles']} tris"
+            f"triangles {c['triangles']:7d}  mesh {c['mesh_triangles']} tris  "
+            f"(CPU: naive {c['naive_cpu_ms']:.0f} ms, cleave {c['cleave_cpu_ms']:.0f} ms)"
         )
 
 

@@ -19,13 +19,23 @@ from cleave.prep.model import PreparedMesh, SurfaceMesh
 from cleave_patterns import Pattern, build
 
 
-def _median_ms(fn: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * statistics.median(times)
+def _interleaved(fns: list[Callable[[], object]], repeats: list[int]) -> list[tuple[float, float]]:
+    """Median wall and process-CPU milliseconds of each ``fn``, the runs interleaved (one
+    of each in turn) so that the machine's load falls on all of them alike."""
+    wall: list[list[float]] = [[] for _ in fns]
+    cpu: list[list[float]] = [[] for _ in fns]
+    for r in range(max(repeats)):
+        for i, fn in enumerate(fns):
+            if r >= repeats[i]:
+                continue
+            t, c = time.perf_counter(), time.process_time()
+            fn()
+            wall[i].append(time.perf_counter() - t)
+            cpu[i].append(time.process_time() - c)
+    return [
+        (1e3 * statistics.median(w), 1e3 * statistics.median(c))
+        for w, c in zip(wall, cpu, strict=True)
+    ]
 
 
 def naive(prepared: PreparedMesh, cells: AlignedCells) -> int:
@@ -109,8 +119,9 @@ def _case(
         fracture(prepared, pattern, impact, (0.0, 0.0, 1.0), radius, scale, 0).to_glb()
 
     result = fracture(prepared, pattern, impact, (0.0, 0.0, 1.0), radius, scale, 0)
-    cleave_ms = _median_ms(cleave, repeats)
-    naive_ms = _median_ms(lambda: naive(prepared, cells), naive_repeats)
+    (cleave_ms, cleave_cpu), (naive_ms, naive_cpu) = _interleaved(
+        [cleave, lambda: naive(prepared, cells)], [repeats, naive_repeats]
+    )
     s = result.summary()
     broken = result.fragments
     return {
@@ -120,6 +131,9 @@ def _case(
         "naive_ms": round(naive_ms, 2),
         "cleave_ms": round(cleave_ms, 2),
         "ratio": round(naive_ms / cleave_ms, 2),
+        # process CPU time (all threads): manifold3d's booleans use several cores
+        "naive_cpu_ms": round(naive_cpu, 2),
+        "cleave_cpu_ms": round(cleave_cpu, 2),
         "fragments": s["fragments"],
         "broken_cells": len({f.cell for f in broken if not f.remainder}),
         "remainder_fragments": s["remainder_fragments"],
@@ -129,7 +143,7 @@ def _case(
     }
 
 
-def run(mesh: Path, repeats: int = 7, naive_repeats: int = 3) -> dict[str, Any]:
+def run(mesh: Path, repeats: int = 9, naive_repeats: int = 5) -> dict[str, Any]:
     """Every case of ``cleave bench fracture`` on ``mesh`` (the shared bunny)."""
     from cleave.prep import prepare_mesh
 
