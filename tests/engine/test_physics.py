@@ -90,3 +90,38 @@ def test_initial_velocity_falls_off_with_distance() -> None:
     lf, _ = initial_velocity(far, impact, d, 5.0, 2.0, 0.5, 1.0)
     assert np.linalg.norm(ln) > 5 * np.linalg.norm(lf) > 0
     assert ln[0] > 0
+
+
+def test_batched_physics_equals_one_fragment_at_a_time() -> None:
+    """The one-pass physics of all fragments gives what the per-mesh functions give."""
+    from cleave.engine._kdop_kernel import split_areas
+    from cleave.engine.physics import initial_velocities, piece_physics
+
+    pm = prepared("spot.obj")
+    pat = cleave_patterns.build("uniform-64")
+    r = fracture(pm, pat, centre(pm), None, None, covering_scale(pm), 3)
+    meshes = [f.mesh for f in r.fragments]
+    batch = piece_physics(meshes, 1000.0, 64)
+    assert len(batch) == len(meshes) > 10
+    for mesh, ph in zip(meshes, batch, strict=True):
+        one = mass_properties(mesh.positions, mesh.triangles, 1000.0)
+        assert np.isclose(ph.mass.volume, one.volume, rtol=1e-12, atol=0)
+        assert np.allclose(ph.mass.center_of_mass, one.center_of_mass, rtol=0, atol=1e-12)
+        assert np.allclose(ph.mass.inertia, one.inertia, rtol=1e-9, atol=1e-15)
+        hull = collision_hull(mesh.positions, 64)
+        assert hull is not None and ph.hull is not None
+        assert np.array_equal(ph.hull.vertices, hull.vertices)
+        assert np.array_equal(ph.hull.triangles, hull.triangles)
+        ext, inner = split_areas(mesh.positions, mesh.triangles.astype(np.int64), mesh.generated)
+        assert np.isclose(ph.exterior_area, ext, rtol=1e-12)
+        assert np.isclose(ph.interior_area, inner, rtol=1e-12)
+    # the vectorised velocities match the per-fragment function
+    impact, d = np.array(centre(pm)), np.array([0.0, 0.0, 1.0])
+    com = np.array([ph.mass.center_of_mass for ph in batch])
+    mass = np.array([ph.mass.mass for ph in batch])
+    inertia = np.array([ph.mass.inertia for ph in batch])
+    lin, ang = initial_velocities(com, mass, inertia, impact, d, 5.0, 0.5, 0.5, 1.0)
+    for i, ph in enumerate(batch):
+        lo, an = initial_velocity(ph.mass, impact, d, 5.0, 0.5, 0.5, 1.0)
+        assert np.allclose(lin[i], lo, rtol=1e-12, atol=1e-15)
+        assert np.allclose(ang[i], an, rtol=1e-9, atol=1e-12)
