@@ -65,9 +65,10 @@ def earclip(pts: np.ndarray, s0: int, n: int, out: np.ndarray, q0: int) -> bool:
     while remaining > 3:
         a = prv[i]
         c = nxt[i]
-        ear = not reflex[i]
+        ax, ay, bx, by, cx, cy = x[a], y[a], x[i], y[i], x[c], y[c]
+        # certified now (a vertex's neighbours change as ears go)
+        ear = not reflex[i] and _ccw_certain(ax, ay, bx, by, cx, cy)
         if ear:
-            ax, ay, bx, by, cx, cy = x[a], y[a], x[i], y[i], x[c], y[c]
             for j in range(nr):
                 r = rlist[j]
                 if not reflex[r] or r in (a, c):
