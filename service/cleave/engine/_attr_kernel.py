@@ -105,3 +105,72 @@ def _interpolate_row(
         nrm_out[d, k, 0] = n0
         nrm_out[d, k, 1] = n1
         nrm_out[d, k, 2] = n2
+
+
+@nb.njit(cache=True)
+def interior(
+    pos: np.ndarray,
+    tri: np.ndarray,
+    code: np.ndarray,
+    from_mesh: np.ndarray,
+    face_normals: np.ndarray,
+    region_normals: np.ndarray,
+    scale: float,
+    material: int,
+    uv_out: np.ndarray,
+    nrm_out: np.ndarray,
+    mat_out: np.ndarray,
+    gen_out: np.ndarray,
+    dest: np.ndarray,
+) -> Any:
+    """Render attributes of every cut row ``r`` (not ``from_mesh``), written to output row
+    ``dest[r]``: the flat normal of its cutter plane (``code[r]``: a face row, or the
+    number of faces plus a region plane), oriented like the triangle; UVs projected on
+    that plane (the tangents of ``uv.plane_basis``), ``scale`` mesh units per UV unit; the
+    interior ``material``."""
+    n_faces = face_normals.shape[0]
+    for r in range(tri.shape[0]):
+        if from_mesh[r]:
+            continue
+        c = code[r]
+        if c < n_faces:
+            n0, n1, n2 = face_normals[c, 0], face_normals[c, 1], face_normals[c, 2]
+        else:
+            k = c - n_faces
+            n0, n1, n2 = region_normals[k, 0], region_normals[k, 1], region_normals[k, 2]
+        i0, i1, i2 = tri[r, 0], tri[r, 1], tri[r, 2]
+        a0, a1, a2 = pos[i1, 0] - pos[i0, 0], pos[i1, 1] - pos[i0, 1], pos[i1, 2] - pos[i0, 2]
+        b0, b1, b2 = pos[i2, 0] - pos[i0, 0], pos[i2, 1] - pos[i0, 1], pos[i2, 2] - pos[i0, 2]
+        g0 = a1 * b2 - a2 * b1
+        g1 = a2 * b0 - a0 * b2
+        g2 = a0 * b1 - a1 * b0
+        sign = -1.0 if g0 * n0 + g1 * n1 + g2 * n2 < 0 else 1.0
+        # tangent basis: u = n x e (e the axis of n's smallest component), v = n x u
+        m0, m1, m2 = abs(n0), abs(n1), abs(n2)
+        e0, e1, e2 = 0.0, 0.0, 0.0
+        if m0 <= m1 and m0 <= m2:
+            e0 = 1.0
+        elif m1 <= m2:
+            e1 = 1.0
+        else:
+            e2 = 1.0
+        u0 = n1 * e2 - n2 * e1
+        u1 = n2 * e0 - n0 * e2
+        u2 = n0 * e1 - n1 * e0
+        lu = max(np.sqrt(u0 * u0 + u1 * u1 + u2 * u2), 1e-300)
+        u0, u1, u2 = u0 / lu, u1 / lu, u2 / lu
+        v0 = n1 * u2 - n2 * u1
+        v1 = n2 * u0 - n0 * u2
+        v2 = n0 * u1 - n1 * u0
+        d = dest[r]
+        mat_out[d] = material
+        gen_out[d] = True
+        for k in range(3):
+            q = tri[r, k]
+            x, y, z = pos[q, 0], pos[q, 1], pos[q, 2]
+            uv_out[d, k, 0] = (x * u0 + y * u1 + z * u2) / scale
+            uv_out[d, k, 1] = (x * v0 + y * v1 + z * v2) / scale
+            nrm_out[d, k, 0] = n0 * sign
+            nrm_out[d, k, 1] = n1 * sign
+            nrm_out[d, k, 2] = n2 * sign
+    return None

@@ -8,11 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._attr_kernel import exterior
+from cleave.engine._attr_kernel import exterior, interior
 from cleave.engine._manifold import Piece
 from cleave.engine.cells import AlignedCells
 from cleave.engine.source import Source
-from cleave.engine.uv import planar_uvs
 from cleave.prep.model import SurfaceMesh
 
 FloatArray = NDArray[np.float64]
@@ -25,34 +24,6 @@ class Assembled:
     mesh: SurfaceMesh
     cut: NDArray[np.bool_]
     code: NDArray[np.int64]
-
-
-def cutter_normals(cells: AlignedCells, codes: NDArray[np.int64]) -> FloatArray:
-    """The plane normal of each cutter face code (cell face row or ``F + region plane``)."""
-    n_faces = len(cells.face_normals)
-    out = np.empty((len(codes), 3))
-    is_cell = codes < n_faces
-    out[is_cell] = cells.face_normals[codes[is_cell]]
-    out[~is_cell] = cells.region_normals[codes[~is_cell] - n_faces]
-    return out
-
-
-def barycentric(points: FloatArray, tri: FloatArray) -> FloatArray:
-    """Barycentric coordinates (n, 3) of ``points`` (n, 3) in triangles ``tri`` (n, 3, 3)."""
-    a = tri[:, 0]
-    v0 = tri[:, 1] - a
-    v1 = tri[:, 2] - a
-    v2 = points - a
-    d00 = np.einsum("ij,ij->i", v0, v0)
-    d01 = np.einsum("ij,ij->i", v0, v1)
-    d11 = np.einsum("ij,ij->i", v1, v1)
-    d20 = np.einsum("ij,ij->i", v2, v0)
-    d21 = np.einsum("ij,ij->i", v2, v1)
-    den = d00 * d11 - d01 * d01
-    den = np.where(den == 0, 1.0, den)
-    v = (d11 * d20 - d01 * d21) / den
-    w = (d00 * d21 - d01 * d20) / den
-    return np.column_stack([1.0 - v - w, v, w])
 
 
 Attributes = tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int32], NDArray[np.bool_]]
@@ -101,20 +72,22 @@ def attributes(
             gen,
             np.ascontiguousarray(dest, dtype=np.int64),
         )
-    cut = ~from_mesh
-    if cut.any():
-        plane_n = cutter_normals(cells, face_id[cut])
-        c = pos[tri[cut]]  # (m, 3, 3) corners of the cut triangles
-        geo = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
-        sign = np.where(np.einsum("ij,ij->i", geo, plane_n) < 0, -1.0, 1.0)
-        flat = plane_n * sign[:, None]
-        rows = dest[cut]
-        nrm[rows] = np.repeat(flat[:, None, :], 3, axis=1)
-        uvs[rows] = planar_uvs(c.reshape(-1, 3), np.repeat(plane_n, 3, axis=0), uv_scale).reshape(
-            -1, 3, 2
+    if not from_mesh.all():
+        interior(
+            np.ascontiguousarray(pos, dtype=np.float64),
+            np.ascontiguousarray(tri, dtype=np.int64),
+            np.ascontiguousarray(face_id, dtype=np.int64),
+            np.ascontiguousarray(from_mesh, dtype=np.bool_),
+            np.ascontiguousarray(cells.face_normals, dtype=np.float64),
+            np.ascontiguousarray(cells.region_normals, dtype=np.float64),
+            float(uv_scale),
+            int(source.interior_material),
+            uvs,
+            nrm,
+            mats,
+            gen,
+            np.ascontiguousarray(dest, dtype=np.int64),
         )
-        mats[rows] = source.interior_material
-        gen[rows] = True
     return uvs, nrm, mats, gen
 
 
