@@ -7,6 +7,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from cleave.engine._kdop_kernel import triangle_area
+
 
 @nb.njit(cache=True)
 def contact_pairs(
@@ -39,12 +41,7 @@ def contact_pairs(
             if not cut[t]:
                 continue
             i0, i1, i2 = b + tri[t, 0], b + tri[t, 1], b + tri[t, 2]
-            a0, a1, a2 = pos[i1, 0] - pos[i0, 0], pos[i1, 1] - pos[i0, 1], pos[i1, 2] - pos[i0, 2]
-            b0, b1, b2 = pos[i2, 0] - pos[i0, 0], pos[i2, 1] - pos[i0, 1], pos[i2, 2] - pos[i0, 2]
-            x = a1 * b2 - a2 * b1
-            y = a2 * b0 - a0 * b2
-            z = a0 * b1 - a1 * b0
-            area[r] = 0.5 * np.sqrt(x * x + y * y + z * z)
+            area[r] = triangle_area(pos, i0, i1, i2)
             for d in range(3):
                 lo[r, d] = min(pos[i0, d], pos[i1, d], pos[i2, d])
                 hi[r, d] = max(pos[i0, d], pos[i1, d], pos[i2, d])

@@ -197,18 +197,23 @@ def range_areas(
     ext = 0.0
     inner = 0.0
     for r in range(r0, r1):
-        i0, i1, i2 = base + t[r, 0], base + t[r, 1], base + t[r, 2]
-        a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
-        b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
-        x = a1 * b2 - a2 * b1
-        y = a2 * b0 - a0 * b2
-        z = a0 * b1 - a1 * b0
-        area = 0.5 * np.sqrt(x * x + y * y + z * z)
+        area = triangle_area(p, base + t[r, 0], base + t[r, 1], base + t[r, 2])
         if cut[r]:
             inner += area
         else:
             ext += area
     return ext, inner
+
+
+@nb.njit(cache=True, inline="always")
+def triangle_area(p: np.ndarray, i0: int, i1: int, i2: int) -> float:
+    """Area of the triangle of points ``p[i0]``, ``p[i1]``, ``p[i2]``."""
+    a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
+    b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
+    x = a1 * b2 - a2 * b1
+    y = a2 * b0 - a0 * b2
+    z = a0 * b1 - a1 * b0
+    return float(0.5 * np.sqrt(x * x + y * y + z * z))
 
 
 @nb.njit(cache=True)
