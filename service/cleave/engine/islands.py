@@ -95,8 +95,10 @@ class RawIsland:
     piece: Piece
     merged: tuple[int, ...] = ()
     attrs: Attributes | None = None
-    #: The mean of the piece's vertices, when the kernel already knows it.
+    #: The mean of the piece's vertices and their box ``(2, 3)``, when the kernel
+    #: already knows them.
     mean: NDArray[np.float64] | None = None
+    box: NDArray[np.float64] | None = None
 
     @property
     def remainder(self) -> bool:
@@ -135,7 +137,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
             keep.piece, rows = merge_rows(keep.piece, live[i].piece)
             keep.attrs = _merged_attrs(keep.attrs, live[i].attrs, rows)
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
-            keep.mean = None
+            keep.mean = keep.box = None
             boxes[target] = np.array(
                 [
                     np.minimum(boxes[target][0], boxes[i][0]),
@@ -165,6 +167,8 @@ def _merged_attrs(
 
 
 def _box(isl: RawIsland) -> NDArray[np.float64]:
+    if isl.box is not None:
+        return isl.box
     pos = isl.piece.positions
     return np.array([pos.min(axis=0), pos.max(axis=0)]) if len(pos) else np.full((2, 3), np.nan)
 

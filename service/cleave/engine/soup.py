@@ -59,6 +59,13 @@ def islands_from_soup(
     uvs, nrm, mats, gen = attributes(source, cells, kpos, tk, fid, from_mesh, uv_scale, whole, dest)
     counts = np.diff(vstart)
     means = np.add.reduceat(vpos, vstart[:-1], axis=0) / np.maximum(counts, 1)[:, None]
+    boxes = np.stack(
+        [
+            np.minimum.reduceat(vpos, vstart[:-1], axis=0),
+            np.maximum.reduceat(vpos, vstart[:-1], axis=0),
+        ],
+        axis=1,
+    )
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
         piece = Piece(
@@ -69,5 +76,5 @@ def islands_from_soup(
             float(vols[ci]),
         )
         sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
-        out.append(RawIsland(int(lab_s[t0]), piece, (), sub, means[ci]))
+        out.append(RawIsland(int(lab_s[t0]), piece, (), sub, means[ci], boxes[ci]))
     return out
