@@ -67,21 +67,29 @@ def components_masked(
                 parent[rb] = ra
             else:
                 parent[ra] = rb
+    # each half-edge is matched once, from whichever side comes first: its twin must be
+    # the one reverse half-edge of its label (two candidates: an edge used twice)
+    mate = np.full(m, -1, dtype=np.int64)
     for a in range(n_keys):
         for j in range(start[a], start[a + 1]):
+            if mate[j] >= 0:
+                continue
             b = he_to[j]
             t = he_tri[j]
             lt = lab[t]
-            for jj in range(j + 1, start[a + 1]):
-                if he_to[jj] == b and lab[he_tri[jj]] == lt:
-                    return 1, comp, 0
-            found = -1
+            twin = -1
             for jj in range(start[b], start[b + 1]):
                 if he_to[jj] == a and lab[he_tri[jj]] == lt:
-                    found = he_tri[jj]
-                    break
-            if found < 0:
+                    if twin >= 0:
+                        return 1, comp, 0
+                    twin = jj
+            if twin < 0:
                 return 2, comp, 0
+            if mate[twin] >= 0:
+                return 1, comp, 0
+            mate[j] = twin
+            mate[twin] = j
+            found = he_tri[twin]
             ra = _find(parent, t)
             rb = _find(parent, found)
             if ra != rb:
