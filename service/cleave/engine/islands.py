@@ -35,6 +35,7 @@ def merge(a: Piece, b: Piece) -> Piece:
 def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
     """:func:`merge`, and which of the stacked triangles (``a``'s then ``b``'s) the merged
     piece keeps, in order (``None``: all of them)."""
+    volume = a.volume + b.volume  # the parts are closed; cancelled faces enclose nothing
     pos = np.vstack([a.positions, b.positions])
     tri = np.vstack([a.triangles, b.triangles + len(a.positions)])
     fid = np.concatenate([a.face_id, b.face_id])
@@ -61,9 +62,11 @@ def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
     fused = wt[keep]
     if drop.any() and _closed(fused, n, len(a.triangles), wt):
         used, remap = np.unique(fused.reshape(-1), return_inverse=True)
-        piece = Piece(uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep])
+        piece = Piece(
+            uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep], volume
+        )
         return piece, keep
-    return Piece(pos, tri, fid, fm), None
+    return Piece(pos, tri, fid, fm, volume), None
 
 
 def _closed(fused: np.ndarray, n_keys: int, n_a: int, wt: np.ndarray) -> bool:
@@ -121,9 +124,10 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
     """Merge every island below ``threshold`` volume into the island it touches most
     (most vertices within ``tol``); an island touching none is kept as it is."""
     live = list(islands)
+    vols = [isl.piece.volume for isl in live]
     boxes: list[NDArray[np.float64]] = []
     while True:
-        tiny = [i for i, isl in enumerate(live) if isl.piece.volume < threshold]
+        tiny = [i for i, v in enumerate(vols) if v < threshold]
         if not tiny:
             return live
         if not boxes:
@@ -144,8 +148,8 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
                     np.maximum(boxes[target][1], boxes[i][1]),
                 ]
             )
-            del live[i]
-            del boxes[i]
+            vols[target] += vols[i]
+            del live[i], boxes[i], vols[i]
             merged = True
             break
         if not merged:
