@@ -203,3 +203,161 @@ def known_edges(
             joined[nj, 1] = rb
             nj += 1
     return whole, check, joined[:nj]
+
+
+@nb.njit(cache=True)
+def _same_bits(bits: np.ndarray, i: int, j: int) -> bool:
+    return bool(bits[i, 0] == bits[j, 0] and bits[i, 1] == bits[j, 1] and bits[i, 2] == bits[j, 2])
+
+
+@nb.njit(cache=True)
+def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
+    """Two touching closed pieces stacked: ``bits`` the uint64 view of their vertex
+    positions, ``tri`` their triangles (the first ``n_a`` rows are piece ``a``'s, indexing
+    the stacked vertices). Vertices with bit-identical positions are welded; a triangle of
+    ``b`` and one of ``a`` on the same three welded vertices in opposite orientations
+    cancel. Returns ``(fused, keep, rep, local)``: whether anything cancelled and the rest
+    is closed; which stacked triangles are kept; the stacked vertex standing for each
+    vertex of the fused piece (in order of first appearance); and the kept triangles
+    indexing them."""
+    nv = bits.shape[0]
+    nt = tri.shape[0]
+    size = 1
+    while size < 2 * nv + 2:
+        size *= 2
+    table = np.full(size, -1, dtype=np.int64)
+    wid = np.empty(nv, dtype=np.int64)
+    first = np.empty(nv, dtype=np.int64)
+    nw = 0
+    for v in range(nv):
+        h = np.uint64(0x9E3779B97F4A7C15)
+        for d in range(3):
+            h = (h ^ bits[v, d]) * np.uint64(0x100000001B3)
+        slot = np.int64(h & np.uint64(size - 1))
+        while True:
+            e = table[slot]
+            if e < 0:
+                table[slot] = nw
+                first[nw] = v
+                wid[v] = nw
+                nw += 1
+                break
+            if _same_bits(bits, first[e], v):
+                wid[v] = e
+                break
+            slot = (slot + 1) & (size - 1)
+    in_a = np.zeros(nw, dtype=np.bool_)
+    in_b = np.zeros(nw, dtype=np.bool_)
+    wt = np.empty((nt, 3), dtype=np.int64)
+    for t in range(nt):
+        for k in range(3):
+            w = wid[tri[t, k]]
+            wt[t, k] = w
+            if t < n_a:
+                in_a[w] = True
+            else:
+                in_b[w] = True
+    keep = np.ones(nt, dtype=np.bool_)
+    dropped = False
+    # b's triangles (the small piece) by sorted vertex triple
+    n_b = nt - n_a
+    bsize = 1
+    while bsize < 2 * n_b + 2:
+        bsize *= 2
+    btab = np.full(bsize, -1, dtype=np.int64)
+    bnext = np.full(nt, -1, dtype=np.int64)
+    for t in range(n_a, nt):
+        s0, s1, s2 = _sorted3(wt[t, 0], wt[t, 1], wt[t, 2])
+        b_slot = _slot3(s0, s1, s2, bsize)
+        bnext[t] = btab[b_slot]
+        btab[b_slot] = t
+    for t in range(n_a):
+        w0, w1, w2 = wt[t, 0], wt[t, 1], wt[t, 2]
+        if not (in_b[w0] and in_b[w1] and in_b[w2]):
+            continue
+        s0, s1, s2 = _sorted3(w0, w1, w2)
+        even = _even(w0, w1, w2, s0)
+        u = btab[_slot3(s0, s1, s2, bsize)]
+        while u >= 0:
+            if keep[u]:
+                x0, x1, x2 = _sorted3(wt[u, 0], wt[u, 1], wt[u, 2])
+                if (
+                    x0 == s0
+                    and x1 == s1
+                    and x2 == s2
+                    and _even(wt[u, 0], wt[u, 1], wt[u, 2], x0) != even
+                ):
+                    keep[t] = False
+                    keep[u] = False
+                    dropped = True
+                    break
+            u = bnext[u]
+    empty = np.zeros(0, dtype=np.int64)
+    if not dropped:
+        return False, keep, empty, np.zeros((0, 3), dtype=np.int64)
+    nk = 0
+    for t in range(nt):
+        if keep[t]:
+            nk += 1
+    fused = np.empty((nk, 3), dtype=np.int64)
+    check = np.zeros((nk, 3), dtype=np.bool_)
+    r = 0
+    for t in range(nt):
+        if keep[t]:
+            for k in range(3):
+                fused[r, k] = wt[t, k]
+            for k in range(3):
+                p, q = wt[t, k], wt[t, (k + 1) % 3]
+                check[r, k] = in_a[p] and in_b[p] and in_a[q] and in_b[q]
+            r += 1
+    status, _, _ = components_masked(
+        fused, np.zeros(nk, dtype=np.int64), nw, check, np.zeros((0, 2), dtype=np.int64)
+    )
+    if status != 0:
+        return False, keep, empty, np.zeros((0, 3), dtype=np.int64)
+    lid = np.full(nw, -1, dtype=np.int64)
+    rep = np.empty(nw, dtype=np.int64)
+    nl = 0
+    used = np.zeros(nw, dtype=np.bool_)
+    for i in range(nk):
+        for k in range(3):
+            used[fused[i, k]] = True
+    for w in range(nw):  # ascending welded ID: a's vertices first, in their order
+        if used[w]:
+            lid[w] = nl
+            rep[nl] = first[w]
+            nl += 1
+    local = np.empty((nk, 3), dtype=np.int64)
+    for i in range(nk):
+        for k in range(3):
+            local[i, k] = lid[fused[i, k]]
+    return True, keep, rep[:nl], local
+
+
+@nb.njit(cache=True, inline="always")
+def _sorted3(a: int, b: int, c: int) -> tuple[int, int, int]:
+    if a > b:
+        a, b = b, a
+    if b > c:
+        b, c = c, b
+    if a > b:
+        a, b = b, a
+    return a, b, c
+
+
+@nb.njit(cache=True, inline="always")
+def _even(w0: int, w1: int, w2: int, lowest: int) -> bool:
+    """Whether (w0, w1, w2) is a cyclic rotation of its sorted order."""
+    if w0 == lowest:
+        return w1 < w2
+    if w1 == lowest:
+        return w2 < w0
+    return w0 < w1
+
+
+@nb.njit(cache=True, inline="always")
+def _slot3(a: int, b: int, c: int, size: int) -> int:
+    h = np.uint64(a) * np.uint64(0x9E3779B97F4A7C15)
+    h = (h ^ np.uint64(b)) * np.uint64(0x100000001B3)
+    h = (h ^ np.uint64(c)) * np.uint64(0x100000001B3)
+    return int(h & np.uint64(size - 1))

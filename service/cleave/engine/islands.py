@@ -8,21 +8,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from cleave.engine._islands_kernel import components_masked
+from cleave.engine._islands_kernel import fuse
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import Attributes
-
-
-def _weld_exact(pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of ``pos`` merged where exactly equal: (unique rows, index of each row)."""
-    order = np.lexsort((pos[:, 2], pos[:, 1], pos[:, 0]))
-    sp = pos[order]
-    new = np.ones(len(sp), dtype=bool)
-    new[1:] = np.any(sp[1:] != sp[:-1], axis=1)
-    group = np.cumsum(new) - 1
-    inv = np.empty(len(pos), dtype=np.int64)
-    inv[order] = group
-    return sp[new], inv
 
 
 def merge(a: Piece, b: Piece) -> Piece:
@@ -36,58 +24,14 @@ def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
     """:func:`merge`, and which of the stacked triangles (``a``'s then ``b``'s) the merged
     piece keeps, in order (``None``: all of them)."""
     volume = a.volume + b.volume  # the parts are closed; cancelled faces enclose nothing
-    pos = np.vstack([a.positions, b.positions])
-    tri = np.vstack([a.triangles, b.triangles + len(a.positions)])
+    pos = np.ascontiguousarray(np.vstack([a.positions, b.positions]), dtype=np.float64)
+    tri = np.vstack([a.triangles, b.triangles + len(a.positions)]).astype(np.int64)
     fid = np.concatenate([a.face_id, b.face_id])
     fm = np.concatenate([a.from_mesh, b.from_mesh])
-    uniq, inv = _weld_exact(pos)
-    wt = inv[tri]
-    srt = np.sort(wt, axis=1)
-    # orientation parity: a cyclic rotation keeps it, a reversal flips it
-    even = (
-        (wt[:, 0] == srt[:, 0]) & (wt[:, 1] == srt[:, 1])
-        | ((wt[:, 1] == srt[:, 0]) & (wt[:, 2] == srt[:, 1]))
-        | ((wt[:, 2] == srt[:, 0]) & (wt[:, 0] == srt[:, 1]))
-    )
-    n = len(uniq)
-    key = (srt[:, 0] * n + srt[:, 1]) * n + srt[:, 2]
-    order = np.lexsort((even, key))
-    ks, ev = key[order], even[order]
-    drop = np.zeros(len(tri), dtype=bool)
-    pair = (ks[:-1] == ks[1:]) & (ev[:-1] != ev[1:])
-    for i in np.flatnonzero(pair):
-        if not drop[order[i]] and not drop[order[i + 1]]:
-            drop[order[i]] = drop[order[i + 1]] = True
-    keep = ~drop
-    fused = wt[keep]
-    if drop.any() and _closed(fused, n, len(a.triangles), wt):
-        used, remap = np.unique(fused.reshape(-1), return_inverse=True)
-        piece = Piece(
-            uniq[used], remap.reshape(-1, 3).astype(np.int64), fid[keep], fm[keep], volume
-        )
-        return piece, keep
+    fused, keep, rep, local = fuse(pos.view(np.uint64), tri, len(a.triangles))
+    if fused:
+        return Piece(pos[rep], local, fid[keep], fm[keep], volume), keep
     return Piece(pos, tri, fid, fm, volume), None
-
-
-def _closed(fused: np.ndarray, n_keys: int, n_a: int, wt: np.ndarray) -> bool:
-    """Whether every directed edge of ``fused`` (the kept rows of ``wt``: two closed
-    pieces, ``a``'s ``n_a`` rows then ``b``'s) occurs once and its reverse once. Only
-    edges between vertices both pieces use can fail, so only those are matched."""
-    in_a = np.zeros(n_keys, dtype=bool)
-    in_b = np.zeros(n_keys, dtype=bool)
-    in_a[wt[:n_a].reshape(-1)] = True
-    in_b[wt[n_a:].reshape(-1)] = True
-    shared = in_a & in_b
-    s = shared[fused]
-    check = s & s[:, [1, 2, 0]]
-    status, _, _ = components_masked(
-        np.ascontiguousarray(fused, dtype=np.int64),
-        np.zeros(len(fused), dtype=np.int64),
-        n_keys,
-        np.ascontiguousarray(check),
-        np.zeros((0, 2), dtype=np.int64),
-    )
-    return bool(status == 0)
 
 
 @dataclass(eq=False)
