@@ -9,13 +9,14 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def kdop(dirs: np.ndarray, support: np.ndarray, tol: float) -> Any:
-    """``(vertices, triangles)`` of ``{x : dirs @ x <= support}`` (bounded), triangles
-    outward; every vertex is a solution of three planes inside all the others."""
+def kdop_corners(dirs: np.ndarray) -> Any:
+    """``(triples, inverse)``: every triple ``i < j < k`` of independent directions and the
+    inverse of the matrix of its three rows (a k-DOP's corner candidates, per direction
+    set)."""
     m = dirs.shape[0]
-    cap = 4096
-    pts = np.empty((cap, 3))
-    npts = 0
+    triples = np.empty((m * m * m, 3), dtype=np.int64)
+    inverse = np.empty((m * m * m, 3, 3))
+    nt = 0
     for i in range(m):
         for j in range(i + 1, m):
             for k in range(j + 1, m):
@@ -25,38 +26,67 @@ def kdop(dirs: np.ndarray, support: np.ndarray, tol: float) -> Any:
                 det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
                 if abs(det) < 1e-9:
                     continue
-                si, sj, sk = support[i], support[j], support[k]
-                x = (
-                    si * (b1 * c2 - b2 * c1) - a1 * (sj * c2 - b2 * sk) + a2 * (sj * c1 - b1 * sk)
-                ) / det
-                y = (
-                    a0 * (sj * c2 - b2 * sk) - si * (b0 * c2 - b2 * c0) + a2 * (b0 * sk - sj * c0)
-                ) / det
-                z = (
-                    a0 * (b1 * sk - sj * c1) - a1 * (b0 * sk - sj * c0) + si * (b0 * c1 - b1 * c0)
-                ) / det
-                ok = True
-                for q in range(m):
-                    if dirs[q, 0] * x + dirs[q, 1] * y + dirs[q, 2] * z > support[q] + tol:
-                        ok = False
-                        break
-                if not ok:
-                    continue
-                dup = False
-                for p in range(npts):
-                    if (
-                        abs(pts[p, 0] - x) <= tol
-                        and abs(pts[p, 1] - y) <= tol
-                        and abs(pts[p, 2] - z) <= tol
-                    ):
-                        dup = True
-                        break
-                if dup or npts >= cap:
-                    continue
-                pts[npts, 0] = x
-                pts[npts, 1] = y
-                pts[npts, 2] = z
-                npts += 1
+                triples[nt, 0], triples[nt, 1], triples[nt, 2] = i, j, k
+                # x = inverse @ (s_i, s_j, s_k), by Cramer's rule
+                inv = inverse[nt]
+                inv[0, 0] = (b1 * c2 - b2 * c1) / det
+                inv[0, 1] = (a2 * c1 - a1 * c2) / det
+                inv[0, 2] = (a1 * b2 - a2 * b1) / det
+                inv[1, 0] = (b2 * c0 - b0 * c2) / det
+                inv[1, 1] = (a0 * c2 - a2 * c0) / det
+                inv[1, 2] = (a2 * b0 - a0 * b2) / det
+                inv[2, 0] = (b0 * c1 - b1 * c0) / det
+                inv[2, 1] = (a1 * c0 - a0 * c1) / det
+                inv[2, 2] = (a0 * b1 - a1 * b0) / det
+                nt += 1
+    return triples[:nt].copy(), inverse[:nt].copy()
+
+
+@nb.njit(cache=True)
+def kdop(
+    dirs: np.ndarray, support: np.ndarray, tol: float, triples: np.ndarray, inverse: np.ndarray
+) -> Any:
+    """``(vertices, triangles)`` of ``{x : dirs @ x <= support}`` (bounded), triangles
+    outward; every vertex is a solution of three planes inside all the others
+    (``triples``/``inverse``: :func:`kdop_corners` of ``dirs``)."""
+    m = dirs.shape[0]
+    cap = 4096
+    pts = np.empty((cap, 3))
+    npts = 0
+    last = 0
+    for t in range(triples.shape[0]):
+        si, sj, sk = support[triples[t, 0]], support[triples[t, 1]], support[triples[t, 2]]
+        inv = inverse[t]
+        x = inv[0, 0] * si + inv[0, 1] * sj + inv[0, 2] * sk
+        y = inv[1, 0] * si + inv[1, 1] * sj + inv[1, 2] * sk
+        z = inv[2, 0] * si + inv[2, 1] * sj + inv[2, 2] * sk
+        # the plane that cut off the last candidate is the likeliest to cut this one
+        q = last
+        if dirs[q, 0] * x + dirs[q, 1] * y + dirs[q, 2] * z > support[q] + tol:
+            continue
+        ok = True
+        for q in range(m):
+            if dirs[q, 0] * x + dirs[q, 1] * y + dirs[q, 2] * z > support[q] + tol:
+                ok = False
+                last = q
+                break
+        if not ok:
+            continue
+        dup = False
+        for p in range(npts):
+            if (
+                abs(pts[p, 0] - x) <= tol
+                and abs(pts[p, 1] - y) <= tol
+                and abs(pts[p, 2] - z) <= tol
+            ):
+                dup = True
+                break
+        if dup or npts >= cap:
+            continue
+        pts[npts, 0] = x
+        pts[npts, 1] = y
+        pts[npts, 2] = z
+        npts += 1
     tris = np.empty((8 * npts + 8, 3), dtype=np.int64)
     nt = 0
     on = np.empty(npts, dtype=np.int64)
@@ -254,6 +284,12 @@ def piece_sums(
     the exterior and cut areas, the support along ``dirs`` and the box's largest side."""
     k = voff.shape[0] - 1
     nd = dirs.shape[0]
+    h = nd // 2
+    paired = nd % 2 == 0
+    for j in range(h):
+        for d in range(3):
+            if dirs[h + j, d] != -dirs[j, d]:
+                paired = False
     integ = np.zeros((k, 10))
     ref = np.zeros((k, 3))
     areas = np.zeros((k, 2))
@@ -267,10 +303,18 @@ def piece_sums(
             x, y, z = p[v, 0], p[v, 1], p[v, 2]
             lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
             hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
-            for j in range(nd):
-                s = x * dirs[j, 0] + y * dirs[j, 1] + z * dirs[j, 2]
-                if s > support[i, j]:
-                    support[i, j] = s
+            if paired:  # dirs[h + j] == -dirs[j]: one dot product serves both
+                for j in range(h):
+                    s = x * dirs[j, 0] + y * dirs[j, 1] + z * dirs[j, 2]
+                    if s > support[i, j]:
+                        support[i, j] = s
+                    if -s > support[i, h + j]:
+                        support[i, h + j] = -s
+            else:
+                for j in range(nd):
+                    s = x * dirs[j, 0] + y * dirs[j, 1] + z * dirs[j, 2]
+                    if s > support[i, j]:
+                        support[i, j] = s
         c[0], c[1], c[2] = 0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)
         ref[i, 0], ref[i, 1], ref[i, 2] = c[0], c[1], c[2]
         size[i] = max(hi0 - lo0, hi1 - lo1, hi2 - lo2)

@@ -11,7 +11,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
-from cleave.engine._kdop_kernel import kdop, piece_sums, polyhedral_integrals, support_box
+from cleave.engine._kdop_kernel import (
+    kdop,
+    kdop_corners,
+    piece_sums,
+    polyhedral_integrals,
+    support_box,
+)
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 
 FloatArray = NDArray[np.float64]
@@ -136,10 +142,17 @@ def collision_hull(
         size = float(np.max(hi - lo))
     else:
         sup, size = support
-    verts, tris = kdop(dirs, sup, 1e-9 * max(size, 1e-300))
+    verts, tris = kdop(dirs, sup, 1e-9 * max(size, 1e-300), *_kdop_corners(len(dirs)))
     if 4 <= len(verts) <= budget and len(tris) >= 4:
         return ConvexPiece(vertices=verts, triangles=tris.astype(np.int32))
     return _hull_piece(pts)
+
+
+@cache
+def _kdop_corners(count: int) -> tuple[NDArray[np.int64], FloatArray]:
+    """:func:`kdop_corners` of the ``count`` directions (computed once per count)."""
+    triples, inverse = kdop_corners(_kdop_directions(count))
+    return triples, inverse
 
 
 @cache
