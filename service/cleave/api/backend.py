@@ -224,7 +224,10 @@ class Run:
 
 def warm(mesh: PreparedMesh | None, pattern: Any) -> dict[str, Any]:
     """Compile and exercise the engine once on ``mesh``; what it reports about itself."""
+    from cleave.engine.warmup import warm_kernels
+
     info: dict[str, Any] = {"version": engine_version()}
+    warm_kernels()
     if mesh is not None and pattern is not None:
         top = np.asarray(mesh.bounds, dtype=np.float64)
         impact = (float(top[:, 0].mean()), float(top[:, 1].mean()), float(top[1, 2]))
