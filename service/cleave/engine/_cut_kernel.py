@@ -61,11 +61,14 @@ def _in_cell(
 
 
 @nb.njit(cache=True)
-def site_candidates(p: np.ndarray, sites: np.ndarray, cfo: np.ndarray, fnb: np.ndarray) -> Any:
+def site_candidates(
+    p: np.ndarray, sites: np.ndarray, cfo: np.ndarray, fnb: np.ndarray, order: np.ndarray
+) -> Any:
     """Two candidate cells per vertex for :func:`vertex_labels` (hints only: the label is
     decided by the plane tests): a greedy walk over the cells' neighbours towards the
-    nearest site, starting from the previous vertex's result (mesh order is local), and
-    the nearest neighbour of where it stops."""
+    nearest site, the vertices visited in ``order`` (spatially coherent, so each walk
+    starts from a near vertex's result and is short), and the nearest neighbour of where
+    it stops."""
     n_v = p.shape[0]
     n = sites.shape[0]
     k = 2 if n > 1 else 1
@@ -73,7 +76,8 @@ def site_candidates(p: np.ndarray, sites: np.ndarray, cfo: np.ndarray, fnb: np.n
     if n == 0:
         return out
     c = 0
-    for v in range(n_v):
+    for i in range(n_v):
+        v = order[i]
         x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
         d0 = sites[c, 0] - x0
         d1 = sites[c, 1] - x1

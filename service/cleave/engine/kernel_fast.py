@@ -64,7 +64,7 @@ def _soup(
     pn, pd, crow = canonical_planes(cells, rn, rd, ref)
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
-    cand = ck.site_candidates(p, sites, cfo, fnb)
+    cand = ck.site_candidates(p, sites, cfo, fnb, source.vertex_order())
     labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
     out = ck.cut_triangles(
         p, tris, labels, pn, pd, crow, rn, rd, cfo, fnb, lo, hi, brk, rv.min(axis=0), rv.max(axis=0)

@@ -52,6 +52,15 @@ class Source:
         pairs: NDArray[np.int64] | None = self._cache["edge_pairs"]
         return pairs
 
+    def vertex_order(self) -> NDArray[np.int64]:
+        """The vertices in Morton (Z-curve) order of their positions: consecutive ones are
+        near each other (computed once)."""
+        out: NDArray[np.int64] | None = self._cache.get("vertex_order")
+        if out is None:
+            out = _morton_order(np.asarray(self.surface.positions, dtype=np.float64))
+            self._cache["vertex_order"] = out
+        return out
+
     def unit_corner_normals(self) -> NDArray[np.float32]:
         """The corner normals scaled to unit length (zero ones kept; computed once)."""
         out: NDArray[np.float32] | None = self._cache.get("unit_normals")
@@ -142,6 +151,20 @@ def _resolve(
         tri_normals=tri_n,
         exterior_area=float(0.5 * dbl[~gen].sum()),
     )
+
+
+def _morton_order(pos: FloatArray, bits: int = 10) -> NDArray[np.int64]:
+    """Indices of ``pos`` sorted by the Morton code of their cell in a ``2^bits`` grid
+    over the bounding box (ties by index: deterministic)."""
+    if len(pos) == 0:
+        return np.zeros(0, dtype=np.int64)
+    lo, hi = pos.min(axis=0), pos.max(axis=0)
+    q = ((pos - lo) / np.maximum(hi - lo, 1e-300) * ((1 << bits) - 1)).astype(np.int64)
+    code = np.zeros(len(pos), dtype=np.int64)
+    for b in range(bits):
+        for axis in range(3):
+            code |= ((q[:, axis] >> b) & 1) << (3 * b + axis)
+    return np.argsort(code, kind="stable").astype(np.int64)
 
 
 def _edge_pairs(tris: NDArray[np.int64], n_vertices: int) -> NDArray[np.int64] | None:
