@@ -44,3 +44,14 @@ def test_unit_corner_normals_are_unit_where_the_source_has_a_normal() -> None:
     assert np.allclose(np.linalg.norm(unit, axis=2)[ok], 1.0, atol=1e-6)
     direction = src.corner_normals[ok] / length[ok][:, None]
     assert np.allclose(unit[ok], direction, atol=1e-6)
+
+
+def test_the_allocator_keeps_freed_memory_on_linux() -> None:
+    import sys
+
+    from cleave.allocator import keep_freed_memory
+
+    applied = keep_freed_memory()
+    assert keep_freed_memory() is applied  # once per process
+    if sys.platform.startswith("linux"):
+        assert applied  # glibc's mallopt took both settings

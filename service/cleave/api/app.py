@@ -10,6 +10,7 @@ from typing import Any
 from fastapi import FastAPI
 from pydantic import TypeAdapter
 
+from cleave.allocator import keep_freed_memory
 from cleave.api import errors, frames
 from cleave.api.config import Settings
 from cleave.api.core import Core
@@ -43,6 +44,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     warmed in the lifespan start-up (before the first request is accepted)."""
     cfg = settings or Settings()
     metrics = Metrics()
+    keep_freed_memory()  # requests reuse freed buffers instead of mapping them anew
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:

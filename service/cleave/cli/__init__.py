@@ -29,4 +29,7 @@ cli.add_command(variants)
 
 def main() -> None:
     """Console-script entry point."""
+    from cleave.allocator import keep_freed_memory
+
+    keep_freed_memory()
     cli.main(prog_name="cleave")

@@ -144,8 +144,12 @@ def _case(
 
 
 def run(mesh: Path, repeats: int = 9, naive_repeats: int = 5) -> dict[str, Any]:
-    """Every case of ``cleave bench fracture`` on ``mesh`` (the shared bunny)."""
+    """Every case of ``cleave bench fracture`` on ``mesh`` (the shared bunny); both sides
+    run in this process with the same allocator settings (the service's)."""
+    from cleave.allocator import keep_freed_memory
     from cleave.prep import prepare_mesh
+
+    keep_freed_memory()
 
     t = time.perf_counter()
     prepared = prepare_mesh(mesh.read_bytes(), mesh.name)
