@@ -118,10 +118,11 @@ def _case(
     def cleave() -> None:
         fracture(prepared, pattern, impact, (0.0, 0.0, 1.0), radius, scale, 0).to_glb()
 
-    result = fracture(prepared, pattern, impact, (0.0, 0.0, 1.0), radius, scale, 0)
+    cleave()  # warm: kernels loaded, the source's caches built
     (cleave_ms, cleave_cpu), (naive_ms, naive_cpu) = _interleaved(
         [cleave, lambda: naive(prepared, cells)], [repeats, naive_repeats]
     )
+    result = fracture(prepared, pattern, impact, (0.0, 0.0, 1.0), radius, scale, 0)  # stages
     s = result.summary()
     broken = result.fragments
     return {
