@@ -9,13 +9,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-
-@nb.njit(cache=True)
-def _find(parent: np.ndarray, i: int) -> int:
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
+from cleave.engine._islands_kernel import find_root
 
 
 @nb.njit(cache=True)
@@ -73,8 +67,8 @@ def weld_keys(
             e1 = vertices[vj, 1] - vertices[vi, 1]
             e2 = vertices[vj, 2] - vertices[vi, 2]
             if e0 * e0 + e1 * e1 + e2 * e2 <= tol2:
-                ri = _find(parent, i)
-                rj = _find(parent, j)
+                ri = find_root(parent, i)
+                rj = find_root(parent, j)
                 if ri < rj:
                     parent[rj] = ri
                 elif rj < ri:
@@ -82,12 +76,12 @@ def weld_keys(
     rank = np.empty(m, dtype=np.int64)
     n_keys = 0
     for i in range(m):
-        if _find(parent, i) == i:
+        if find_root(parent, i) == i:
             rank[i] = n_keys
             n_keys += 1
     new_rows = np.empty(n_keys, dtype=np.int64)
     for i in range(m):
-        root = _find(parent, i)
+        root = find_root(parent, i)
         vkey[rows[i]] = first_key + rank[root]
         if root == i:
             new_rows[rank[i]] = rows[i]

@@ -9,7 +9,8 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def _find(parent: np.ndarray, i: int) -> int:
+def find_root(parent: np.ndarray, i: int) -> int:
+    """The root of ``i`` in the union-find forest ``parent`` (paths halved on the way)."""
     while parent[i] != i:
         parent[i] = parent[parent[i]]
         i = parent[i]
@@ -60,8 +61,8 @@ def components_masked(
     parent = np.arange(n)
     comp = np.empty(n, dtype=np.int64)
     for i in range(joined.shape[0]):
-        ra = _find(parent, joined[i, 0])
-        rb = _find(parent, joined[i, 1])
+        ra = find_root(parent, joined[i, 0])
+        rb = find_root(parent, joined[i, 1])
         if ra != rb:
             if ra < rb:
                 parent[rb] = ra
@@ -90,8 +91,8 @@ def components_masked(
             mate[j] = twin
             mate[twin] = j
             found = he_tri[twin]
-            ra = _find(parent, t)
-            rb = _find(parent, found)
+            ra = find_root(parent, t)
+            rb = find_root(parent, found)
             if ra != rb:
                 if ra < rb:
                     parent[rb] = ra
@@ -100,7 +101,7 @@ def components_masked(
     ids = np.full(n, -1, dtype=np.int64)
     count = 0
     for t in range(n):
-        r = _find(parent, t)
+        r = find_root(parent, t)
         if ids[r] < 0:
             ids[r] = count
             count += 1
