@@ -9,7 +9,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from cleave.engine._islands_kernel import find_root
+from cleave.engine._islands_kernel import find_root, union_lower
 
 
 @nb.njit(cache=True)
@@ -67,12 +67,7 @@ def weld_keys(
             e1 = vertices[vj, 1] - vertices[vi, 1]
             e2 = vertices[vj, 2] - vertices[vi, 2]
             if e0 * e0 + e1 * e1 + e2 * e2 <= tol2:
-                ri = find_root(parent, i)
-                rj = find_root(parent, j)
-                if ri < rj:
-                    parent[rj] = ri
-                elif rj < ri:
-                    parent[ri] = rj
+                union_lower(parent, i, j)
     rank = np.empty(m, dtype=np.int64)
     n_keys = 0
     for i in range(m):

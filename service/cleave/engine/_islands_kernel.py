@@ -7,6 +7,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from cleave.engine._dedupe_kernel import dedupe
+
 
 @nb.njit(cache=True)
 def find_root(parent: np.ndarray, i: int) -> int:
@@ -15,6 +17,17 @@ def find_root(parent: np.ndarray, i: int) -> int:
         parent[i] = parent[parent[i]]
         i = parent[i]
     return i
+
+
+@nb.njit(cache=True)
+def union_lower(parent: np.ndarray, a: int, b: int) -> None:
+    """Join the trees of ``a`` and ``b`` in ``parent``; the lower root stays the root."""
+    ra = find_root(parent, a)
+    rb = find_root(parent, b)
+    if ra < rb:
+        parent[rb] = ra
+    elif rb < ra:
+        parent[ra] = rb
 
 
 @nb.njit(cache=True)
@@ -61,13 +74,7 @@ def components_masked(
     parent = np.arange(n)
     comp = np.empty(n, dtype=np.int64)
     for i in range(joined.shape[0]):
-        ra = find_root(parent, joined[i, 0])
-        rb = find_root(parent, joined[i, 1])
-        if ra != rb:
-            if ra < rb:
-                parent[rb] = ra
-            else:
-                parent[ra] = rb
+        union_lower(parent, joined[i, 0], joined[i, 1])
     # each half-edge is matched once, from whichever side comes first: its twin must be
     # the one reverse half-edge of its label (two candidates: an edge used twice)
     mate = np.full(m, -1, dtype=np.int64)
@@ -91,13 +98,7 @@ def components_masked(
             mate[j] = twin
             mate[twin] = j
             found = he_tri[twin]
-            ra = find_root(parent, t)
-            rb = find_root(parent, found)
-            if ra != rb:
-                if ra < rb:
-                    parent[rb] = ra
-                else:
-                    parent[ra] = rb
+            union_lower(parent, t, found)
     ids = np.full(n, -1, dtype=np.int64)
     count = 0
     for t in range(n):
@@ -207,13 +208,8 @@ def known_edges(
 
 
 @nb.njit(cache=True)
-def _same_bits(bits: np.ndarray, i: int, j: int) -> bool:
-    return bool(bits[i, 0] == bits[j, 0] and bits[i, 1] == bits[j, 1] and bits[i, 2] == bits[j, 2])
-
-
-@nb.njit(cache=True)
 def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
-    """Two touching closed pieces stacked: ``bits`` the uint64 view of their vertex
+    """Two touching closed pieces stacked: ``bits`` the uint32 view of their vertex
     positions, ``tri`` their triangles (the first ``n_a`` rows are piece ``a``'s, indexing
     the stacked vertices). Vertices with bit-identical positions are welded; a triangle of
     ``b`` and one of ``a`` on the same three welded vertices in opposite orientations
@@ -221,32 +217,9 @@ def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
     is closed; which stacked triangles are kept; the stacked vertex standing for each
     vertex of the fused piece (in order of first appearance); and the kept triangles
     indexing them."""
-    nv = bits.shape[0]
     nt = tri.shape[0]
-    size = 1
-    while size < 2 * nv + 2:
-        size *= 2
-    table = np.full(size, -1, dtype=np.int64)
-    wid = np.empty(nv, dtype=np.int64)
-    first = np.empty(nv, dtype=np.int64)
-    nw = 0
-    for v in range(nv):
-        h = np.uint64(0x9E3779B97F4A7C15)
-        for d in range(3):
-            h = (h ^ bits[v, d]) * np.uint64(0x100000001B3)
-        slot = np.int64(h & np.uint64(size - 1))
-        while True:
-            e = table[slot]
-            if e < 0:
-                table[slot] = nw
-                first[nw] = v
-                wid[v] = nw
-                nw += 1
-                break
-            if _same_bits(bits, first[e], v):
-                wid[v] = e
-                break
-            slot = (slot + 1) & (size - 1)
+    first, wid = dedupe(np.zeros(bits.shape[0], dtype=np.int64), bits)
+    nw = first.shape[0]
     in_a = np.zeros(nw, dtype=np.bool_)
     in_b = np.zeros(nw, dtype=np.bool_)
     wt = np.empty((nt, 3), dtype=np.int64)

@@ -28,7 +28,7 @@ def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
     tri = np.vstack([a.triangles, b.triangles + len(a.positions)]).astype(np.int64)
     fid = np.concatenate([a.face_id, b.face_id])
     fm = np.concatenate([a.from_mesh, b.from_mesh])
-    fused, keep, rep, local = fuse(pos.view(np.uint64), tri, len(a.triangles))
+    fused, keep, rep, local = fuse(pos.view(np.uint32), tri, len(a.triangles))
     if fused:
         return Piece(pos[rep], local, fid[keep], fm[keep], volume), keep
     return Piece(pos, tri, fid, fm, volume), None
