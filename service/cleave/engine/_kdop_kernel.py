@@ -171,36 +171,9 @@ def accumulate_integrals(
         d0 = b1 * c2 - b2 * c1
         d1 = a2 * c1 - a1 * c2
         d2 = a1 * b2 - a2 * b1
-        # x
-        t0 = x0 + x1
-        f1x = t0 + x2
-        t1 = x0 * x0
-        t2 = t1 + x1 * t0
-        f2x = t2 + x2 * f1x
-        f3x = x0 * t1 + x1 * t2 + x2 * f2x
-        g0x = f2x + x0 * (f1x + x0)
-        g1x = f2x + x1 * (f1x + x1)
-        g2x = f2x + x2 * (f1x + x2)
-        # y
-        t0 = y0 + y1
-        f1y = t0 + y2
-        t1 = y0 * y0
-        t2 = t1 + y1 * t0
-        f2y = t2 + y2 * f1y
-        f3y = y0 * t1 + y1 * t2 + y2 * f2y
-        g0y = f2y + y0 * (f1y + y0)
-        g1y = f2y + y1 * (f1y + y1)
-        g2y = f2y + y2 * (f1y + y2)
-        # z
-        t0 = z0 + z1
-        f1z = t0 + z2
-        t1 = z0 * z0
-        t2 = t1 + z1 * t0
-        f2z = t2 + z2 * f1z
-        f3z = z0 * t1 + z1 * t2 + z2 * f2z
-        g0z = f2z + z0 * (f1z + z0)
-        g1z = f2z + z1 * (f1z + z1)
-        g2z = f2z + z2 * (f1z + z2)
+        f1x, f2x, f3x, g0x, g1x, g2x = _subexpressions(x0, x1, x2)
+        _, f2y, f3y, g0y, g1y, g2y = _subexpressions(y0, y1, y2)
+        _, f2z, f3z, g0z, g1z, g2z = _subexpressions(z0, z1, z2)
         out[0] += d0 * f1x
         out[1] += d0 * f2x
         out[2] += d1 * f2y
@@ -211,6 +184,18 @@ def accumulate_integrals(
         out[7] += d0 * (y0 * g0x + y1 * g1x + y2 * g2x)
         out[8] += d1 * (z0 * g0y + z1 * g1y + z2 * g2y)
         out[9] += d2 * (x0 * g0z + x1 * g1z + x2 * g2z)
+
+
+@nb.njit(cache=True, inline="always")
+def _subexpressions(w0: float, w1: float, w2: float) -> tuple[float, ...]:
+    """Eberly's per-axis subexpressions ``(f1, f2, f3, g0, g1, g2)`` of one triangle."""
+    t0 = w0 + w1
+    f1 = t0 + w2
+    t1 = w0 * w0
+    t2 = t1 + w1 * t0
+    f2 = t2 + w2 * f1
+    f3 = w0 * t1 + w1 * t2 + w2 * f2
+    return f1, f2, f3, f2 + w0 * (f1 + w0), f2 + w1 * (f1 + w1), f2 + w2 * (f1 + w2)
 
 
 @nb.njit(cache=True)
