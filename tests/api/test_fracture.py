@@ -190,3 +190,35 @@ def test_failure_after_the_status_line_is_a_fail_frame(
     assert_problem(seeded.get(f"/v1/results/{rid}"), 404, "not-found")
     retry = _frames(seeded.post("/v1/meshes/sample/fracture", json=body))
     assert retry[-1].kind == "TAIL" and retry[0].meta["cached"] is False
+
+
+def test_reads_right_after_a_stream_wait_for_the_background_write(tmp_path: Any) -> None:
+    """Fragments and the result are stored after the stream ends; metadata and GLB reads
+    of them wait for that write (no 404 in between), however slow the store is."""
+    import time
+
+    from cleave.api.app import create_app
+    from cleave.api.config import Settings
+    from cleave.store import LocalStore
+
+    class SlowStore(LocalStore):
+        def put(self, kind: Any, id: str, data: bytes, meta: Any, *, durable: bool = True) -> Any:
+            if kind in ("fragments", "results"):
+                time.sleep(0.2)
+            return super().put(kind, id, data, meta, durable=durable)
+
+    store = SlowStore(str(tmp_path / "store"))
+    app = create_app(Settings(store=str(tmp_path / "store"), warm=False), store=store)
+    with TestClient(app, raise_server_exceptions=False) as client:
+        live = _frames(client.post("/v1/meshes/sample/fracture", json=BODY))
+        rid = live[0].meta["result"]
+        frags = live[1:-1]
+        first = frags[0].meta["id"]
+        glb = client.get(f"/v1/fragments/{first}/glb")  # before its metadata: waits too
+        assert glb.status_code == 200 and glb.content == frags[0].binary
+        for f in frags[1:]:
+            meta = client.get(f"/v1/fragments/{f.meta['id']}")
+            assert meta.status_code == 200 and meta.json()["id"] == f.meta["id"]
+        whole = client.get(f"/v1/results/{rid}/glb")
+        assert whole.status_code == 200 and whole.content[:4] == b"glTF"
+        assert client.get(f"/v1/results/{rid}").json()["id"] == rid

@@ -27,7 +27,7 @@ from cleave.api.schemas import pattern_spec_args
 from cleave.api.workers import WorkPool
 from cleave.errors import NotFoundError, PatternError
 from cleave.prep.model import PreparedMesh
-from cleave.store import Artifact, Store
+from cleave.store import Artifact, Kind, Store
 from cleave_patterns.export import summary
 from cleave_patterns.format import pattern_id as _pattern_id
 
@@ -197,6 +197,12 @@ class Core:
         if future is not None:
             with contextlib.suppress(Exception):
                 await asyncio.wrap_future(future)
+
+    async def settled_info(self, kind: Kind, id: str) -> Artifact:
+        """A result's or fragment's metadata once any background write of it is done
+        (:class:`NotFoundError` if absent)."""
+        await self.settle(id)
+        return self.store.info(kind, id)
 
     def store_later(
         self,

@@ -89,8 +89,7 @@ async def fracture_fragment(
     _json: JsonBody,
 ) -> Response:
     media = negotiate(request, OFFERED)
-    await core.settle(fragment_id)
-    core.store.info("fragments", fragment_id)
+    await core.settled_info("fragments", fragment_id)
     return await _fracture(request, core, fragment_id, body, media)
 
 
@@ -193,8 +192,7 @@ async def _fracture(
     responses={304: {"description": "not modified"}, 404: {"description": "unknown result"}},
 )
 async def get_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
-    await core.settle(result_id)
-    art = core.store.info("results", result_id)
+    art = await core.settled_info("results", result_id)
     return immutable_json(request, f"{art.id}.json", art.meta)
 
 
@@ -210,8 +208,7 @@ async def get_result(result_id: ArtifactId, request: Request, core: CoreDep) -> 
     },
 )
 async def download_result(result_id: ArtifactId, request: Request, core: CoreDep) -> Response:
-    await core.settle(result_id)
-    art = core.store.info("results", result_id)
+    art = await core.settled_info("results", result_id)
     load = partial(core.store.get, "results", art.id)
     return await immutable_loaded(request, f"{art.id}.glb", load, GLB)
 
@@ -223,8 +220,7 @@ async def download_result(result_id: ArtifactId, request: Request, core: CoreDep
     responses={304: {"description": "not modified"}, 404: {"description": "unknown fragment"}},
 )
 async def get_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
-    await core.settle(fragment_id)
-    art = core.store.info("fragments", fragment_id)
+    art = await core.settled_info("fragments", fragment_id)
     return immutable_json(request, f"{art.id}.json", art.meta)
 
 
@@ -240,8 +236,7 @@ async def get_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep)
     },
 )
 async def download_fragment(fragment_id: ArtifactId, request: Request, core: CoreDep) -> Response:
-    await core.settle(fragment_id)  # a stream's fragments may still be being stored
-    art = core.store.info("fragments", fragment_id)
+    art = await core.settled_info("fragments", fragment_id)
     load = partial(core.store.get, "fragments", art.id)
     return await immutable_loaded(request, f"{art.id}.glb", load, GLB)
 
