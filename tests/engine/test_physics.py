@@ -94,7 +94,6 @@ def test_initial_velocity_falls_off_with_distance() -> None:
 
 def test_batched_physics_equals_one_fragment_at_a_time() -> None:
     """The one-pass physics of all fragments gives what the per-mesh functions give."""
-    from cleave.engine._kdop_kernel import split_areas
     from cleave.engine.physics import initial_velocities, piece_physics
 
     pm = prepared("spot.obj")
@@ -112,7 +111,9 @@ def test_batched_physics_equals_one_fragment_at_a_time() -> None:
         assert hull is not None and ph.hull is not None
         assert np.array_equal(ph.hull.vertices, hull.vertices)
         assert np.array_equal(ph.hull.triangles, hull.triangles)
-        ext, inner = split_areas(mesh.positions, mesh.triangles.astype(np.int64), mesh.generated)
+        c = mesh.positions[mesh.triangles]
+        area = 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
+        ext, inner = area[~mesh.generated].sum(), area[mesh.generated].sum()
         assert np.isclose(ph.exterior_area, ext, rtol=1e-12)
         assert np.isclose(ph.interior_area, inner, rtol=1e-12)
     # the vectorised velocities match the per-fragment function

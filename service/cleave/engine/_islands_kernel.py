@@ -31,22 +31,14 @@ def union_lower(parent: np.ndarray, a: int, b: int) -> None:
 
 
 @nb.njit(cache=True)
-def components(tk: np.ndarray, lab: np.ndarray, n_keys: int) -> Any:
-    """``(status, comp, count)``: status 0 when every directed edge of every label occurs
-    once and its reverse once (closed, consistently oriented, edge-manifold), 1 for a
-    repeated directed edge, 2 for an edge without its twin; ``comp`` numbers the
-    edge-connected components of the triangles in order of first appearance."""
-    n = tk.shape[0]
-    return components_masked(
-        tk, lab, n_keys, np.ones((n, 3), dtype=np.bool_), np.zeros((0, 2), dtype=np.int64)
-    )
-
-
-@nb.njit(cache=True)
 def components_masked(
     tk: np.ndarray, lab: np.ndarray, n_keys: int, check: np.ndarray, joined: np.ndarray
 ) -> Any:
-    """:func:`components` where only the half-edges with ``check[t, k]`` (edge
+    """``(status, comp, count)``: status 0 when every checked directed edge of every
+    label occurs once and its reverse once (closed, consistently oriented,
+    edge-manifold), 1 for an edge used twice, 2 for an edge without its twin; ``comp``
+    numbers the edge-connected components of the triangles in order of first
+    appearance. Only the half-edges with ``check[t, k]`` (edge
     ``tk[t, k] -> tk[t, (k + 1) % 3]``) are matched with their twins, among themselves,
     and the row pairs ``joined`` are known to share a closed edge (they are joined
     without a check)."""

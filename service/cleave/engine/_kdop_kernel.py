@@ -198,17 +198,12 @@ def _subexpressions(w0: float, w1: float, w2: float) -> tuple[float, ...]:
     return f1, f2, f3, f2 + w0 * (f1 + w0), f2 + w1 * (f1 + w1), f2 + w2 * (f1 + w2)
 
 
-@nb.njit(cache=True)
-def split_areas(p: np.ndarray, t: np.ndarray, cut: np.ndarray) -> tuple[float, float]:
-    """Total area of the triangles with ``cut`` false and of those with it true."""
-    return range_areas(p, t, cut, 0, t.shape[0], 0)
-
-
 @nb.njit(cache=True, inline="always")
 def range_areas(
     p: np.ndarray, t: np.ndarray, cut: np.ndarray, r0: int, r1: int, base: int
 ) -> tuple[float, float]:
-    """:func:`split_areas` of triangles ``t[r0:r1]`` (vertex indices offset by ``base``)."""
+    """Total area of the triangles ``t[r0:r1]`` (vertex indices offset by ``base``) with
+    ``cut`` false, and of those with it true."""
     ext = 0.0
     inner = 0.0
     for r in range(r0, r1):

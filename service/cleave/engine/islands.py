@@ -13,16 +13,12 @@ from cleave.engine._manifold import Piece
 from cleave.engine.assemble import Attributes
 
 
-def merge(a: Piece, b: Piece) -> Piece:
+def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
     """Two touching closed pieces as one: where their cut faces coincide exactly (the
     same triangles, opposite orientation — as the fast kernel makes them) those faces
-    cancel and the pieces fuse; otherwise both shells are kept side by side."""
-    return merge_rows(a, b)[0]
-
-
-def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:
-    """:func:`merge`, and which of the stacked triangles (``a``'s then ``b``'s) the merged
-    piece keeps, in order (``None``: all of them)."""
+    cancel and the pieces fuse; otherwise both shells are kept side by side. Also which
+    of the stacked triangles (``a``'s then ``b``'s) the merged piece keeps, in order
+    (``None``: all of them)."""
     volume = a.volume + b.volume  # the parts are closed; cancelled faces enclose nothing
     pos = np.ascontiguousarray(np.vstack([a.positions, b.positions]), dtype=np.float64)
     tri = np.vstack([a.triangles, b.triangles + len(a.positions)]).astype(np.int64)
