@@ -1,6 +1,7 @@
 /** Shared bits of the tests: the server under test, GLB checks, fakes. */
 
 import assert from "node:assert/strict";
+import { existsSync } from "node:fs";
 import { join } from "node:path";
 
 import { CleaveClient, encodeFrame, type ClientOptions, type Frame } from "../src/index.js";
@@ -21,6 +22,18 @@ export function client(options: ClientOptions = {}): CleaveClient {
 
 export function meshPath(name: string): string {
   return join(meshesDir(), name);
+}
+
+/**
+ * Why a test against the live server with the shared mesh `name` cannot run (a `skip`
+ * reason), or `false`: like the Python suite, a checkout without `../shared/meshes`
+ * skips the tests that need a mesh instead of failing them.
+ */
+export function liveSkip(name = "spot.obj"): string | false {
+  if (liveServer() === null) return "CLEAVE_TEST_URL is not set (run `npm test`)";
+  if (!existsSync(meshPath(name)))
+    return `the shared test mesh ${meshPath(name)} is absent (set CLEAVE_MESHES)`;
+  return false;
 }
 
 /** Asserts `data` is one GLB: magic "glTF", version 2, its length field = its size. */
