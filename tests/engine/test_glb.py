@@ -11,6 +11,8 @@ import trimesh
 
 import cleave_patterns
 from cleave.engine import fracture
+from cleave.engine.glb import render_arrays
+from cleave.prep.model import SurfaceMesh
 from tests.engine.conftest import centre, covering_scale, prepared
 
 
@@ -84,3 +86,67 @@ def test_single_fragment_glb_is_valid(tmp_path: Path, gltf_validate) -> None:  #
     meta = rem.metadata()
     assert meta["remainder"] is True and meta["cell"] == -1
     json.dumps(meta, allow_nan=False)
+
+
+def _reference_render(mesh: SurfaceMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Render vertices the slow, obvious way: fixed unit normals, corners deduplicated by
+    (position index, normal bits, UV bits) in order of first appearance, indices grouped
+    by material."""
+    n = mesh.triangle_count
+    nrm = np.asarray(mesh.corner_normals, dtype=np.float32).reshape(n, 3, 3).copy()
+    pos = mesh.positions
+    for t in range(n):
+        a, b, c = pos[mesh.triangles[t]]
+        flat = np.cross(b - a, c - a)
+        for k in range(3):
+            x = nrm[t, k]
+            len2 = np.float32(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            if not len2 > np.float32(1e-12):
+                ln = max(float(np.sqrt(flat @ flat)), 1e-300)
+                x = (flat / ln).astype(np.float32)
+                len2 = np.float32(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+                if not len2 > np.float32(1e-12):
+                    x = np.array([0, 0, 1], dtype=np.float32)
+                    len2 = np.float32(1.0)
+            if abs(len2 - np.float32(1.0)) > np.float32(1e-6):
+                x = (x.astype(np.float64) / np.linalg.norm(x.astype(np.float64))).astype(np.float32)
+            nrm[t, k] = x
+    uv = np.asarray(mesh.corner_uvs, dtype=np.float32).reshape(n, 3, 2)
+    seen: dict[tuple[int, bytes], int] = {}
+    first: list[int] = []
+    idx = np.empty((n, 3), dtype=np.uint32)
+    for t in range(n):
+        for k in range(3):
+            key = (int(mesh.triangles[t, k]), nrm[t, k].tobytes() + uv[t, k].tobytes())
+            if key not in seen:
+                seen[key] = len(first)
+                first.append(3 * t + k)
+            idx[t, k] = seen[key]
+    f = np.asarray(first)
+    vpos = pos[mesh.triangles.reshape(-1)[f]].astype(np.float32)
+    grouped = idx[np.argsort(mesh.materials, kind="stable")]
+    return vpos, nrm.reshape(-1, 3)[f], uv.reshape(-1, 2)[f], grouped
+
+
+def test_render_vertices_match_a_reference_with_seams_bad_normals_and_materials() -> None:
+    rng = np.random.default_rng(5)
+    pos = rng.normal(size=(30, 3))
+    tri = np.array([rng.choice(30, 3, replace=False) for _ in range(200)], dtype=np.int32)
+    tri[7] = [3, 3, 4]  # degenerate: its zero normals fall back to (0, 0, 1)
+    nrm = rng.normal(size=(200, 3, 3)).astype(np.float32)
+    nrm /= np.linalg.norm(nrm, axis=2, keepdims=True)
+    nrm[::3] = nrm[0]  # many equal attributes, so corners get shared
+    uv = rng.integers(0, 3, size=(200, 3, 2)).astype(np.float32)
+    nrm[5, 1] = 0.0  # zero normal: the flat triangle normal
+    nrm[6, 2] *= 3.0  # not unit: renormalised
+    nrm[7] = 0.0
+    nrm[8, 0] = np.nan  # non-finite: the flat normal
+    mats = rng.integers(0, 3, size=200).astype(np.int32)
+    mesh = SurfaceMesh(pos, tri, uv, nrm, mats, np.zeros(200, dtype=bool), ("a", "b", "c"))
+    got = render_arrays(mesh, np.zeros(3))
+    want = _reference_render(mesh)
+    assert len(got[0]) < 600  # some corners were shared
+    for g, w in zip(got, want, strict=True):
+        assert g.dtype == w.dtype and np.array_equal(g.view(np.uint8), w.view(np.uint8))
+    row = int(np.flatnonzero(np.argsort(mats, kind="stable") == 7)[0])
+    assert np.array_equal(got[1][got[3][row]], np.tile(np.float32([0, 0, 1]), (3, 1)))

@@ -48,44 +48,43 @@ def dedupe(pidx: np.ndarray, bits: np.ndarray) -> Any:
     return first[:count], vert
 
 
-@nb.njit(cache=True)
-def _fix_normals(pos: np.ndarray, tri: np.ndarray, nrm: np.ndarray) -> None:
-    """Corner normals made unit in place: a zero (or non-finite) normal becomes the flat
-    triangle normal (``(0, 0, 1)`` for a degenerate triangle), others not unit to 1e-6
-    are renormalised (in float64)."""
-    n = tri.shape[0]
-    for t in range(n):
-        for k in range(3):
-            x, y, z = nrm[t, k, 0], nrm[t, k, 1], nrm[t, k, 2]
-            len2 = x * x + y * y + z * z
-            if not len2 > np.float32(1e-12):
-                i0, i1, i2 = tri[t, 0], tri[t, 1], tri[t, 2]
-                a0, a1, a2 = (
-                    pos[i1, 0] - pos[i0, 0],
-                    pos[i1, 1] - pos[i0, 1],
-                    pos[i1, 2] - pos[i0, 2],
-                )
-                b0, b1, b2 = (
-                    pos[i2, 0] - pos[i0, 0],
-                    pos[i2, 1] - pos[i0, 1],
-                    pos[i2, 2] - pos[i0, 2],
-                )
-                g0 = a1 * b2 - a2 * b1
-                g1 = a2 * b0 - a0 * b2
-                g2 = a0 * b1 - a1 * b0
-                ln = max(np.sqrt(g0 * g0 + g1 * g1 + g2 * g2), 1e-300)
-                x, y, z = np.float32(g0 / ln), np.float32(g1 / ln), np.float32(g2 / ln)
-                len2 = x * x + y * y + z * z
-                if not len2 > np.float32(1e-12):
-                    x, y, z = np.float32(0.0), np.float32(0.0), np.float32(1.0)
-                    len2 = np.float32(1.0)
-            if abs(len2 - np.float32(1.0)) > np.float32(1e-6):
-                xx, yy, zz = np.float64(x), np.float64(y), np.float64(z)
-                ln = np.sqrt(xx * xx + yy * yy + zz * zz)
-                x, y, z = np.float32(xx / ln), np.float32(yy / ln), np.float32(zz / ln)
-            nrm[t, k, 0] = x
-            nrm[t, k, 1] = y
-            nrm[t, k, 2] = z
+@nb.njit(cache=True, inline="always")
+def _unit_normal(
+    pos: np.ndarray, tri: np.ndarray, nrm: np.ndarray, t: int, k: int, out: np.ndarray
+) -> None:
+    """Corner ``(t, k)``'s normal made unit, into ``out[t, k]``: a zero (or non-finite)
+    normal becomes the flat triangle normal (``(0, 0, 1)`` for a degenerate triangle),
+    others not unit to 1e-6 are renormalised (in float64)."""
+    x, y, z = nrm[t, k, 0], nrm[t, k, 1], nrm[t, k, 2]
+    len2 = x * x + y * y + z * z
+    if not len2 > np.float32(1e-12):
+        i0, i1, i2 = tri[t, 0], tri[t, 1], tri[t, 2]
+        a0, a1, a2 = (
+            pos[i1, 0] - pos[i0, 0],
+            pos[i1, 1] - pos[i0, 1],
+            pos[i1, 2] - pos[i0, 2],
+        )
+        b0, b1, b2 = (
+            pos[i2, 0] - pos[i0, 0],
+            pos[i2, 1] - pos[i0, 1],
+            pos[i2, 2] - pos[i0, 2],
+        )
+        g0 = a1 * b2 - a2 * b1
+        g1 = a2 * b0 - a0 * b2
+        g2 = a0 * b1 - a1 * b0
+        ln = max(np.sqrt(g0 * g0 + g1 * g1 + g2 * g2), 1e-300)
+        x, y, z = np.float32(g0 / ln), np.float32(g1 / ln), np.float32(g2 / ln)
+        len2 = x * x + y * y + z * z
+        if not len2 > np.float32(1e-12):
+            x, y, z = np.float32(0.0), np.float32(0.0), np.float32(1.0)
+            len2 = np.float32(1.0)
+    if abs(len2 - np.float32(1.0)) > np.float32(1e-6):
+        xx, yy, zz = np.float64(x), np.float64(y), np.float64(z)
+        ln = np.sqrt(xx * xx + yy * yy + zz * zz)
+        x, y, z = np.float32(xx / ln), np.float32(yy / ln), np.float32(zz / ln)
+    out[t, k, 0] = x
+    out[t, k, 1] = y
+    out[t, k, 2] = z
 
 
 @nb.njit(cache=True)
@@ -94,30 +93,64 @@ def render_vertices(
     tri: np.ndarray,
     nrm: np.ndarray,
     uv: np.ndarray,
-    nrm_bits: np.ndarray,
-    uv_bits: np.ndarray,
+    mats: np.ndarray,
+    n_mats: int,
     origin: np.ndarray,
 ) -> Any:
     """Indexed render vertices of a triangle soup with corner attributes: corners with
-    the same position index and bit-identical (fixed) normal and UV share a vertex.
-    Returns float32 positions relative to ``origin``, normals, UVs, uint32 indices,
-    and per axis the position min and max. ``nrm`` (fixed in place) and ``uv`` are
-    ``(n, 3, ·)`` float32; ``nrm_bits``/``uv_bits`` are uint32 views of them."""
+    the same position index and bit-identical (unit) normal and UV share a vertex,
+    numbered in order of first appearance. ``nrm`` ``(n, 3, 3)`` and ``uv`` ``(n, 3, 2)``
+    are float32 (read only), ``mats`` the triangles' materials (``< n_mats``).
+
+    Returns float32 positions relative to ``origin``, normals and UVs; the uint32
+    indices ``(n, 3)`` grouped by material (ascending, each group in triangle order)
+    and the group sizes ``(n_mats,)``; per axis the position min and max."""
     n = tri.shape[0]
-    _fix_normals(pos, tri, nrm)
-    m = 3 * n
-    bits = np.empty((m, 5), dtype=np.uint32)
-    pidx = np.empty(m, dtype=np.int64)
+    unit = np.empty((n, 3, 3), dtype=np.float32)
+    nb_ = unit.view(np.uint32)
+    ub = uv.view(np.uint32)
+    # render vertices with the same position form a chain from head[p]
+    head = np.full(pos.shape[0], -1, dtype=np.int64)
+    nxt = np.empty(3 * n, dtype=np.int64)
+    first = np.empty(3 * n, dtype=np.int64)
+    vert = np.empty((n, 3), dtype=np.uint32)
+    count = 0
     for t in range(n):
         for k in range(3):
-            i = 3 * t + k
-            pidx[i] = tri[t, k]
-            for d in range(3):
-                bits[i, d] = nrm_bits[t, k, d]
-            for d in range(2):
-                bits[i, 3 + d] = uv_bits[t, k, d]
-    first, vert = dedupe(pidx, bits)
-    count = first.shape[0]
+            x, y, z = nrm[t, k, 0], nrm[t, k, 1], nrm[t, k, 2]
+            if abs(x * x + y * y + z * z - np.float32(1.0)) <= np.float32(1e-6):
+                unit[t, k, 0] = x  # already unit (the common case, kept apart: 2x faster)
+                unit[t, k, 1] = y
+                unit[t, k, 2] = z
+            else:
+                _unit_normal(pos, tri, nrm, t, k, unit)
+            p = tri[t, k]
+            e = head[p]
+            last = -1
+            while e >= 0:
+                f = first[e]
+                ft = f // 3
+                fk = f - 3 * ft
+                if (
+                    nb_[ft, fk, 0] == nb_[t, k, 0]
+                    and nb_[ft, fk, 1] == nb_[t, k, 1]
+                    and nb_[ft, fk, 2] == nb_[t, k, 2]
+                    and ub[ft, fk, 0] == ub[t, k, 0]
+                    and ub[ft, fk, 1] == ub[t, k, 1]
+                ):
+                    break
+                last = e
+                e = nxt[e]
+            if e < 0:
+                e = count
+                first[e] = 3 * t + k
+                nxt[e] = -1
+                if last < 0:
+                    head[p] = e
+                else:
+                    nxt[last] = e
+                count += 1
+            vert[t, k] = e
     opos = np.empty((count, 3), dtype=np.float32)
     onrm = np.empty((count, 3), dtype=np.float32)
     ouv = np.empty((count, 2), dtype=np.float32)
@@ -127,17 +160,28 @@ def render_vertices(
         c = first[v]
         t = c // 3
         k = c - 3 * t
-        q = pidx[c]
+        q = tri[t, k]
         for d in range(3):
             x = np.float32(pos[q, d] - origin[d])
             opos[v, d] = x
             lo[d] = min(lo[d], x)
             hi[d] = max(hi[d], x)
-            onrm[v, d] = nrm[t, k, d]
+            onrm[v, d] = unit[t, k, d]
         for d in range(2):
             ouv[v, d] = uv[t, k, d]
+    # counting sort of the triangles by material (stable)
+    sizes = np.zeros(n_mats, dtype=np.int64)
+    for t in range(n):
+        sizes[mats[t]] += 1
+    at = np.empty(n_mats, dtype=np.int64)
+    run = 0
+    for m in range(n_mats):
+        at[m] = run
+        run += sizes[m]
     idx = np.empty((n, 3), dtype=np.uint32)
     for t in range(n):
+        r = at[mats[t]]
+        at[mats[t]] = r + 1
         for k in range(3):
-            idx[t, k] = vert[3 * t + k]
-    return opos, onrm, ouv, idx, lo, hi
+            idx[r, k] = vert[t, k]
+    return opos, onrm, ouv, idx, sizes, lo, hi

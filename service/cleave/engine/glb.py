@@ -37,25 +37,29 @@ def render_arrays(
     mesh: SurfaceMesh, origin: NDArray[np.float64]
 ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32], NDArray[np.uint32]]:
     """Indexed render vertices (corners with equal position and attributes shared):
-    positions relative to ``origin``, unit normals, UVs, and triangle indices."""
+    positions relative to ``origin``, unit normals, UVs, and triangle indices grouped
+    by material (ascending)."""
     return _render(mesh, origin)[:4]
 
 
 def _render(mesh: SurfaceMesh, origin: NDArray[np.float64]) -> tuple[Any, ...]:
-    tri = np.ascontiguousarray(mesh.triangles, dtype=np.int64)
-    n = len(tri)
-    nrm = np.array(mesh.corner_normals, dtype=np.float32, order="C").reshape(n, 3, 3)
+    """:func:`_dedupe_kernel.render_vertices` of ``mesh``."""
+    n = mesh.triangle_count
+    nrm = np.ascontiguousarray(mesh.corner_normals, dtype=np.float32).reshape(n, 3, 3)
     if mesh.corner_uvs is None:
         uv = np.zeros((n, 3, 2), dtype=np.float32)
     else:
         uv = np.ascontiguousarray(mesh.corner_uvs, dtype=np.float32).reshape(n, 3, 2)
+    mats = np.ascontiguousarray(mesh.materials, dtype=np.int32)
+    if n and (int(mats.min()) < 0):
+        raise ValueError("negative material index")
     out: tuple[Any, ...] = render_vertices(
         np.ascontiguousarray(mesh.positions, dtype=np.float64),
-        tri,
+        np.ascontiguousarray(mesh.triangles, dtype=np.int32),
         nrm,
         uv,
-        nrm.view(np.uint32),
-        uv.view(np.uint32),
+        mats,
+        int(mats.max()) + 1 if n else 0,
         np.ascontiguousarray(origin, dtype=np.float64),
     )
     return out
@@ -121,16 +125,19 @@ def write_glb(
     gl_nodes: list[dict[str, Any]] = []
     gl_meshes: list[dict[str, Any]] = []
     for node in nodes:
-        pos, nrm, uv, tri, lo, hi = _render(node.mesh, node.translation)
+        pos, nrm, uv, tri, sizes, lo, hi = _render(node.mesh, node.translation)
         a_pos = b.add(pos, "VEC3", _FLOAT, _ARRAY_BUFFER, (lo, hi) if len(pos) else None)
         a_nrm = b.add(nrm, "VEC3", _FLOAT, _ARRAY_BUFFER)
         a_uv = b.add(uv, "VEC2", _FLOAT, _ARRAY_BUFFER)
-        mats = np.asarray(node.mesh.materials)
-        used = np.flatnonzero(np.bincount(mats)) if len(mats) else np.zeros(0, dtype=np.int64)
         prims = []
-        for m in used.tolist():
-            idx = (tri[mats == m] if len(used) > 1 else tri).reshape(-1)
-            a_idx = b.add(idx, "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER)
+        start = 0
+        for m, size in enumerate(sizes.tolist()):
+            if not size:
+                continue
+            a_idx = b.add(
+                tri[start : start + size].reshape(-1), "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER
+            )
+            start += size
             prims.append(
                 {
                     "attributes": {"POSITION": a_pos, "NORMAL": a_nrm, "TEXCOORD_0": a_uv},
