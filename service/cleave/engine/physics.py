@@ -14,6 +14,8 @@ from scipy.spatial import ConvexHull, QhullError
 from cleave.engine._kdop_kernel import (
     kdop,
     kdop_corners,
+    kdop_many,
+    mass_many,
     piece_sums,
     polyhedral_integrals,
     support_box,
@@ -77,23 +79,49 @@ class PiecePhysics:
 
 def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) -> list[PiecePhysics]:
     """:func:`mass_properties`, :func:`collision_hull` and the exterior and cut
-    (``generated``) areas of many closed meshes, their sums taken in one compiled pass."""
+    (``generated``) areas of many closed meshes, bit-identical to those functions but
+    computed in few compiled passes: the sums of all meshes in one, their mass
+    properties in one, the k-DOP hulls of all meshes with more than ``budget`` vertices
+    in one (the exact hulls of the others, and any k-DOP out of budget, one by one)."""
     if not meshes:
         return []
-    voff = np.zeros(len(meshes) + 1, dtype=np.int64)
-    toff = np.zeros(len(meshes) + 1, dtype=np.int64)
-    np.cumsum([len(m.positions) for m in meshes], out=voff[1:])
+    k = len(meshes)
+    nverts = np.array([len(m.positions) for m in meshes], dtype=np.int64)
+    voff = np.zeros(k + 1, dtype=np.int64)
+    toff = np.zeros(k + 1, dtype=np.int64)
+    np.cumsum(nverts, out=voff[1:])
     np.cumsum([len(m.triangles) for m in meshes], out=toff[1:])
     pos = np.ascontiguousarray(np.concatenate([m.positions for m in meshes]), dtype=np.float64)
-    tri = np.ascontiguousarray(np.concatenate([m.triangles for m in meshes]), dtype=np.int64)
+    tri = np.concatenate([m.triangles for m in meshes])
+    if tri.dtype != np.int32:  # the kernel reads int32 (the meshes' own) or int64 rows
+        tri = tri.astype(np.int64)
+    tri = np.ascontiguousarray(tri)
     cut = np.ascontiguousarray(np.concatenate([m.generated for m in meshes]), dtype=np.bool_)
     dirs = hull_directions(budget)
     raw, ref, areas, support, size = piece_sums(pos, tri, cut, voff, toff, dirs)
+    # ``x ** 2`` of a NumPy scalar is libm's pow (not always ``x * x``): the kernel calls
+    # pow with this run-time exponent, so it matches :func:`from_integrals` bit for bit
+    vol, com, inertia = mass_many(raw, ref, _MULT, float(density), 2.0)
+    small = nverts <= budget
+    tol = 1e-9 * np.maximum(size, 1e-300)  # as collision_hull's ``1e-9 * max(size, 1e-300)``
+    hv, ht, hvo, hto = kdop_many(dirs, support, tol, ~small, *_kdop_corners(len(dirs)))
+    vols = vol.tolist()
+    ext = areas[:, 0].tolist()
+    inner = areas[:, 1].tolist()
+    small_l = small.tolist()
+    hvo_l = hvo.tolist()
+    hto_l = hto.tolist()
     out = []
     for i, m in enumerate(meshes):
-        hull = collision_hull(m.positions, budget, (support[i], float(size[i])))
-        mp = from_integrals(raw[i], ref[i], density)
-        out.append(PiecePhysics(mp, hull, float(areas[i, 0]), float(areas[i, 1])))
+        hull: ConvexPiece | None
+        v0, v1, t0, t1 = hvo_l[i], hvo_l[i + 1], hto_l[i], hto_l[i + 1]
+        if not small_l[i] and 4 <= v1 - v0 <= budget and t1 - t0 >= 4:
+            hull = ConvexPiece(vertices=hv[v0:v1], triangles=ht[t0:t1])
+        else:  # few points, or a k-DOP out of budget: the exact hull
+            hull = _hull_piece(np.asarray(m.positions, dtype=np.float64))
+        v = vols[i]
+        mp = MassProperties(v, v * density, com[i], inertia[i])
+        out.append(PiecePhysics(mp, hull, ext[i], inner[i]))
     return out
 
 
@@ -144,15 +172,23 @@ def collision_hull(
         sup, size = support
     verts, tris = kdop(dirs, sup, 1e-9 * max(size, 1e-300), *_kdop_corners(len(dirs)))
     if 4 <= len(verts) <= budget and len(tris) >= 4:
-        return ConvexPiece(vertices=verts, triangles=tris.astype(np.int32))
+        return ConvexPiece(vertices=verts, triangles=tris)
     return _hull_piece(pts)
 
 
 @cache
-def _kdop_corners(count: int) -> tuple[NDArray[np.int64], FloatArray]:
-    """:func:`kdop_corners` of the ``count`` directions (computed once per count)."""
-    triples, inverse = kdop_corners(_kdop_directions(count))
-    return triples, inverse
+def _kdop_corners(count: int) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64]]:
+    """:func:`kdop_corners` of the ``count`` directions and, for every corner candidate,
+    the direction to test it against first (computed once per count): the one deepest
+    inside the cone of its three directions (the largest smallest coefficient of the
+    direction in their basis), as that plane cuts off most candidates that are no
+    corners. Only the order of the tests depends on it, never the k-DOP."""
+    dirs = _kdop_directions(count)
+    triples, inverse = kdop_corners(dirs)
+    coef = np.einsum("tcr,qc->tqr", inverse, dirs).min(axis=2)
+    coef[np.arange(len(triples))[:, None], triples] = -np.inf
+    first = np.ascontiguousarray(np.argmax(coef, axis=1), dtype=np.int64)
+    return triples, inverse, first
 
 
 @cache
