@@ -177,3 +177,33 @@ def test_kdop_many_is_kdop_row_by_row() -> None:
             assert t.dtype == np.int32 and t.tobytes() == one_t.tobytes()
             any_v, any_t = kdop(dirs, sup[i], float(tol[i]), *anyway)
             assert any_v.tobytes() == one_v.tobytes() and any_t.tobytes() == one_t.tobytes()
+
+
+def test_hull_kernels_are_the_numpy_definitions() -> None:
+    from scipy.spatial import ConvexHull
+
+    from cleave.engine._kdop_kernel import hull_arrays, hull_normals
+    from cleave.engine.physics import _hull_piece
+
+    rng = np.random.default_rng(4)
+    for pts in (rng.normal(size=(50, 3)), np.round(rng.normal(size=(60, 3)) * 2)):
+        hull = ConvexHull(pts)
+        s = hull.simplices
+        a, b, c = pts[s[:, 0]], pts[s[:, 1]], pts[s[:, 2]]
+        assert hull_normals(pts, s).tobytes() == np.cross(b - a, c - a).tobytes()
+        flip = rng.random(len(s)) < 0.5
+        verts, tris = hull_arrays(pts, s, flip)
+        used = np.unique(s)
+        remap = np.full(len(pts), -1, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        want = s.copy()
+        want[flip] = want[flip][:, ::-1]
+        assert verts.tobytes() == pts[used].tobytes()
+        assert tris.dtype == np.int32 and np.array_equal(tris, remap[want])
+        piece = _hull_piece(pts)
+        assert piece is not None and len(piece.vertices) == len(used)
+        n = hull_normals(piece.vertices, piece.triangles)
+        centroid = piece.vertices.mean(axis=0)
+        assert np.all(
+            np.einsum("ij,ij->i", n, piece.vertices[piece.triangles[:, 0]] - centroid) > 0
+        )

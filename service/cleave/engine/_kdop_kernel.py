@@ -532,3 +532,54 @@ def mass_many(
         t[2, 0], t[2, 1], t[2, 2] = density * ixz, density * iyz, density * izz
         com[i, 0], com[i, 1], com[i, 2] = c0 + ref[i, 0], c1 + ref[i, 1], c2 + ref[i, 2]
     return vol, com, inertia
+
+
+@nb.njit(cache=True)
+def hull_normals(points: np.ndarray, simplices: np.ndarray) -> np.ndarray:
+    """``np.cross(b - a, c - a)`` of every triangle ``(a, b, c)`` of ``simplices``
+    (the same products and differences as NumPy's)."""
+    n = np.empty((simplices.shape[0], 3))
+    for r in range(simplices.shape[0]):
+        i0, i1, i2 = simplices[r, 0], simplices[r, 1], simplices[r, 2]
+        a0, a1, a2 = (
+            points[i1, 0] - points[i0, 0],
+            points[i1, 1] - points[i0, 1],
+            points[i1, 2] - points[i0, 2],
+        )
+        b0, b1, b2 = (
+            points[i2, 0] - points[i0, 0],
+            points[i2, 1] - points[i0, 1],
+            points[i2, 2] - points[i0, 2],
+        )
+        n[r, 0] = a1 * b2 - a2 * b1
+        n[r, 1] = a2 * b0 - a0 * b2
+        n[r, 2] = a0 * b1 - a1 * b0
+    return n
+
+
+@nb.njit(cache=True)
+def hull_arrays(points: np.ndarray, simplices: np.ndarray, flip: np.ndarray) -> Any:
+    """``(vertices, triangles)``: the points ``simplices`` use (in index order) and the
+    simplices re-indexed to them, reversed where ``flip``."""
+    n = points.shape[0]
+    seen = np.zeros(n, dtype=np.bool_)
+    for r in range(simplices.shape[0]):
+        for c in range(3):
+            seen[simplices[r, c]] = True
+    remap = np.full(n, -1, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        if seen[i]:
+            remap[i] = count
+            count += 1
+    verts = np.empty((count, 3))
+    for i in range(n):
+        if seen[i]:
+            verts[remap[i], 0] = points[i, 0]
+            verts[remap[i], 1] = points[i, 1]
+            verts[remap[i], 2] = points[i, 2]
+    tris = np.empty((simplices.shape[0], 3), dtype=np.int32)
+    for r in range(simplices.shape[0]):
+        for c in range(3):
+            tris[r, c] = remap[simplices[r, 2 - c if flip[r] else c]]
+    return verts, tris

@@ -12,6 +12,8 @@ from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
 from cleave.engine._kdop_kernel import (
+    hull_arrays,
+    hull_normals,
     kdop,
     kdop_corners,
     kdop_many,
@@ -138,14 +140,13 @@ def _hull_piece(points: FloatArray) -> ConvexPiece | None:
         hull = ConvexHull(points)
     except (QhullError, ValueError):
         return None
-    used = np.unique(hull.simplices)
-    remap = np.full(len(points), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    tris = hull.simplices.copy()
-    a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
-    flip = np.einsum("ij,ij->i", np.cross(b - a, c - a), hull.equations[:, :3]) < 0
-    tris[flip] = tris[flip][:, ::-1]
-    return ConvexPiece(vertices=points[used].copy(), triangles=remap[tris].astype(np.int32))
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    simplices = np.ascontiguousarray(hull.simplices)
+    # outward: the sign of NumPy's einsum of the normals, whose summation order the
+    # kernels would not reproduce (the sign of a degenerate triangle's could differ)
+    flip = np.einsum("ij,ij->i", hull_normals(pts, simplices), hull.equations[:, :3]) < 0
+    verts, tris = hull_arrays(pts, simplices, flip)
+    return ConvexPiece(vertices=verts, triangles=tris)
 
 
 def hull_directions(budget: int) -> FloatArray:
