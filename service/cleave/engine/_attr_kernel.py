@@ -8,7 +8,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def exterior(
     pos: np.ndarray,
     tri: np.ndarray,
@@ -27,12 +27,15 @@ def exterior(
     mat_out: np.ndarray,
     gen_out: np.ndarray,
     dest: np.ndarray,
+    r0: int,
+    r1: int,
 ) -> Any:
-    """Render attributes of every ``from_mesh`` row ``r`` (source triangle ``src[r]``),
-    written to output row ``dest[r]``: copied when ``whole[r]`` (the source triangle
-    itself: ``sunit`` holds its unit corner normals), else interpolated; its material and
-    generated flag. (Rows in source order read the source nearly sequentially.)"""
-    for r in range(tri.shape[0]):
+    """Render attributes of the ``from_mesh`` rows ``r`` in ``[r0, r1)`` (source triangle
+    ``src[r]``), written to output row ``dest[r]``: copied when ``whole[r]`` (the source
+    triangle itself: ``sunit`` holds its unit corner normals), else interpolated; its
+    material and generated flag. (Rows in source order read the source nearly in order:
+    faster than gathering them in output order.)"""
+    for r in range(r0, r1):
         if not from_mesh[r]:
             continue
         s = src[r]
@@ -107,7 +110,7 @@ def _interpolate_row(
         nrm_out[d, k, 2] = n2
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def interior(
     pos: np.ndarray,
     tri: np.ndarray,
@@ -122,14 +125,16 @@ def interior(
     mat_out: np.ndarray,
     gen_out: np.ndarray,
     dest: np.ndarray,
+    r0: int,
+    r1: int,
 ) -> Any:
-    """Render attributes of every cut row ``r`` (not ``from_mesh``), written to output row
-    ``dest[r]``: the flat normal of its cutter plane (``code[r]``: a face row, or the
-    number of faces plus a region plane), oriented like the triangle; UVs projected on
-    that plane (the tangents of ``uv.plane_basis``), ``scale`` mesh units per UV unit; the
-    interior ``material``."""
+    """Render attributes of the cut rows ``r`` in ``[r0, r1)`` (not ``from_mesh``),
+    written to output row ``dest[r]``: the flat normal of its cutter plane (``code[r]``:
+    a face row, or the number of faces plus a region plane), oriented like the triangle;
+    UVs projected on that plane (the tangents of ``uv.plane_basis``), ``scale`` mesh
+    units per UV unit; the interior ``material``."""
     n_faces = face_normals.shape[0]
-    for r in range(tri.shape[0]):
+    for r in range(r0, r1):
         if from_mesh[r]:
             continue
         c = code[r]

@@ -40,6 +40,33 @@ def _side(
 
 
 @nb.njit(cache=True)
+def _outside(
+    p: np.ndarray,
+    a: int,
+    b: int,
+    c: int,
+    cell: int,
+    n: int,
+    cfo: np.ndarray,
+    fnb: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+) -> bool:
+    """Whether one face of ``cell`` has the three vertices ``a, b, c`` outside (so their
+    triangle misses the cell: clipping it would leave nothing)."""
+    for f in range(cfo[cell], cfo[cell + 1]):
+        nbl = fnb[f]
+        g = nbl if nbl >= 0 else n + (-1 - nbl)
+        if _side(p[a, 0], p[a, 1], p[a, 2], f, cell, g, pn, pd)[0]:
+            continue
+        if _side(p[b, 0], p[b, 1], p[b, 2], f, cell, g, pn, pd)[0]:
+            continue
+        if not _side(p[c, 0], p[c, 1], p[c, 2], f, cell, g, pn, pd)[0]:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
 def _in_cell(
     x0: float,
     x1: float,
@@ -60,100 +87,80 @@ def _in_cell(
     return True
 
 
-@nb.njit(cache=True)
-def site_candidates(
-    p: np.ndarray, sites: np.ndarray, cfo: np.ndarray, fnb: np.ndarray, order: np.ndarray
-) -> Any:
-    """Two candidate cells per vertex for :func:`vertex_labels` (hints only: the label is
-    decided by the plane tests): a greedy walk over the cells' neighbours towards the
-    nearest site, the vertices visited in ``order`` (spatially coherent, so each walk
-    starts from a near vertex's result and is short), and the nearest neighbour of where
-    it stops."""
-    n_v = p.shape[0]
-    n = sites.shape[0]
-    k = 2 if n > 1 else 1
-    out = np.full((n_v, k), -1, dtype=np.int64)
-    if n == 0:
-        return out
-    c = 0
-    for i in range(n_v):
-        v = order[i]
-        x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
-        d0 = sites[c, 0] - x0
-        d1 = sites[c, 1] - x1
-        d2 = sites[c, 2] - x2
-        dc = d0 * d0 + d1 * d1 + d2 * d2
-        while True:
-            best = c
-            dbest = dc
-            second = -1
-            dsecond = np.inf
-            for f in range(cfo[c], cfo[c + 1]):
-                g = fnb[f]
-                if g < 0:
-                    continue
-                e0 = sites[g, 0] - x0
-                e1 = sites[g, 1] - x1
-                e2 = sites[g, 2] - x2
-                dg = e0 * e0 + e1 * e1 + e2 * e2
-                if dg < dbest:
-                    second = best
-                    dsecond = dbest
-                    best = g
-                    dbest = dg
-                elif dg < dsecond:
-                    second = g
-                    dsecond = dg
-            if best == c:
-                break
-            c = best
-            dc = dbest
-        out[v, 0] = c
-        if k == 2:
-            out[v, 1] = second
-    return out
-
-
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def vertex_labels(
     p: np.ndarray,
-    cand: np.ndarray,
+    sites: np.ndarray,
+    order: np.ndarray,
+    i0: int,
+    i1: int,
     rn: np.ndarray,
     rd: np.ndarray,
     cfo: np.ndarray,
     fnb: np.ndarray,
     pn: np.ndarray,
     pd: np.ndarray,
-) -> np.ndarray:
-    """The cell containing each vertex (candidates first, then every cell), -1 outside."""
-    n_v = p.shape[0]
+    out: np.ndarray,
+) -> None:
+    """The cell containing each vertex ``order[i]``, ``i`` in ``[i0, i1)``, into ``out``
+    (-1 outside the region). Two candidates are tried first (hints only: the plane tests
+    decide, and the cells partition the region, so the label does not depend on them): a
+    greedy walk over the cells' neighbours towards the nearest site, starting from the
+    previous vertex's cell (``order`` is spatially coherent, so each walk is short), and
+    the nearest neighbour of where it stops; then every cell."""
     n = cfo.shape[0] - 1
-    out = np.empty(n_v, dtype=np.int64)
-    for v in range(n_v):
+    c = 0
+    for i in range(i0, i1):
+        v = order[i]
         x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
+        second = -1
+        if n > 0:
+            d0 = sites[c, 0] - x0
+            d1 = sites[c, 1] - x1
+            d2 = sites[c, 2] - x2
+            dc = d0 * d0 + d1 * d1 + d2 * d2
+            while True:
+                best = c
+                dbest = dc
+                second = -1
+                dsecond = np.inf
+                for f in range(cfo[c], cfo[c + 1]):
+                    g = fnb[f]
+                    if g < 0:
+                        continue
+                    e0 = sites[g, 0] - x0
+                    e1 = sites[g, 1] - x1
+                    e2 = sites[g, 2] - x2
+                    dg = e0 * e0 + e1 * e1 + e2 * e2
+                    if dg < dbest:
+                        second = best
+                        dsecond = dbest
+                        best = g
+                        dbest = dg
+                    elif dg < dsecond:
+                        second = g
+                        dsecond = dg
+                if best == c:
+                    break
+                c = best
+                dc = dbest
+        out[v] = -1
         inside = True
         for k in range(rn.shape[0]):
             if rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k] > 0.0:
                 inside = False
                 break
-        out[v] = -1
-        if not inside:
+        if not inside or n == 0:
             continue
-        found = False
-        for j in range(cand.shape[1]):
-            c = cand[v, j]
-            if c < 0 or c >= n:
-                continue
-            if _in_cell(x0, x1, x2, c, n, cfo, fnb, pn, pd):
-                out[v] = c
-                found = True
-                break
-        if not found:
-            for c in range(n):
-                if _in_cell(x0, x1, x2, c, n, cfo, fnb, pn, pd):
-                    out[v] = c
+        if _in_cell(x0, x1, x2, c, n, cfo, fnb, pn, pd):
+            out[v] = c
+        elif second >= 0 and _in_cell(x0, x1, x2, second, n, cfo, fnb, pn, pd):
+            out[v] = second
+        else:
+            for g in range(n):
+                if _in_cell(x0, x1, x2, g, n, cfo, fnb, pn, pd):
+                    out[v] = g
                     break
-    return out
 
 
 @nb.njit(cache=True)
@@ -546,6 +553,13 @@ def _cut_range(
                     or lo[cell, 2] > thi2
                 ):
                     continue
+                if (
+                    cell != la
+                    and cell != lb
+                    and cell != lc
+                    and _outside(p, a, b, c, cell, n, cell_face_off, face_nb, pn, pd)
+                ):
+                    continue  # rejected before any clipping (no crossing keys made)
                 m = 3
                 poly_k[0] = a
                 poly_k[1] = b

@@ -103,10 +103,20 @@ def components_masked(
 
 
 @nb.njit(cache=True)
-def split(tk: np.ndarray, comp: np.ndarray, count: int, n_keys: int) -> Any:
-    """Group triangles by component (stable) and renumber each component's keys in order
-    of first use: ``(order, tstart, local, vkeys, vstart)``."""
+def split(
+    tk: np.ndarray,
+    comp: np.ndarray,
+    count: int,
+    kpos: np.ndarray,
+    centre: np.ndarray,
+) -> Any:
+    """Group the triangles by component (stable), renumber each component's keys in
+    order of first use, and gather each one's vertices. Returns ``(order, tstart, local,
+    vpos, vstart, volume, mean, box)``: the soup row of every grouped row, group starts,
+    local triangles, vertex positions and starts; per component its signed volume (about
+    ``centre``), vertex mean and box ``(2, 3)``."""
     n = tk.shape[0]
+    n_keys = kpos.shape[0]
     tstart = np.zeros(count + 1, dtype=np.int64)
     for t in range(n):
         tstart[comp[t] + 1] += 1
@@ -120,11 +130,19 @@ def split(tk: np.ndarray, comp: np.ndarray, count: int, n_keys: int) -> Any:
     mark = np.full(n_keys, -1, dtype=np.int64)
     lid = np.empty(n_keys, dtype=np.int64)
     local = np.empty((n, 3), dtype=np.int64)
-    vkeys = np.empty(3 * n, dtype=np.int64)
+    vpos = np.empty((3 * n, 3))
     vstart = np.zeros(count + 1, dtype=np.int64)
+    volume = np.zeros(count)
+    mean = np.zeros((count, 3))
+    box = np.empty((count, 2, 3))
+    c0, c1, c2 = centre[0], centre[1], centre[2]
     nv = 0
     for c in range(count):
         base = nv
+        s0 = s1 = s2 = 0.0
+        lo0 = lo1 = lo2 = np.inf
+        hi0 = hi1 = hi2 = -np.inf
+        acc = 0.0
         for j in range(tstart[c], tstart[c + 1]):
             t = order[j]
             for k in range(3):
@@ -132,29 +150,29 @@ def split(tk: np.ndarray, comp: np.ndarray, count: int, n_keys: int) -> Any:
                 if mark[key] != c:
                     mark[key] = c
                     lid[key] = nv - base
-                    vkeys[nv] = key
+                    x, y, z = kpos[key, 0], kpos[key, 1], kpos[key, 2]
+                    vpos[nv, 0] = x
+                    vpos[nv, 1] = y
+                    vpos[nv, 2] = z
+                    s0 += x
+                    s1 += y
+                    s2 += z
+                    lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
+                    hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
                     nv += 1
                 local[j, k] = lid[key]
-        vstart[c + 1] = nv
-    return order, tstart, local, vkeys[:nv], vstart
-
-
-@nb.njit(cache=True)
-def island_volumes(p: np.ndarray, t: np.ndarray, tstart: np.ndarray, c: np.ndarray) -> Any:
-    """Signed volume of each group ``t[tstart[i]:tstart[i + 1]]`` of triangles (about
-    ``c``)."""
-    count = tstart.shape[0] - 1
-    out = np.zeros(max(count, 0))
-    for g in range(count):
-        acc = 0.0
-        for r in range(tstart[g], tstart[g + 1]):
-            i0, i1, i2 = t[r, 0], t[r, 1], t[r, 2]
-            x0, y0, z0 = p[i0, 0] - c[0], p[i0, 1] - c[1], p[i0, 2] - c[2]
-            x1, y1, z1 = p[i1, 0] - c[0], p[i1, 1] - c[1], p[i1, 2] - c[2]
-            x2, y2, z2 = p[i2, 0] - c[0], p[i2, 1] - c[1], p[i2, 2] - c[2]
+            i0, i1, i2 = tk[t, 0], tk[t, 1], tk[t, 2]
+            x0, y0, z0 = kpos[i0, 0] - c0, kpos[i0, 1] - c1, kpos[i0, 2] - c2
+            x1, y1, z1 = kpos[i1, 0] - c0, kpos[i1, 1] - c1, kpos[i1, 2] - c2
+            x2, y2, z2 = kpos[i2, 0] - c0, kpos[i2, 1] - c1, kpos[i2, 2] - c2
             acc += x0 * (y1 * z2 - z1 * y2) + y0 * (z1 * x2 - x1 * z2) + z0 * (x1 * y2 - y1 * x2)
-        out[g] = acc / 6.0
-    return out
+        vstart[c + 1] = nv
+        volume[c] = acc / 6.0
+        m = max(nv - base, 1)
+        mean[c, 0], mean[c, 1], mean[c, 2] = s0 / m, s1 / m, s2 / m
+        box[c, 0, 0], box[c, 0, 1], box[c, 0, 2] = lo0, lo1, lo2
+        box[c, 1, 0], box[c, 1, 1], box[c, 1, 2] = hi0, hi1, hi2
+    return order, tstart, local, vpos[:nv], vstart, volume, mean, box
 
 
 @nb.njit(cache=True)

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from cleave.engine._attr_kernel import exterior, interior
 from cleave.engine._manifold import Piece
+from cleave.engine._parallel import run_parts, split_even
 from cleave.engine.cells import AlignedCells
 from cleave.engine.source import Source
 from cleave.prep.model import SurfaceMesh
@@ -25,6 +26,9 @@ class Assembled:
     cut: NDArray[np.bool_]
     code: NDArray[np.int64]
 
+
+#: Rows below which the attribute pass is not split over threads.
+_SPLIT_ROWS = 4096
 
 Attributes = tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int32], NDArray[np.bool_]]
 
@@ -51,43 +55,52 @@ def attributes(
     nrm = np.empty((n, 3, 3), dtype=np.float32)
     mats = np.empty(n, dtype=np.int32)
     gen = np.empty(n, dtype=bool)
-    if from_mesh.any():
-        surf = source.surface
-        exterior(
-            np.ascontiguousarray(pos, dtype=np.float64),
-            np.ascontiguousarray(tri, dtype=np.int64),
-            np.ascontiguousarray(face_id, dtype=np.int64),
-            np.ascontiguousarray(from_mesh, dtype=np.bool_),
-            np.zeros(n, dtype=np.bool_) if whole is None else whole,
-            np.ascontiguousarray(surf.positions, dtype=np.float64),
-            source._cache_tris(),
-            source.corner_uvs,
-            source.corner_normals,
-            source.unit_corner_normals(),
-            source.materials,
-            source.generated,
-            uvs,
-            nrm,
-            mats,
-            gen,
-            np.ascontiguousarray(dest, dtype=np.int64),
-        )
-    if not from_mesh.all():
-        interior(
-            np.ascontiguousarray(pos, dtype=np.float64),
-            np.ascontiguousarray(tri, dtype=np.int64),
-            np.ascontiguousarray(face_id, dtype=np.int64),
-            np.ascontiguousarray(from_mesh, dtype=np.bool_),
-            np.ascontiguousarray(cells.face_normals, dtype=np.float64),
-            np.ascontiguousarray(cells.region_normals, dtype=np.float64),
-            float(uv_scale),
-            int(source.interior_material),
-            uvs,
-            nrm,
-            mats,
-            gen,
-            np.ascontiguousarray(dest, dtype=np.int64),
-        )
+    surf = source.surface
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    tri = np.ascontiguousarray(tri, dtype=np.int64)
+    face_id = np.ascontiguousarray(face_id, dtype=np.int64)
+    from_mesh = np.ascontiguousarray(from_mesh, dtype=np.bool_)
+    dest = np.ascontiguousarray(dest, dtype=np.int64)
+    ext = (
+        pos,
+        tri,
+        face_id,
+        from_mesh,
+        np.zeros(n, dtype=np.bool_) if whole is None else whole,
+        np.ascontiguousarray(surf.positions, dtype=np.float64),
+        source._cache_tris(),
+        source.corner_uvs,
+        source.corner_normals,
+        source.unit_corner_normals(),
+        source.materials,
+        source.generated,
+        uvs,
+        nrm,
+        mats,
+        gen,
+        dest,
+    )
+    cut = (
+        pos,
+        tri,
+        face_id,
+        from_mesh,
+        np.ascontiguousarray(cells.face_normals, dtype=np.float64),
+        np.ascontiguousarray(cells.region_normals, dtype=np.float64),
+        float(uv_scale),
+        int(source.interior_material),
+        uvs,
+        nrm,
+        mats,
+        gen,
+        dest,
+    )
+
+    def part(r0: int, r1: int) -> None:
+        exterior(*ext, r0, r1)
+        interior(*cut, r0, r1)
+
+    run_parts(part, split_even(n) if n >= _SPLIT_ROWS else [(0, n)])
     return uvs, nrm, mats, gen
 
 

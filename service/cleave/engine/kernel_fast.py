@@ -17,6 +17,7 @@ from cleave.engine import _cap_kernel as cap_kernel
 from cleave.engine import _cut_kernel as ck
 from cleave.engine import _walk_kernel as wk
 from cleave.engine._gc import paused
+from cleave.engine._parallel import run_parts, split_even
 from cleave.engine._walk import WalkError, triangulate_regions
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
@@ -64,8 +65,15 @@ def _soup(
     pn, pd, crow = canonical_planes(cells, rn, rd, ref)
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
-    cand = ck.site_candidates(p, sites, cfo, fnb, source.vertex_order())
-    labels = ck.vertex_labels(p, cand, rn, rd, cfo, fnb, pn, pd)
+    labels = np.empty(len(p), dtype=np.int64)
+    order = source.vertex_order()
+    run_parts(
+        ck.vertex_labels,
+        [
+            (p, sites, order, i0, i1, rn, rd, cfo, fnb, pn, pd, labels)
+            for i0, i1 in split_even(len(p))
+        ],
+    )
     out = ck.cut_triangles(
         p, tris, labels, pn, pd, crow, rn, rd, cfo, fnb, lo, hi, brk, rv.min(axis=0), rv.max(axis=0)
     )

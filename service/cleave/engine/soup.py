@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._islands_kernel import components_masked, island_volumes, known_edges, split
+from cleave.engine._islands_kernel import components_masked, known_edges, split
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import attributes
 from cleave.engine.cells import AlignedCells
@@ -47,25 +47,14 @@ def islands_from_soup(
     if status == 2:
         raise SoupError("a fragment is not closed (an edge without its twin)")
     out: list[RawIsland] = []
-    order_c, tstart, local, vkeys, vstart = split(tk, comp, int(ncomp), n_keys)
-    vpos = kpos[vkeys]
-    fid_s, fm_s, lab_s = fid[order_c], from_mesh[order_c], lab[order_c]
-    t3 = tk[order_c]
-    # signed volume of every island in one pass (relative to the mesh centre)
-    vols = island_volumes(kpos, t3, tstart, kpos.mean(axis=0))
+    order_c, tstart, local, vpos, vstart, vols, means, boxes = split(
+        tk, comp, int(ncomp), kpos, kpos.mean(axis=0)
+    )
+    fid_s, fm_s = fid[order_c], from_mesh[order_c]
     # in soup order (the source is read nearly in order), written in island order
     dest = np.empty(len(order_c), dtype=np.int64)
     dest[order_c] = np.arange(len(order_c))
     uvs, nrm, mats, gen = attributes(source, cells, kpos, tk, fid, from_mesh, uv_scale, whole, dest)
-    counts = np.diff(vstart)
-    means = np.add.reduceat(vpos, vstart[:-1], axis=0) / np.maximum(counts, 1)[:, None]
-    boxes = np.stack(
-        [
-            np.minimum.reduceat(vpos, vstart[:-1], axis=0),
-            np.maximum.reduceat(vpos, vstart[:-1], axis=0),
-        ],
-        axis=1,
-    )
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
         piece = Piece(
@@ -76,5 +65,5 @@ def islands_from_soup(
             float(vols[ci]),
         )
         sub = (uvs[t0:t1], nrm[t0:t1], mats[t0:t1], gen[t0:t1])
-        out.append(RawIsland(int(lab_s[t0]), piece, (), sub, means[ci], boxes[ci]))
+        out.append(RawIsland(int(lab[order_c[t0]]), piece, (), sub, means[ci], boxes[ci]))
     return out

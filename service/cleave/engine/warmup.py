@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from cleave.engine._manifold import Piece
+from cleave.engine._parallel import engine_ready
 from cleave.engine.islands import merge_rows
+from cleave.engine.physics import collision_hull, mass_properties
 
 
 def _cube(x0: float) -> Piece:
@@ -20,5 +22,10 @@ def _cube(x0: float) -> Piece:
 
 
 def warm_kernels() -> None:
-    """Run the tiny-island merge once (a fracture with no tiny island never calls it)."""
-    merge_rows(_cube(0.0), _cube(1.0))
+    """Run what a fracture may not reach: the tiny-island merge, the exact hull of a
+    small fragment, the one-mesh mass properties; and start the engine's threads."""
+    a = _cube(0.0)
+    merge_rows(a, _cube(1.0))
+    collision_hull(a.positions, 64)
+    mass_properties(a.positions, a.triangles, 1.0)
+    engine_ready()

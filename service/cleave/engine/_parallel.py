@@ -1,0 +1,94 @@
+"""Running a GIL-free compiled kernel over parts of its range on the engine's threads.
+
+A fracture is one request on one worker thread; on an otherwise idle machine its
+largest independent passes (render attributes, GLB vertices, physics sums) split over
+the cores. The kernels run with ``nogil=True`` and write disjoint output rows, so the
+result is the same, byte for byte, whatever the number of threads. With every core busy
+(several requests at once) a part that no engine thread has started yet is run by the
+caller itself, so a request never waits behind another one's work.
+
+``CLEAVE_ENGINE_THREADS`` sets the number of threads a pass uses (default: the number
+of cores, at most 8; ``1``: no extra threads).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+_MAX_THREADS = 8
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def engine_threads() -> int:
+    """Threads a pass is split over (``CLEAVE_ENGINE_THREADS``, default: the cores)."""
+    raw = os.environ.get("CLEAVE_ENGINE_THREADS", "").strip()
+    if raw:
+        try:
+            return max(1, min(int(raw), _MAX_THREADS))
+        except ValueError:
+            return 1
+    return max(1, min(os.cpu_count() or 1, _MAX_THREADS))
+
+
+def _executor(workers: int) -> ThreadPoolExecutor:
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(workers, thread_name_prefix="cleave-engine")
+        return _pool
+
+
+def run_parts(fn: Callable[..., object], parts: Sequence[tuple[Any, ...]]) -> None:
+    """``fn(*part)`` for every part, the first in the calling thread and the others on
+    the engine's threads at the same time (a part no thread has started is run here)."""
+    if len(parts) <= 1:
+        for part in parts:
+            fn(*part)
+        return
+    pool = _executor(engine_threads() - 1)
+    futures: list[Future[object]] = [pool.submit(fn, *part) for part in parts[1:]]
+    try:
+        fn(*parts[0])
+    finally:
+        for fut, part in zip(futures, parts[1:], strict=True):
+            if fut.cancel():
+                fn(*part)
+            else:
+                fut.result()
+
+
+def split_even(n: int, parts: int | None = None) -> list[tuple[int, int]]:
+    """``[lo, hi)`` ranges covering ``range(n)`` in ``parts`` (default: the engine's
+    threads) nearly equal pieces, none empty."""
+    k = max(1, min(engine_threads() if parts is None else parts, n))
+    bounds = [n * i // k for i in range(k + 1)]
+    return [(bounds[i], bounds[i + 1]) for i in range(k)]
+
+
+def split_weighted(weights: NDArray[np.int64], parts: int | None = None) -> list[tuple[int, int]]:
+    """``[lo, hi)`` ranges of items whose ``weights`` add up to nearly equal totals."""
+    n = len(weights)
+    k = max(1, min(engine_threads() if parts is None else parts, n))
+    if k == 1:
+        return [(0, n)]
+    cum = np.cumsum(weights)
+    total = int(cum[-1]) if n else 0
+    cuts = [0]
+    for i in range(1, k):
+        cuts.append(max(cuts[-1], int(np.searchsorted(cum, total * i / k))))
+    cuts.append(n)
+    return [(cuts[i], cuts[i + 1]) for i in range(k) if cuts[i + 1] > cuts[i]]
+
+
+def engine_ready() -> None:
+    """Start the engine's threads (at warm-up, so no request pays for it)."""
+    if engine_threads() > 1:
+        run_parts(lambda: None, [(), ()])

@@ -1,0 +1,79 @@
+"""The engine's thread split: ranges, errors, and byte-identical output at any thread count."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import cleave_patterns
+from cleave.engine import _parallel, fracture
+from tests.engine.conftest import centre, covering_scale, prepared
+
+
+@pytest.mark.parametrize(("n", "parts"), [(0, 2), (1, 2), (7, 2), (10, 3), (5, 8)])
+def test_split_even_covers_the_range_in_order(n: int, parts: int) -> None:
+    ranges = _parallel.split_even(n, parts)
+    flat = [i for lo, hi in ranges for i in range(lo, hi)]
+    assert flat == list(range(n))
+    assert all(hi > lo for lo, hi in ranges) or n == 0
+    assert len(ranges) == max(1, min(parts, n))
+
+
+def test_split_weighted_balances_and_covers() -> None:
+    w = np.array([100, 1, 1, 1, 1, 1, 1, 100, 5, 5], dtype=np.int64)
+    ranges = _parallel.split_weighted(w, 2)
+    assert [i for lo, hi in ranges for i in range(lo, hi)] == list(range(len(w)))
+    sums = [int(w[lo:hi].sum()) for lo, hi in ranges]
+    assert len(ranges) == 2 and max(sums) <= 0.7 * w.sum()
+    assert _parallel.split_weighted(np.zeros(0, dtype=np.int64), 2) == [(0, 0)]
+
+
+def test_run_parts_runs_every_part_once_and_raises_a_parts_error(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "2")
+    seen: list[int] = []
+    lock = threading.Lock()
+
+    def record(i: int) -> None:
+        with lock:
+            seen.append(i)
+
+    _parallel.run_parts(record, [(i,) for i in range(5)])
+    assert sorted(seen) == [0, 1, 2, 3, 4]
+
+    def fail(i: int) -> None:
+        if i == 3:
+            raise ValueError("part 3")
+
+    with pytest.raises(ValueError, match="part 3"):
+        _parallel.run_parts(fail, [(i,) for i in range(5)])
+
+
+@pytest.mark.parametrize("raw", ["1", "2", "3"])
+def test_engine_threads_setting(monkeypatch: pytest.MonkeyPatch, raw: str) -> None:
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", raw)
+    assert _parallel.engine_threads() == int(raw)
+
+
+def test_bad_engine_threads_setting_means_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "lots")
+    assert _parallel.engine_threads() == 1
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "0")
+    assert _parallel.engine_threads() == 1
+
+
+def test_fracture_bytes_do_not_depend_on_the_thread_count(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    pm = prepared("spot.obj")
+    pattern = cleave_patterns.build("uniform-200")
+    out = []
+    for threads in ("1", "2", "3"):
+        monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
+        r = fracture(pm, pattern, centre(pm), None, None, covering_scale(pm) / 2, 3)
+        assert not r.fallback
+        out.append(r.to_glb())
+    assert out[0] == out[1] == out[2]
