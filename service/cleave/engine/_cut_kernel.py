@@ -343,6 +343,10 @@ def cut_triangles(
     cand = np.empty(broken.shape[0], dtype=np.int64)
     cnt = np.zeros(4, dtype=np.int64)
     cnt[0] = nk
+    # the length of every face row's plane normal (for the bounding-sphere tests)
+    pnn = np.empty(pn.shape[0])
+    for f in range(pn.shape[0]):
+        pnn[f] = np.sqrt(pn[f, 0] * pn[f, 0] + pn[f, 1] * pn[f, 1] + pn[f, 2] * pn[f, 2])
     while True:
         code = _cut_range(
             p,
@@ -385,6 +389,7 @@ def cut_triangles(
             mark,
             cand,
             cnt,
+            pnn,
         )
         nk, ns, ne = cnt[0], cnt[1], cnt[2]
         if code <= 1:
@@ -473,6 +478,7 @@ def _cut_range(
     mark: np.ndarray,
     cand: np.ndarray,
     cnt: np.ndarray,
+    pnn: np.ndarray,
 ) -> int:
     """The triangles from ``cnt[3]`` on, into the given buffers (counts ``cnt[0:3]``: keys,
     surface triangles, edges). Returns 0 when done; 1 on a polygon buffer overflow; 2, 3,
@@ -516,6 +522,16 @@ def _cut_range(
         if whole == -2:
             # crossing triangle: clip against every broken cell whose box meets it
             any_piece = False
+            # a sphere around the triangle (and, growing, every clipped polygon's
+            # points): a plane it is clear of leaves the polygon whole or empty
+            sx = (p[a, 0] + p[b, 0] + p[c, 0]) / 3.0
+            sy = (p[a, 1] + p[b, 1] + p[c, 1]) / 3.0
+            sz = (p[a, 2] + p[b, 2] + p[c, 2]) / 3.0
+            r2 = 0.0
+            for q in (a, b, c):
+                dx, dy, dz = p[q, 0] - sx, p[q, 1] - sy, p[q, 2] - sz
+                r2 = max(r2, dx * dx + dy * dy + dz * dz)
+            s_ext = 1e-12 * (abs(sx) + abs(sy) + abs(sz))
             # the broken cells listed in the grid bins the triangle's box covers
             bx0 = _bin(tlo0, grid[0, 0], grid[1, 0], gdim)
             bx1 = _bin(thi0, grid[0, 0], grid[1, 0], gdim)
@@ -568,6 +584,13 @@ def _cut_range(
                 poly_s[1] = -2
                 poly_s[2] = -3
                 for f in range(cell_face_off[cell], cell_face_off[cell + 1]):
+                    sc = pn[f, 0] * sx + pn[f, 1] * sy + pn[f, 2] * sz - pd[f]
+                    bound = pnn[f] * (np.sqrt(r2) * (1.0 + 1e-12) + s_ext) + 1e-12 * abs(pd[f])
+                    if sc + bound < 0.0:
+                        continue  # every point strictly inside: the polygon stays
+                    if sc - bound > 0.0:
+                        m = 0  # every point strictly outside: nothing of it is in the cell
+                        break
                     nbl = face_nb[f]
                     g = nbl if nbl >= 0 else n + (-1 - nbl)
                     n_in = 0
@@ -703,6 +726,10 @@ def _cut_range(
                             new_k[mm] = kid
                             new_s[mm] = g if poly_in[i] else sup
                             mm += 1
+                            dx = kpos[kid, 0] - sx
+                            dy = kpos[kid, 1] - sy
+                            dz = kpos[kid, 2] - sz
+                            r2 = max(r2, dx * dx + dy * dy + dz * dz)
                     m = mm
                     for i in range(m):
                         poly_k[i] = new_k[i]
