@@ -7,6 +7,7 @@ import struct
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 
 import cleave_patterns
@@ -150,3 +151,15 @@ def test_render_vertices_match_a_reference_with_seams_bad_normals_and_materials(
         assert g.dtype == w.dtype and np.array_equal(g.view(np.uint8), w.view(np.uint8))
     row = int(np.flatnonzero(np.argsort(mats, kind="stable") == 7)[0])
     assert np.array_equal(got[1][got[3][row]], np.tile(np.float32([0, 0, 1]), (3, 1)))
+
+
+@pytest.mark.parametrize("bad", [-1, 3])
+def test_a_material_outside_the_names_is_refused(bad: int) -> None:
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
+    tri = np.array([[0, 1, 2], [0, 2, 1]], dtype=np.int32)
+    nrm = np.tile(np.float32([0, 0, 1]), (2, 3, 1))
+    uv = np.zeros((2, 3, 2), dtype=np.float32)
+    mats = np.array([0, bad], dtype=np.int32)
+    mesh = SurfaceMesh(pos, tri, uv, nrm, mats, np.zeros(2, dtype=bool), ("a", "b", "c"))
+    with pytest.raises(ValueError, match="material"):
+        render_arrays(mesh, np.zeros(3))

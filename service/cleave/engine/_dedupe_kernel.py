@@ -100,12 +100,22 @@ def render_vertices(
     """Indexed render vertices of a triangle soup with corner attributes: corners with
     the same position index and bit-identical (unit) normal and UV share a vertex,
     numbered in order of first appearance. ``nrm`` ``(n, 3, 3)`` and ``uv`` ``(n, 3, 2)``
-    are float32 (read only), ``mats`` the triangles' materials (``< n_mats``).
+    are float32 (read only), ``mats`` the triangles' materials (``< n_mats``; else
+    ``count`` is -1).
 
-    Returns float32 positions relative to ``origin``, normals and UVs; the uint32
-    indices ``(n, 3)`` grouped by material (ascending, each group in triangle order)
-    and the group sizes ``(n_mats,)``; per axis the position min and max."""
+    Returns ``(blob, count, sizes, bounds)``: one byte block holding the ``count``
+    float32 positions relative to ``origin``, then the normals, the UVs, and the uint32
+    indices ``(n, 3)`` grouped by material (ascending, each group in triangle order);
+    the group sizes ``(n_mats,)``; the positions' min and max per axis ``(2, 3)``."""
     n = tri.shape[0]
+    for t in range(n):
+        if mats[t] < 0 or mats[t] >= n_mats:
+            return (
+                np.empty(0, dtype=np.uint8),
+                -1,
+                np.zeros(n_mats, dtype=np.int64),
+                np.empty((2, 3)),
+            )
     unit = np.empty((n, 3, 3), dtype=np.float32)
     nb_ = unit.view(np.uint32)
     ub = uv.view(np.uint32)
@@ -151,11 +161,15 @@ def render_vertices(
                     nxt[last] = e
                 count += 1
             vert[t, k] = e
-    opos = np.empty((count, 3), dtype=np.float32)
-    onrm = np.empty((count, 3), dtype=np.float32)
-    ouv = np.empty((count, 2), dtype=np.float32)
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
+    # one block, as the GLB's binary chunk holds it: positions, normals, UVs, indices
+    blob = np.empty(32 * count + 12 * n, dtype=np.uint8)
+    opos = blob[: 12 * count].view(np.float32).reshape((count, 3))
+    onrm = blob[12 * count : 24 * count].view(np.float32).reshape((count, 3))
+    ouv = blob[24 * count : 32 * count].view(np.float32).reshape((count, 2))
+    idx = blob[32 * count :].view(np.uint32).reshape((n, 3))
+    bounds = np.empty((2, 3))
+    bounds[0, :] = np.inf
+    bounds[1, :] = -np.inf
     for v in range(count):
         c = first[v]
         t = c // 3
@@ -164,8 +178,8 @@ def render_vertices(
         for d in range(3):
             x = np.float32(pos[q, d] - origin[d])
             opos[v, d] = x
-            lo[d] = min(lo[d], x)
-            hi[d] = max(hi[d], x)
+            bounds[0, d] = min(bounds[0, d], x)
+            bounds[1, d] = max(bounds[1, d], x)
             onrm[v, d] = unit[t, k, d]
         for d in range(2):
             ouv[v, d] = uv[t, k, d]
@@ -178,10 +192,9 @@ def render_vertices(
     for m in range(n_mats):
         at[m] = run
         run += sizes[m]
-    idx = np.empty((n, 3), dtype=np.uint32)
     for t in range(n):
         r = at[mats[t]]
         at[mats[t]] = r + 1
         for k in range(3):
             idx[r, k] = vert[t, k]
-    return opos, onrm, ouv, idx, sizes, lo, hi
+    return blob, count, sizes, bounds

@@ -39,68 +39,83 @@ def render_arrays(
     """Indexed render vertices (corners with equal position and attributes shared):
     positions relative to ``origin``, unit normals, UVs, and triangle indices grouped
     by material (ascending)."""
-    return _render(mesh, origin)[:4]
+    blob, count, _, _ = _render(mesh, origin, len(mesh.material_names))
+    f = blob[: 32 * count].view(np.float32)
+    return (
+        f[: 3 * count].reshape(-1, 3),
+        f[3 * count : 6 * count].reshape(-1, 3),
+        f[6 * count :].reshape(-1, 2),
+        blob[32 * count :].view(np.uint32).reshape(-1, 3),
+    )
 
 
-def _render(mesh: SurfaceMesh, origin: NDArray[np.float64]) -> tuple[Any, ...]:
-    """:func:`_dedupe_kernel.render_vertices` of ``mesh``."""
+def _render(
+    mesh: SurfaceMesh, origin: NDArray[np.float64], n_mats: int
+) -> tuple[NDArray[np.uint8], int, list[int], NDArray[np.float64]]:
+    """:func:`_dedupe_kernel.render_vertices` of ``mesh`` (materials below ``n_mats``)."""
     n = mesh.triangle_count
-    nrm = np.ascontiguousarray(mesh.corner_normals, dtype=np.float32).reshape(n, 3, 3)
     if mesh.corner_uvs is None:
         uv = np.zeros((n, 3, 2), dtype=np.float32)
     else:
         uv = np.ascontiguousarray(mesh.corner_uvs, dtype=np.float32).reshape(n, 3, 2)
-    mats = np.ascontiguousarray(mesh.materials, dtype=np.int32)
-    if n and (int(mats.min()) < 0):
-        raise ValueError("negative material index")
-    out: tuple[Any, ...] = render_vertices(
+    blob, count, sizes, bounds = render_vertices(
         np.ascontiguousarray(mesh.positions, dtype=np.float64),
         np.ascontiguousarray(mesh.triangles, dtype=np.int32),
-        nrm,
+        np.ascontiguousarray(mesh.corner_normals, dtype=np.float32).reshape(n, 3, 3),
         uv,
-        mats,
-        int(mats.max()) + 1 if n else 0,
+        np.ascontiguousarray(mesh.materials, dtype=np.int32),
+        n_mats,
         np.ascontiguousarray(origin, dtype=np.float64),
     )
-    return out
+    if count < 0:
+        raise ValueError(f"a triangle's material is not one of the {n_mats} materials")
+    return blob, int(count), sizes.tolist(), bounds
 
 
 class _Builder:
-    """The binary chunk (a list of buffers, joined once) with its views and accessors."""
+    """The binary chunk (a list of blocks, joined once) with its views and accessors."""
 
     def __init__(self) -> None:
-        self.chunks: list[bytes | memoryview] = []
+        self.chunks: list[NDArray[np.uint8]] = []
         self.size = 0
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
-    def add(
+    def block(self, data: NDArray[np.uint8]) -> int:
+        """Append ``data`` (a multiple of 4 bytes) to the chunk; its byte offset."""
+        at = self.size
+        self.chunks.append(data)
+        self.size += data.nbytes
+        return at
+
+    def accessor(
         self,
-        data: NDArray[Any],
+        offset: int,
+        count: int,
         kind: str,
         ctype: int,
         target: int,
-        bounds: tuple[NDArray[Any], NDArray[Any]] | None = None,
+        bounds: NDArray[np.float64] | None = None,
     ) -> int:
-        """One accessor over ``data`` (4-byte components: every view stays aligned)."""
-        raw = np.ascontiguousarray(data).reshape(-1).view(np.uint8).data
+        """One accessor (and its view) over ``count`` elements of 4-byte components at
+        byte ``offset`` of the chunk."""
+        length = 4 * count * _WIDTH[kind]
         self.views.append(
-            {"buffer": 0, "byteOffset": self.size, "byteLength": raw.nbytes, "target": target}
+            {"buffer": 0, "byteOffset": offset, "byteLength": length, "target": target}
         )
-        self.chunks.append(raw)
-        self.size += raw.nbytes
         acc: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": ctype,
-            "count": int(data.shape[0]),
+            "count": count,
             "type": kind,
         }
         if bounds is not None:
-            acc["min"] = [float(x) for x in bounds[0]]
-            acc["max"] = [float(x) for x in bounds[1]]
+            acc["min"], acc["max"] = bounds.tolist()
         self.accessors.append(acc)
         return len(self.accessors) - 1
 
+
+_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3}
 
 _COLOURS = [
     (0.80, 0.80, 0.80, 1.0),
@@ -124,28 +139,22 @@ def write_glb(
     b = _Builder()
     gl_nodes: list[dict[str, Any]] = []
     gl_meshes: list[dict[str, Any]] = []
+    n_mats = len(material_names)
     for node in nodes:
-        pos, nrm, uv, tri, sizes, lo, hi = _render(node.mesh, node.translation)
-        a_pos = b.add(pos, "VEC3", _FLOAT, _ARRAY_BUFFER, (lo, hi) if len(pos) else None)
-        a_nrm = b.add(nrm, "VEC3", _FLOAT, _ARRAY_BUFFER)
-        a_uv = b.add(uv, "VEC2", _FLOAT, _ARRAY_BUFFER)
+        blob, count, sizes, bounds = _render(node.mesh, node.translation, n_mats)
+        at = b.block(blob)
+        a_pos = b.accessor(at, count, "VEC3", _FLOAT, _ARRAY_BUFFER, bounds if count else None)
+        a_nrm = b.accessor(at + 12 * count, count, "VEC3", _FLOAT, _ARRAY_BUFFER)
+        a_uv = b.accessor(at + 24 * count, count, "VEC2", _FLOAT, _ARRAY_BUFFER)
+        attributes = {"POSITION": a_pos, "NORMAL": a_nrm, "TEXCOORD_0": a_uv}
         prims = []
-        start = 0
-        for m, size in enumerate(sizes.tolist()):
+        at += 32 * count
+        for m, size in enumerate(sizes):
             if not size:
                 continue
-            a_idx = b.add(
-                tri[start : start + size].reshape(-1), "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER
-            )
-            start += size
-            prims.append(
-                {
-                    "attributes": {"POSITION": a_pos, "NORMAL": a_nrm, "TEXCOORD_0": a_uv},
-                    "indices": a_idx,
-                    "material": m,
-                    "mode": 4,
-                }
-            )
+            a_idx = b.accessor(at, 3 * size, "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER)
+            at += 12 * size
+            prims.append({"attributes": attributes, "indices": a_idx, "material": m, "mode": 4})
         gl_meshes.append({"name": node.name, "primitives": prims})
         gl_nodes.append(
             {
@@ -190,5 +199,5 @@ def write_glb(
         js,
     ]
     if b.size:
-        parts += [struct.pack("<II", b.size, 0x004E4942), *b.chunks]
+        parts += [struct.pack("<II", b.size, 0x004E4942), *(c.data for c in b.chunks)]
     return b"".join(parts)
