@@ -55,3 +55,13 @@ def test_the_allocator_keeps_freed_memory_on_linux() -> None:
     assert keep_freed_memory() is applied  # once per process
     if sys.platform.startswith("linux"):
         assert applied  # glibc's mallopt took both settings
+
+
+def test_edge_adjacency_is_the_edge_pairing_per_triangle() -> None:
+    src = as_source(prepared("spot.obj"))
+    pairs, adj = src.edge_pairs(), src.edge_adjacency()
+    assert pairs is not None and adj is not None
+    assert adj.shape == (len(src.surface.triangles), 3) and adj.dtype == np.int32
+    t, k, u, j = pairs.T
+    assert np.array_equal(adj[t, k], u) and np.array_equal(adj[u, j], t)
+    assert src.edge_adjacency() is adj  # cached

@@ -30,7 +30,7 @@ def union_lower(parent: np.ndarray, a: int, b: int) -> None:
         parent[ra] = rb
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def components_masked(
     tk: np.ndarray, lab: np.ndarray, n_keys: int, check: np.ndarray, joined: np.ndarray
 ) -> Any:
@@ -175,46 +175,176 @@ def split(
     return order, tstart, local, vpos[:nv], vstart, volume, mean, box
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def known_edges(
     tk: np.ndarray,
     fid: np.ndarray,
     from_mesh: np.ndarray,
     lab: np.ndarray,
     stri: np.ndarray,
-    pairs: np.ndarray,
+    adj: np.ndarray,
+    n_keys: int,
 ) -> Any:
-    """``(whole, check, joined)``: the rows that are a source triangle unchanged (its
+    """``(whole, nbr, start, hid)``: the rows that are a source triangle unchanged (its
     vertices in its own order; mesh vertex ``v`` has key ``v``; each source triangle at
-    most once, else none is), the half-edges still to be matched, and the row pairs that
-    share a source edge with the same label (``pairs``: :meth:`Source.edge_pairs`; the
-    source is a closed oriented 2-manifold, so those edges are matched already)."""
+    most once, else none is); ``nbr[t, k]``, the row across half-edge ``k`` of row ``t``
+    (edge ``tk[t, k] -> tk[t, (k + 1) % 3]``) when both rows are whole, neighbours in the
+    source and of one label (``adj``: :meth:`Source.edge_adjacency`; the source is a
+    closed oriented 2-manifold, so that edge is matched already), else -1; the half-edges
+    still to be matched, ``hid`` (``3 * t + k``, in row order), and ``start``, how many of
+    them have each lower key (prefix sums: ``start[v]`` of lower keys ``< v``). With an
+    ``adj`` of another length than ``stri`` no edge is known."""
     n = tk.shape[0]
+    n_src = stri.shape[0]
     whole = np.zeros(n, dtype=np.bool_)
-    row_of = np.full(stri.shape[0], -1, dtype=np.int64)
+    row_of = np.full(n_src, -1, dtype=np.int32)
+    known = adj.shape[0] == n_src
     for r in range(n):
-        if not from_mesh[r]:
+        if from_mesh[r]:
+            s = fid[r]
+            if tk[r, 0] == stri[s, 0] and tk[r, 1] == stri[s, 1] and tk[r, 2] == stri[s, 2]:
+                if row_of[s] >= 0:  # a source triangle twice: trust no row
+                    whole[:] = False
+                    known = False
+                    break
+                whole[r] = True
+                row_of[s] = r
+    nbr = np.empty((n, 3), dtype=np.int32)
+    start = np.zeros(n_keys + 1, dtype=np.int32)
+    hid = np.empty(3 * n, dtype=np.int32)
+    m = 0
+    for r in range(n):
+        if known and whole[r]:
+            s = fid[r]
+            lr = lab[r]
+            for k in range(3):
+                rr = row_of[adj[s, k]]
+                if rr >= 0 and lab[rr] == lr:
+                    nbr[r, k] = rr
+                else:
+                    nbr[r, k] = -1
+                    start[min(tk[r, k], tk[r, (k + 1) % 3]) + 1] += 1
+                    hid[m] = 3 * r + k
+                    m += 1
+        else:
+            a, b, c = tk[r, 0], tk[r, 1], tk[r, 2]
+            nbr[r, 0] = nbr[r, 1] = nbr[r, 2] = -1
+            start[min(a, b) + 1] += 1
+            start[min(b, c) + 1] += 1
+            start[min(c, a) + 1] += 1
+            hid[m] = 3 * r
+            hid[m + 1] = 3 * r + 1
+            hid[m + 2] = 3 * r + 2
+            m += 3
+    for v in range(n_keys):
+        start[v + 1] += start[v]
+    return whole, nbr, start, hid[:m]
+
+
+@nb.njit(cache=True, nogil=True)
+def soup_components(
+    tk: np.ndarray,
+    fid: np.ndarray,
+    from_mesh: np.ndarray,
+    lab: np.ndarray,
+    stri: np.ndarray,
+    adj: np.ndarray,
+    n_keys: int,
+) -> Any:
+    """``(status, comp, count, whole)`` of a labelled soup: :func:`components_masked` of
+    the half-edges :func:`known_edges` leaves unmatched (with the edges it knows joined),
+    and ``whole``; the same status and components, faster. The unmatched half-edges are
+    grouped by lower key and paired by upper key and label (a table indexed by key, reset
+    after each group); the components are flood-filled from the rows in order. Anything
+    but exactly one reverse twin per half-edge (an error, or a self-loop edge) defers to
+    :func:`components_masked` itself, for its exact status."""
+    n = tk.shape[0]
+    whole, nbr, start, hid = known_edges(tk, fid, from_mesh, lab, stri, adj, n_keys)
+    m = hid.shape[0]
+    fill = start[:-1].copy()
+    ehi = np.empty(m, dtype=np.int32)  # by lower key: upper key, label, 2 * hid + (a < b)
+    elab = np.empty(m, dtype=np.int64)
+    eh = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        h = hid[i]
+        t = h // 3
+        k = h - 3 * t
+        a = tk[t, k]
+        b = tk[t, (k + 1) % 3]
+        lo = min(a, b)
+        j = fill[lo]
+        fill[lo] = j + 1
+        ehi[j] = max(a, b)
+        elab[j] = lab[t]
+        eh[j] = 2 * h + (a < b)
+    head = np.full(n_keys, -1, dtype=np.int32)
+    nxt = np.empty(m, dtype=np.int32)
+    paired = np.zeros(m, dtype=np.bool_)
+    ok = True
+    npair = 0
+    for lo in range(n_keys):
+        e0 = start[lo]
+        e1 = start[lo + 1]
+        for e in range(e0, e1):
+            hi = ehi[e]
+            le = elab[e]
+            f = head[hi]
+            while f >= 0 and elab[f] != le:
+                f = nxt[f]
+            if f < 0:  # the first of its edge and label in this group
+                nxt[e] = head[hi]
+                head[hi] = e
+                continue
+            if paired[f] or (eh[f] & 1) == (eh[e] & 1) or hi == lo:
+                ok = False  # a third one, the same direction twice, or a self-loop
+                break
+            paired[f] = True
+            paired[e] = True
+            npair += 1
+            hf = eh[f] >> 1
+            he = eh[e] >> 1
+            tf = hf // 3
+            te = he // 3
+            nbr[te, he - 3 * te] = tf
+            nbr[tf, hf - 3 * tf] = te
+        if not ok:
+            break
+        for e in range(e0, e1):
+            head[ehi[e]] = -1
+    if not ok or 2 * npair != m:
+        check = np.zeros((n, 3), dtype=np.bool_)
+        for i in range(m):
+            check[hid[i] // 3, hid[i] % 3] = True
+        joined = np.empty((3 * n, 2), dtype=np.int64)
+        nj = 0
+        for t in range(n):
+            for k in range(3):
+                if not check[t, k] and nbr[t, k] > t:
+                    joined[nj, 0] = t
+                    joined[nj, 1] = nbr[t, k]
+                    nj += 1
+        status, comp, count = components_masked(tk, lab, n_keys, check, joined[:nj])
+        return status, comp, count, whole
+    comp = np.full(n, -1, dtype=np.int64)
+    stack = np.empty(n, dtype=np.int32)
+    count = 0
+    for t in range(n):  # every half-edge has its row across now
+        if comp[t] >= 0:
             continue
-        s = fid[r]
-        if tk[r, 0] == stri[s, 0] and tk[r, 1] == stri[s, 1] and tk[r, 2] == stri[s, 2]:
-            if row_of[s] >= 0:  # a source triangle twice: trust no row
-                whole[:] = False
-                return whole, np.ones((n, 3), dtype=np.bool_), np.zeros((0, 2), dtype=np.int64)
-            whole[r] = True
-            row_of[s] = r
-    check = np.ones((n, 3), dtype=np.bool_)
-    joined = np.empty((pairs.shape[0], 2), dtype=np.int64)
-    nj = 0
-    for e in range(pairs.shape[0]):
-        ra = row_of[pairs[e, 0]]
-        rb = row_of[pairs[e, 2]]
-        if ra >= 0 and rb >= 0 and lab[ra] == lab[rb]:
-            check[ra, pairs[e, 1]] = False
-            check[rb, pairs[e, 3]] = False
-            joined[nj, 0] = ra
-            joined[nj, 1] = rb
-            nj += 1
-    return whole, check, joined[:nj]
+        comp[t] = count
+        stack[0] = t
+        sp = 1
+        while sp > 0:
+            sp -= 1
+            u = stack[sp]
+            for k in range(3):
+                v = nbr[u, k]
+                if comp[v] < 0:
+                    comp[v] = count
+                    stack[sp] = v
+                    sp += 1
+        count += 1
+    return 0, comp, count, whole
 
 
 @nb.njit(cache=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._islands_kernel import components_masked, known_edges, split
+from cleave.engine._islands_kernel import soup_components, split
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import attributes
 from cleave.engine.cells import AlignedCells
@@ -35,13 +35,18 @@ def islands_from_soup(
     n_keys = len(kpos)
     tk = np.ascontiguousarray(tk, dtype=np.int64)
     lab = np.ascontiguousarray(lab, dtype=np.int64)
-    pairs = source.edge_pairs()
-    if pairs is None:  # not a closed oriented 2-manifold: match every edge
-        pairs = np.zeros((0, 4), dtype=np.int64)
-    whole, check, joined = known_edges(
-        tk, np.ascontiguousarray(fid, dtype=np.int64), from_mesh, lab, source._cache_tris(), pairs
+    adj = source.edge_adjacency()
+    if adj is None:  # not a closed oriented 2-manifold: match every edge
+        adj = np.zeros((0, 3), dtype=np.int32)
+    status, comp, ncomp, whole = soup_components(
+        tk,
+        np.ascontiguousarray(fid, dtype=np.int64),
+        from_mesh,
+        lab,
+        source._cache_tris(),
+        adj,
+        n_keys,
     )
-    status, comp, ncomp = components_masked(tk, lab, n_keys, check, joined)
     if status == 1:
         raise SoupError("a fragment has an edge used twice in one direction")
     if status == 2:

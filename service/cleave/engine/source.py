@@ -52,6 +52,20 @@ class Source:
         pairs: NDArray[np.int64] | None = self._cache["edge_pairs"]
         return pairs
 
+    def edge_adjacency(self) -> NDArray[np.int32] | None:
+        """``(T, 3)``: the triangle across each triangle's edge ``k`` (from corner ``k`` to
+        ``k + 1``), from :meth:`edge_pairs`; ``None`` where that is (computed once)."""
+        if "edge_adjacency" not in self._cache:
+            pairs = self.edge_pairs()
+            adj: NDArray[np.int32] | None = None
+            if pairs is not None:
+                adj = np.full((len(self.surface.triangles), 3), -1, dtype=np.int32)
+                adj[pairs[:, 0], pairs[:, 1]] = pairs[:, 2]
+                adj[pairs[:, 2], pairs[:, 3]] = pairs[:, 0]
+            self._cache["edge_adjacency"] = adj
+        out: NDArray[np.int32] | None = self._cache["edge_adjacency"]
+        return out
+
     def vertex_order(self) -> NDArray[np.int64]:
         """The vertices in Morton (Z-curve) order of their positions: consecutive ones are
         near each other (computed once)."""
