@@ -375,13 +375,15 @@ class _Regions:
         p: dict[int, tuple[Num, Num]] = {}
         for k, (x, y) in self.pts2d.items():
             p[k] = _exact(np.array([[x, y]]))[0]
+        pl = [p.get(i, (0, 0)) for i in range(max(p) + 1)]
         for r, loops in enumerate(self.loops2d):
             t = tri[off[r] : off[r + 1]].tolist()
             own = {k for lp in loops for k in lp}
             assert {k for q in t for k in q} <= own
             n_pts = sum(len(lp) for lp in loops)
-            assert len(t) == (n_pts - 2 + 2 * (len(loops) - 1) if loops else 0)
-            pl = [p.get(i, (0, 0)) for i in range(max(p) + 1)]
+            outer = sum(1 for lp in loops if _area2(pl, lp) > 0)
+            holes = len(loops) - outer
+            assert len(t) == n_pts + 2 * holes - 2 * outer  # Euler, for disjoint pieces
             for a, b, c in t:
                 if degenerate and r in degenerate:
                     assert _orient2(pl, a, b, c) >= 0
@@ -412,14 +414,18 @@ def test_triangulate_regions_all_modes_in_one_batch() -> None:
     reg.add([dup], normal=(-1, 0, 0))
     reg.add([_square(0, 0, 30), _square(2, 2, 5, cw=True), _square(20, 20, 6, cw=True)])
     reg.add([_comb([2, 2])], normal=(0, -1, 0))
+    # separate counter-clockwise pieces of one face: each loop ear-clipped
+    reg.add([_square(0, 0, 4), _comb([3, 1, 2]) + 20.0, _square(-9, 0, 2)], normal=(1, 1, 0))
+    # one of them unclippable: the whole region goes to manifold3d
+    reg.add([_square(0, 0, 4), dup + 10.0])
     tri, off = reg.run()
-    reg.check(tri, off, degenerate={5})
+    reg.check(tri, off, degenerate={5, 9})
     # the way each region went (0 none, 1 own triangle, 2 ear-clipped, 3 manifold3d)
     args = reg.arrays()
     mode, pts, _ = _walk_mod._prepare(*args)
-    assert mode.tolist() == [0, 1, 2, 3, 2, 2, 3, 2]
+    assert mode.tolist() == [0, 1, 2, 3, 2, 2, 3, 2, 2, 2]
     _walk_mod._ears(mode, pts, args[1], args[2], args[0])
-    assert mode.tolist() == [0, 1, 2, 3, 2, 3, 3, 2]
+    assert mode.tolist() == [0, 1, 2, 3, 2, 3, 3, 2, 2, 3]
 
 
 def test_triangulate_regions_falls_back_for_long_loops() -> None:

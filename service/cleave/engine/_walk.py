@@ -3,9 +3,10 @@
 
 A region without loops has no triangles, a single three-key loop is its own triangle.
 Every other region is projected on its plane; a single loop is ear-clipped with
-certified orientations (:mod:`cleave.engine._walk_earcut`), and the regions with holes,
-and the loops the ear clipper gives up on, are moved apart and triangulated by one call
-of manifold3d's triangulator (polygons with holes).
+certified orientations (:mod:`cleave.engine._walk_earcut`), and so is each loop of a
+region whose loops are all counter-clockwise (separate pieces of one cell face); the
+regions with holes, and the loops the ear clipper gives up on, are moved apart and
+triangulated by one call of manifold3d's triangulator (polygons with holes).
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ def _basis(normals: np.ndarray, r: int, out: np.ndarray) -> None:
     out[2, 1] = n0 * u1 - n1 * u0
 
 
-#: Single-loop regions up to this many points are ear-clipped (larger ones, and
+#: Regions up to this many points without holes are ear-clipped (larger ones, and
 #: regions with holes, go to manifold3d).
 EAR_MAX = 4096
 
@@ -87,7 +88,7 @@ def _prepare(
         if l1 - l0 == 1 and p1 - p0 == 3:
             mode[r] = 1
             continue
-        mode[r] = 2 if l1 - l0 == 1 and p1 - p0 <= EAR_MAX else 3
+        mode[r] = 2 if p1 - p0 <= EAR_MAX else 3
         _basis(normals, r, basis)
         lo0, lo1, hi0, hi1 = np.inf, np.inf, -np.inf, -np.inf
         for i in range(p0, p1):
@@ -104,7 +105,26 @@ def _prepare(
         for i in range(p0, p1):
             pts[i, 0] -= lo0
             pts[i, 1] -= lo1
+        # several loops are ear-clipped one by one when all are counter-clockwise (then
+        # none is a hole, and none can nest in another); with holes: manifold3d
+        for li in range(l0, l1):
+            if (
+                mode[r] == 2
+                and l1 - l0 > 1
+                and not _twice_area(pts, loop_off[li], loop_off[li + 1]) > 0.0
+            ):
+                mode[r] = 3
     return mode, pts, size
+
+
+@nb.njit(cache=True)
+def _twice_area(pts: np.ndarray, p0: int, p1: int) -> float:
+    """Twice the signed area of the loop ``pts[p0:p1]`` (counter-clockwise positive)."""
+    acc = 0.0
+    for i in range(p0, p1):
+        j = i + 1 if i + 1 < p1 else p0
+        acc += pts[i, 0] * pts[j, 1] - pts[i, 1] * pts[j, 0]
+    return acc
 
 
 @nb.njit(cache=True)
@@ -122,23 +142,26 @@ def _ears(
     total = 0
     for r in range(n_r):
         if mode[r] == 2:
-            m = loop_off[region_loop_off[r + 1]] - loop_off[region_loop_off[r]]
-            total += max(m - 2, 0)
+            for li in range(region_loop_off[r], region_loop_off[r + 1]):
+                total += max(loop_off[li + 1] - loop_off[li] - 2, 0)
     local = np.empty((max(total, 1), 3), dtype=np.int64)
     tri = np.empty((max(total, 1), 3), dtype=np.int64)
     q = 0
     for r in range(n_r):
         if mode[r] == 2:
-            p0 = loop_off[region_loop_off[r]]
-            m = loop_off[region_loop_off[r + 1]] - p0
-            if earclip(pts, p0, m, local, q):
+            q0 = q
+            for li in range(region_loop_off[r], region_loop_off[r + 1]):
+                p0 = loop_off[li]
+                m = loop_off[li + 1] - p0
+                if not earclip(pts, p0, m, local, q):
+                    mode[r] = 3
+                    q = q0
+                    break
                 for j in range(q, q + m - 2):
                     tri[j, 0] = loop_keys[local[j, 0]]
                     tri[j, 1] = loop_keys[local[j, 1]]
                     tri[j, 2] = loop_keys[local[j, 2]]
                 q += m - 2
-            else:
-                mode[r] = 3
         off[r + 1] = q
     return tri[:q], off
 
