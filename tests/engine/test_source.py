@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from cleave.engine.fracture import as_source
-from cleave.engine.source import _edge_pairs
+from cleave.engine.source import _edge_pairs, spatially_ordered
+from cleave.errors import FractureError
+from cleave.prep.model import SurfaceMesh
 from tests.engine.conftest import prepared
 
 
@@ -65,3 +68,51 @@ def test_edge_adjacency_is_the_edge_pairing_per_triangle() -> None:
     t, k, u, j = pairs.T
     assert np.array_equal(adj[t, k], u) and np.array_equal(adj[u, j], t)
     assert src.edge_adjacency() is adj  # cached
+
+
+def _corner_rows(s: SurfaceMesh) -> set[bytes]:
+    """Every triangle as its corners' positions and attributes (order-free identity)."""
+    n = s.triangle_count
+    parts = [
+        s.positions[s.triangles].reshape(n, -1).astype(np.float64),
+        s.corner_normals.reshape(n, -1).astype(np.float64),
+        s.materials.reshape(n, 1).astype(np.float64),
+        s.generated.reshape(n, 1).astype(np.float64),
+    ]
+    if s.corner_uvs is not None:
+        parts.append(s.corner_uvs.reshape(n, -1).astype(np.float64))
+    rows = np.hstack(parts)
+    return {r.tobytes() for r in rows}
+
+
+def test_the_source_is_the_same_surface_in_spatial_order() -> None:
+    pm = prepared("spot.obj")
+    src = as_source(pm)
+    s, orig = src.surface, pm.surface
+    assert s.triangle_count == orig.triangle_count
+    assert len(s.positions) == len(orig.positions)
+    assert _corner_rows(s) == _corner_rows(orig)  # same triangles, same attributes
+
+    # vertices numbered by first use
+    first = np.unique(s.triangles.reshape(-1), return_index=True)[1]
+    assert np.all(np.diff(s.triangles.reshape(-1)[np.sort(first)]) == 1)
+
+
+def test_spatial_order_keeps_unused_vertices_and_refuses_bad_indices() -> None:
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [9, 9, 9]], dtype=np.float64)
+    tri = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int32)
+    n = len(tri)
+    s = SurfaceMesh(
+        pos,
+        tri,
+        None,
+        np.zeros((n, 3, 3), dtype=np.float32),
+        np.zeros(n, dtype=np.int32),
+        np.zeros(n, dtype=bool),
+    )
+    out = spatially_ordered(s)
+    assert out.positions[-1].tolist() == [9, 9, 9] and len(out.positions) == 5
+    assert _corner_rows(out) == _corner_rows(s)
+    bad = SurfaceMesh(pos, tri + 3, None, s.corner_normals, s.materials, s.generated)
+    with pytest.raises(FractureError, match="vertex"):
+        spatially_ordered(bad)
