@@ -87,7 +87,7 @@ def _unit_normal(
     out[t, k, 2] = z
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def render_vertices(
     pos: np.ndarray,
     tri: np.ndarray,

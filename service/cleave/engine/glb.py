@@ -14,6 +14,7 @@ import orjson
 from numpy.typing import NDArray
 
 from cleave.engine._dedupe_kernel import render_vertices
+from cleave.engine._parallel import run_parts, split_weighted
 from cleave.prep.model import SurfaceMesh
 
 _ARRAY_BUFFER = 34962
@@ -70,6 +71,26 @@ def _render(
     if count < 0:
         raise ValueError(f"a triangle's material is not one of the {n_mats} materials")
     return blob, int(count), sizes.tolist(), bounds
+
+
+#: Triangles below which the render pass is not split over threads.
+_SPLIT_TRIANGLES = 8192
+
+
+def _render_all(
+    nodes: Sequence[GlbNode], n_mats: int
+) -> list[tuple[NDArray[np.uint8], int, list[int], NDArray[np.float64]]]:
+    """:func:`_render` of every node, the nodes split over the engine's threads."""
+    out: list[Any] = [None] * len(nodes)
+
+    def part(lo: int, hi: int) -> None:
+        for i in range(lo, hi):
+            out[i] = _render(nodes[i].mesh, nodes[i].translation, n_mats)
+
+    sizes = np.array([node.mesh.triangle_count for node in nodes], dtype=np.int64)
+    split = int(sizes.sum()) >= _SPLIT_TRIANGLES
+    run_parts(part, split_weighted(sizes) if split else [(0, len(nodes))])
+    return out
 
 
 class _Builder:
@@ -140,8 +161,8 @@ def write_glb(
     gl_nodes: list[dict[str, Any]] = []
     gl_meshes: list[dict[str, Any]] = []
     n_mats = len(material_names)
-    for node in nodes:
-        blob, count, sizes, bounds = _render(node.mesh, node.translation, n_mats)
+    for node, rendered in zip(nodes, _render_all(nodes, n_mats), strict=True):
+        blob, count, sizes, bounds = rendered
         at = b.block(blob)
         a_pos = b.accessor(at, count, "VEC3", _FLOAT, _ARRAY_BUFFER, bounds if count else None)
         a_nrm = b.accessor(at + 12 * count, count, "VEC3", _FLOAT, _ARRAY_BUFFER)
