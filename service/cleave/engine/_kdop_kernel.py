@@ -424,7 +424,7 @@ def support_box(pts: np.ndarray, dirs: np.ndarray) -> Any:
 _LANES = 32
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def piece_sums(
     p: np.ndarray,
     t: np.ndarray,

@@ -22,6 +22,7 @@ from cleave.engine._kdop_kernel import (
     polyhedral_integrals,
     support_box,
 )
+from cleave.engine._parallel import run_parts, split_weighted
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 
 FloatArray = NDArray[np.float64]
@@ -100,7 +101,7 @@ def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) ->
     tri = np.ascontiguousarray(tri)
     cut = np.ascontiguousarray(np.concatenate([m.generated for m in meshes]), dtype=np.bool_)
     dirs = hull_directions(budget)
-    raw, ref, areas, support, size = piece_sums(pos, tri, cut, voff, toff, dirs)
+    raw, ref, areas, support, size = _piece_sums(pos, tri, cut, voff, toff, dirs)
     # ``x ** 2`` of a NumPy scalar is libm's pow (not always ``x * x``): the kernel calls
     # pow with this run-time exponent, so it matches :func:`from_integrals` bit for bit
     vol, com, inertia = mass_many(raw, ref, _MULT, float(density), 2.0)
@@ -125,6 +126,33 @@ def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) ->
         mp = MassProperties(v, v * density, com[i], inertia[i])
         out.append(PiecePhysics(mp, hull, ext[i], inner[i]))
     return out
+
+
+#: Triangles below which the sums are not split over threads.
+_SPLIT_TRIANGLES = 8192
+
+
+def _piece_sums(
+    pos: FloatArray,
+    tri: NDArray[np.integer],
+    cut: NDArray[np.bool_],
+    voff: NDArray[np.int64],
+    toff: NDArray[np.int64],
+    dirs: FloatArray,
+) -> tuple[FloatArray, ...]:
+    """:func:`piece_sums`, the pieces split over the engine's threads (each piece's sums
+    are its own, so the split changes no bit)."""
+    k = len(voff) - 1
+    parts = split_weighted(np.diff(toff)) if toff[-1] >= _SPLIT_TRIANGLES else [(0, k)]
+    done: list[tuple[FloatArray, ...]] = [()] * len(parts)
+
+    def run(j: int, f0: int, f1: int) -> None:
+        done[j] = piece_sums(pos, tri, cut, voff[f0 : f1 + 1], toff[f0 : f1 + 1], dirs)
+
+    run_parts(run, [(j, f0, f1) for j, (f0, f1) in enumerate(parts)])
+    if len(done) == 1:
+        return done[0]
+    return tuple(np.concatenate(x) for x in zip(*done, strict=True))
 
 
 def _directions(count: int) -> FloatArray:
