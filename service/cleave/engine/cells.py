@@ -58,11 +58,16 @@ def align_cells(pattern: Pattern, alignment: Alignment) -> AlignedCells:
     normals = alignment.normals_to_mesh(c.face_normals)
     offsets = alignment.scale * c.face_offsets + normals @ alignment.origin
     n = c.count
-    owner = np.repeat(np.arange(n), np.diff(c.cell_vertex_offsets))
-    lo = np.full((n, 3), np.inf)
-    hi = np.full((n, 3), -np.inf)
-    np.minimum.at(lo, owner, verts)
-    np.maximum.at(hi, owner, verts)
+    starts = np.asarray(c.cell_vertex_offsets[:-1], dtype=np.int64)
+    if n and np.all(np.diff(c.cell_vertex_offsets) > 0):  # each cell's vertices contiguous
+        lo = np.minimum.reduceat(verts, starts, axis=0)
+        hi = np.maximum.reduceat(verts, starts, axis=0)
+    else:
+        owner = np.repeat(np.arange(n), np.diff(c.cell_vertex_offsets))
+        lo = np.full((n, 3), np.inf)
+        hi = np.full((n, 3), -np.inf)
+        np.minimum.at(lo, owner, verts)
+        np.maximum.at(hi, owner, verts)
     poly = pattern.spec.region.polytope
     rn = alignment.normals_to_mesh(poly.normals)
     return AlignedCells(
