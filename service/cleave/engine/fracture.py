@@ -49,6 +49,13 @@ def _digest(data: Any, prefix: str, length: int = 32) -> str:
     return prefix + hashlib.sha256(raw).hexdigest()[:length]
 
 
+def _fragment_id(result_id: str, cell: int, island: int) -> str:
+    """``_digest([result_id, cell, island], "frg_", 24)``, the JSON written directly (the
+    result ID is ``frc_`` and hex digits: nothing to escape)."""
+    raw = f'["{result_id}",{int(cell)},{int(island)}]'.encode()
+    return "frg_" + hashlib.sha256(raw).hexdigest()[:24]
+
+
 def _opt_vec(v: object | None) -> list[float] | None:
     if v is None:
         return None
@@ -136,7 +143,7 @@ class FractureStream:
             k = island_no.get(isl.cell, 0)
             island_no[isl.cell] = k + 1
             self._islands.append(k)
-            self._ids.append(_digest([self.id, isl.cell, k], "frg_", 24))
+            self._ids.append(_fragment_id(self.id, isl.cell, k))
         self._bonds = bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
         self.timings["assemble"] = time.perf_counter() - t2
         t3 = time.perf_counter()

@@ -47,11 +47,10 @@ def _soup(
     """The labelled triangle soup: per triangle its fragment label (cell, -1 remainder),
     source code (mesh triangle or face row), whether it is mesh surface, its key triple;
     and the key positions."""
-    surf = source.surface
     box = source.bounds
     ref = 0.5 * (box[0] + box[1])
-    p = np.ascontiguousarray(surf.positions - ref)
-    tris = np.ascontiguousarray(surf.triangles, dtype=np.int64)
+    p = source.centred_positions()
+    tris = source._cache_tris()
     n = cells.count
     sites = np.ascontiguousarray(cells.sites - ref)
     rn = np.ascontiguousarray(cells.region_normals)

@@ -85,6 +85,17 @@ class Source:
             self._cache["unit_normals"] = out
         return out
 
+    def centred_positions(self) -> FloatArray:
+        """The vertex positions relative to the bounding box's centre (``0.5 * (lo +
+        hi)``), contiguous (computed once; read-only)."""
+        out: FloatArray | None = self._cache.get("centred")
+        if out is None:
+            b = self.bounds
+            out = np.ascontiguousarray(self.surface.positions - 0.5 * (b[0] + b[1]))
+            out.flags.writeable = False
+            self._cache["centred"] = out
+        return out
+
     def _cache_tris(self) -> NDArray[np.int64]:
         """The triangles as a contiguous int64 array (cached)."""
         t: NDArray[np.int64] | None = self._cache.get("tris64")
