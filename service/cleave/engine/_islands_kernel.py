@@ -475,3 +475,21 @@ def _slot3(a: int, b: int, c: int, size: int) -> int:
     h = (h ^ np.uint64(b)) * np.uint64(0x100000001B3)
     h = (h ^ np.uint64(c)) * np.uint64(0x100000001B3)
     return int(h & np.uint64(size - 1))
+
+
+@nb.njit(cache=True)
+def touching(q: np.ndarray, pts: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float) -> int:
+    """How many points of ``q`` inside the box ``[lo, hi]`` lie within ``tol`` of a point
+    of ``pts`` (a small piece's vertices: brute force)."""
+    t2 = tol * tol
+    count = 0
+    for r in range(q.shape[0]):
+        x, y, z = q[r, 0], q[r, 1], q[r, 2]
+        if x < lo[0] or y < lo[1] or z < lo[2] or x > hi[0] or y > hi[1] or z > hi[2]:
+            continue
+        for s in range(pts.shape[0]):
+            dx, dy, dz = x - pts[s, 0], y - pts[s, 1], z - pts[s, 2]
+            if dx * dx + dy * dy + dz * dz <= t2:
+                count += 1
+                break
+    return count

@@ -6,9 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
-from cleave.engine._islands_kernel import fuse
+from cleave.engine._islands_kernel import fuse, touching
 from cleave.engine._manifold import Piece
 from cleave.engine.assemble import Attributes
 
@@ -122,21 +121,16 @@ def _best_neighbour(
 ) -> int | None:
     """The island sharing the most vertices (within ``tol``) with island ``i``; only
     islands whose boxes (``boxes``, one per island) touch ``i``'s are searched."""
-    pts = live[i].piece.positions
+    pts = np.ascontiguousarray(live[i].piece.positions, dtype=np.float64)
     lo, hi = boxes[i][0] - tol, boxes[i][1] + tol
     b = np.asarray(boxes)
     near = np.flatnonzero(np.all(b[:, 1] >= lo, axis=1) & np.all(b[:, 0] <= hi, axis=1))
-    tree = cKDTree(pts)
     best, best_count = None, 0
     for j in near.tolist():
         if j == i:
             continue
-        q = live[j].piece.positions
-        near_box = np.all((q >= lo) & (q <= hi), axis=1)
-        if not near_box.any():
-            continue
-        d = tree.query(q[near_box], distance_upper_bound=tol)[0]
-        count = int(np.count_nonzero(np.isfinite(d)))
+        q = np.ascontiguousarray(live[j].piece.positions, dtype=np.float64)
+        count = int(touching(q, pts, lo, hi, tol))
         if count > best_count:
             best, best_count = j, count
     return best

@@ -6,7 +6,7 @@ import numpy as np
 
 from cleave.engine._manifold import Piece
 from cleave.engine._parallel import engine_ready
-from cleave.engine.islands import merge_rows
+from cleave.engine.islands import RawIsland, merge_tiny
 from cleave.engine.physics import collision_hull, mass_properties
 
 
@@ -22,10 +22,10 @@ def _cube(x0: float) -> Piece:
 
 
 def warm_kernels() -> None:
-    """Run what a fracture may not reach: the tiny-island merge, the exact hull of a
+    """Run what a fracture may not reach: a tiny-island merge, the exact hull of a
     small fragment, the one-mesh mass properties; and start the engine's threads."""
     a = _cube(0.0)
-    merge_rows(a, _cube(1.0))
+    merge_tiny([RawIsland(0, a), RawIsland(1, _cube(1.0))], 2.0, 1e-9)
     collision_hull(a.positions, 64)
     mass_properties(a.positions, a.triangles, 1.0)
     engine_ready()
