@@ -491,9 +491,12 @@ def _cut_range(
     ne = cnt[2]
     t0 = cnt[3]
     mark[:] = -1  # a redone triangle meets its cells again
+    loc_key = np.empty((64, 5), dtype=np.int64)
+    loc_id = np.empty(64, dtype=np.int64)
     for t in range(t0, n_t):
         ns0 = ns
         ne0 = ne
+        nloc = 0
         a = tris[t, 0]
         b = tris[t, 1]
         c = tris[t, 2]
@@ -532,6 +535,7 @@ def _cut_range(
                 dx, dy, dz = p[q, 0] - sx, p[q, 1] - sy, p[q, 2] - sz
                 r2 = max(r2, dx * dx + dy * dy + dz * dz)
             s_ext = 1e-12 * (abs(sx) + abs(sy) + abs(sz))
+            reach = np.sqrt(r2) * (1.0 + 1e-12) + s_ext  # the sphere's radius, padded
             # the broken cells listed in the grid bins the triangle's box covers
             bx0 = _bin(tlo0, grid[0, 0], grid[1, 0], gdim)
             bx1 = _bin(thi0, grid[0, 0], grid[1, 0], gdim)
@@ -585,7 +589,7 @@ def _cut_range(
                 poly_s[2] = -3
                 for f in range(cell_face_off[cell], cell_face_off[cell + 1]):
                     sc = pn[f, 0] * sx + pn[f, 1] * sy + pn[f, 2] * sz - pd[f]
-                    bound = pnn[f] * (np.sqrt(r2) * (1.0 + 1e-12) + s_ext) + 1e-12 * abs(pd[f])
+                    bound = pnn[f] * reach + 1e-12 * abs(pd[f])
                     if sc + bound < 0.0:
                         continue  # every point strictly inside: the polygon stays
                     if sc - bound > 0.0:
@@ -636,8 +640,23 @@ def _cut_range(
                                 if g0 > g1:
                                     g0, g1 = g1, g0
                                 key = (2, t, g0, g1, g2)
-                            slot = _slot(table, keys, key)
-                            kid = table[slot]
+                            # this triangle's points met before (both cells of a face
+                            # meet them) are known without the table
+                            kid = -1
+                            for li in range(nloc):
+                                if (
+                                    loc_key[li, 0] == key[0]
+                                    and loc_key[li, 1] == key[1]
+                                    and loc_key[li, 2] == key[2]
+                                    and loc_key[li, 3] == key[3]
+                                    and loc_key[li, 4] == key[4]
+                                ):
+                                    kid = loc_id[li]
+                                    break
+                            slot = -1
+                            if kid < 0:
+                                slot = _slot(table, keys, key)
+                                kid = table[slot]
                             if kid < 0:
                                 if 2 * (nk - p.shape[0] + 1) > table.shape[0]:
                                     return _pause(cnt, 3, t, nk, ns0, ne0)
@@ -721,6 +740,11 @@ def _cut_range(
                                 kpos[kid, 0] = x0
                                 kpos[kid, 1] = x1
                                 kpos[kid, 2] = x2
+                            if slot >= 0 and nloc < loc_id.shape[0]:
+                                for q in range(5):
+                                    loc_key[nloc, q] = key[q]
+                                loc_id[nloc] = kid
+                                nloc += 1
                             if mm >= MAXP - 1:
                                 return _pause(cnt, 1, t, nk, ns0, ne0)
                             new_k[mm] = kid
@@ -729,7 +753,10 @@ def _cut_range(
                             dx = kpos[kid, 0] - sx
                             dy = kpos[kid, 1] - sy
                             dz = kpos[kid, 2] - sz
-                            r2 = max(r2, dx * dx + dy * dy + dz * dz)
+                            d2 = dx * dx + dy * dy + dz * dz
+                            if d2 > r2:
+                                r2 = d2
+                                reach = np.sqrt(r2) * (1.0 + 1e-12) + s_ext
                     m = mm
                     for i in range(m):
                         poly_k[i] = new_k[i]
