@@ -10,7 +10,7 @@ import numpy as np
 from cleave.engine._kdop_kernel import triangle_area
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def contact_pairs(
     pos: np.ndarray,
     tri: np.ndarray,

@@ -653,7 +653,7 @@ def _cut_range(
                                 ):
                                     kid = loc_id[li]
                                     break
-                            slot = -1
+                            slot = np.int64(-1)
                             if kid < 0:
                                 slot = _slot(table, keys, key)
                                 kid = table[slot]

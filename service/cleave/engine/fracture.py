@@ -13,6 +13,7 @@ import numpy as np
 
 from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine._gc import paused
+from cleave.engine._parallel import engine_threads, run_parts
 from cleave.engine.align import Alignment, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
@@ -144,12 +145,21 @@ class FractureStream:
             island_no[isl.cell] = k + 1
             self._islands.append(k)
             self._ids.append(_fragment_id(self.id, isl.cell, k))
-        self._bonds = bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
         self.timings["assemble"] = time.perf_counter() - t2
         t3 = time.perf_counter()
-        self._physics = piece_physics(
-            [a.mesh for a in self._parts], opts.density, opts.hull_vertices
-        )
+        # the physics here, the bond graph on another of the engine's threads meanwhile
+        done: dict[int, Any] = {}
+
+        def step(which: int) -> None:
+            if which == 0:
+                meshes = [a.mesh for a in self._parts]
+                done[0] = piece_physics(meshes, opts.density, opts.hull_vertices)
+            else:
+                done[1] = bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
+
+        run_parts(step, [(0,), (1,)] if engine_threads() > 1 else [(1,), (0,)])
+        self._physics = done[0]
+        self._bonds: list[dict[int, float]] = done[1]
         falloff = opts.falloff if opts.falloff is not None else self.alignment.scale
         self._velocities = initial_velocities(
             np.array([ph.mass.center_of_mass for ph in self._physics]).reshape(-1, 3),
@@ -162,7 +172,7 @@ class FractureStream:
             opts.spread,
             opts.spin,
         )
-        self.timings["physics"] = time.perf_counter() - t3
+        self.timings["physics"] = time.perf_counter() - t3  # and the bonds
         self.fragments_done: list[Fragment] = []
 
     def _cut(self) -> list[RawIsland]:
