@@ -77,3 +77,15 @@ def test_fracture_bytes_do_not_depend_on_the_thread_count(
         assert not r.fallback
         out.append(r.to_glb())
     assert out[0] == out[1] == out[2]
+
+
+def test_set_engine_threads_overrides_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "3")
+    try:
+        _parallel.set_engine_threads(1)
+        assert _parallel.engine_threads() == 1
+        _parallel.set_engine_threads(50)
+        assert _parallel.engine_threads() == 8
+    finally:
+        _parallel.set_engine_threads(None)
+    assert _parallel.engine_threads() == 3

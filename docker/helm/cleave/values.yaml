@@ -72,6 +72,9 @@ settings:
   # Worker threads for CPU-heavy work: match the CPU the pod gets (0 would use every
   # core of the node).
   workers: 2
+  # Threads one fracture splits its largest passes over (CLEAVE_ENGINE_THREADS; unset:
+  # every core of the node). 1 keeps each request on its own worker thread.
+  engine_threads: 2
   queue_size: 16
   retry_after: 2
   max_body_bytes: 67108864

@@ -18,6 +18,7 @@ from cleave.api.http import BodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
 from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants
 from cleave.api.schemas import PatternCells, PatternParams, Problem
+from cleave.engine import set_engine_threads
 from cleave.store import Store, open_store
 
 log = logging.getLogger("cleave.api")
@@ -45,6 +46,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     cfg = settings or Settings()
     metrics = Metrics()
     keep_freed_memory()  # requests reuse freed buffers instead of mapping them anew
+    set_engine_threads(cfg.engine_threads or None)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:

@@ -44,6 +44,9 @@ class Settings:
     max_pattern_cells: int = 5_000
     #: Worker threads for CPU-heavy work (0: one per core).
     workers: int = 0
+    #: Threads one fracture splits its largest passes over (0: one per core, at most 8;
+    #: 1: none). Under a CPU limit, at most the limit.
+    engine_threads: int = 0
     #: CPU-heavy requests allowed to wait for a worker; beyond it the answer is 503.
     queue_size: int = 16
     #: Seconds a client is told to wait (``Retry-After``) when the service is overloaded.

@@ -31,6 +31,12 @@ import click
     "--workers", default=None, type=click.IntRange(0), help="worker threads (0: one per core)"
 )
 @click.option(
+    "--engine-threads",
+    default=None,
+    type=click.IntRange(0, 8),
+    help="threads one fracture uses (0: one per core)",
+)
+@click.option(
     "--queue-size", default=None, type=click.IntRange(0), help="waiting requests before 503"
 )
 @click.option("--no-seed", is_flag=True, help="do not seed the built-in patterns and sample mesh")
@@ -50,6 +56,7 @@ def serve(
     max_triangles: int | None,
     max_pattern_cells: int | None,
     workers: int | None,
+    engine_threads: int | None,
     queue_size: int | None,
     no_seed: bool,
     no_warm: bool,
@@ -75,6 +82,7 @@ def serve(
             max_triangles=max_triangles,
             max_pattern_cells=max_pattern_cells,
             workers=workers,
+            engine_threads=engine_threads,
             queue_size=queue_size,
             seed=False if no_seed else None,
             warm=False if no_warm else None,

@@ -1,6 +1,7 @@
 """The fracture engine: an aligned pattern × a prepared mesh → closed fragments with
 physics data (library API; the CLI and the HTTP service call it)."""
 
+from cleave.engine._parallel import engine_threads, set_engine_threads
 from cleave.engine.align import Alignment, align
 from cleave.engine.fracture import (
     ENGINE_VERSION,
@@ -25,6 +26,8 @@ __all__ = [
     "Source",
     "align",
     "as_source",
+    "engine_threads",
     "fracture",
     "fracture_stream",
+    "set_engine_threads",
 ]

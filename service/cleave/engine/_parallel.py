@@ -25,10 +25,20 @@ from numpy.typing import NDArray
 _MAX_THREADS = 8
 _pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
+_configured: int | None = None
+
+
+def set_engine_threads(threads: int | None) -> None:
+    """Use ``threads`` (1 to 8) from now on; ``None`` or 0: the environment's setting."""
+    global _configured
+    _configured = max(1, min(int(threads), _MAX_THREADS)) if threads else None
 
 
 def engine_threads() -> int:
-    """Threads a pass is split over (``CLEAVE_ENGINE_THREADS``, default: the cores)."""
+    """Threads a pass is split over: :func:`set_engine_threads`, else
+    ``CLEAVE_ENGINE_THREADS``, else the cores."""
+    if _configured is not None:
+        return _configured
     raw = os.environ.get("CLEAVE_ENGINE_THREADS", "").strip()
     if raw:
         try:
