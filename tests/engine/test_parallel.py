@@ -89,3 +89,14 @@ def test_set_engine_threads_overrides_the_environment(monkeypatch: pytest.Monkey
     finally:
         _parallel.set_engine_threads(None)
     assert _parallel.engine_threads() == 3
+
+
+def test_one_engine_thread_runs_the_parts_in_order_without_a_pool(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(_parallel, "_pool", None)
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "1")
+    seen: list[int] = []
+    _parallel.run_parts(seen.append, [(i,) for i in range(4)])
+    assert seen == [0, 1, 2, 3]
+    assert _parallel._pool is None

@@ -48,22 +48,24 @@ def engine_threads() -> int:
     return max(1, min(os.cpu_count() or 1, _MAX_THREADS))
 
 
-def _executor(workers: int) -> ThreadPoolExecutor:
+def _executor() -> ThreadPoolExecutor:
+    """The engine's threads (started as parts need them, at most 7 besides the caller)."""
     global _pool
     with _pool_lock:
         if _pool is None:
-            _pool = ThreadPoolExecutor(workers, thread_name_prefix="cleave-engine")
+            _pool = ThreadPoolExecutor(_MAX_THREADS - 1, thread_name_prefix="cleave-engine")
         return _pool
 
 
 def run_parts(fn: Callable[..., object], parts: Sequence[tuple[Any, ...]]) -> None:
     """``fn(*part)`` for every part, the first in the calling thread and the others on
-    the engine's threads at the same time (a part no thread has started is run here)."""
-    if len(parts) <= 1:
+    the engine's threads at the same time (a part no thread has started is run here);
+    one after the other when the engine has one thread."""
+    if len(parts) <= 1 or engine_threads() <= 1:
         for part in parts:
             fn(*part)
         return
-    pool = _executor(engine_threads() - 1)
+    pool = _executor()
     futures: list[Future[object]] = [pool.submit(fn, *part) for part in parts[1:]]
     try:
         fn(*parts[0])
