@@ -7,6 +7,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from cleave.engine._kdop_kernel import edge_cross
+
 
 @nb.njit(cache=True)
 def dedupe(pidx: np.ndarray, bits: np.ndarray) -> Any:
@@ -58,20 +60,7 @@ def _unit_normal(
     x, y, z = nrm[t, k, 0], nrm[t, k, 1], nrm[t, k, 2]
     len2 = x * x + y * y + z * z
     if not len2 > np.float32(1e-12):
-        i0, i1, i2 = tri[t, 0], tri[t, 1], tri[t, 2]
-        a0, a1, a2 = (
-            pos[i1, 0] - pos[i0, 0],
-            pos[i1, 1] - pos[i0, 1],
-            pos[i1, 2] - pos[i0, 2],
-        )
-        b0, b1, b2 = (
-            pos[i2, 0] - pos[i0, 0],
-            pos[i2, 1] - pos[i0, 1],
-            pos[i2, 2] - pos[i0, 2],
-        )
-        g0 = a1 * b2 - a2 * b1
-        g1 = a2 * b0 - a0 * b2
-        g2 = a0 * b1 - a1 * b0
+        g0, g1, g2 = edge_cross(pos, tri[t, 0], tri[t, 1], tri[t, 2])
         ln = max(np.sqrt(g0 * g0 + g1 * g1 + g2 * g2), 1e-300)
         x, y, z = np.float32(g0 / ln), np.float32(g1 / ln), np.float32(g2 / ln)
         len2 = x * x + y * y + z * z

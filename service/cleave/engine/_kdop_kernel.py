@@ -389,12 +389,17 @@ def _subexpressions(w0: float, w1: float, w2: float) -> tuple[float, ...]:
 @nb.njit(cache=True, inline="always")
 def triangle_area(p: np.ndarray, i0: int, i1: int, i2: int) -> float:
     """Area of the triangle of points ``p[i0]``, ``p[i1]``, ``p[i2]``."""
+    x, y, z = edge_cross(p, i0, i1, i2)
+    return float(0.5 * np.sqrt(x * x + y * y + z * z))
+
+
+@nb.njit(cache=True, inline="always")
+def edge_cross(p: np.ndarray, i0: int, i1: int, i2: int) -> tuple[float, float, float]:
+    """``(p[i1] - p[i0]) × (p[i2] - p[i0])`` (the products and differences of
+    ``np.cross``)."""
     a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
     b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
-    x = a1 * b2 - a2 * b1
-    y = a2 * b0 - a0 * b2
-    z = a0 * b1 - a1 * b0
-    return float(0.5 * np.sqrt(x * x + y * y + z * z))
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @nb.njit(cache=True)
@@ -540,20 +545,9 @@ def hull_normals(points: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     (the same products and differences as NumPy's)."""
     n = np.empty((simplices.shape[0], 3))
     for r in range(simplices.shape[0]):
-        i0, i1, i2 = simplices[r, 0], simplices[r, 1], simplices[r, 2]
-        a0, a1, a2 = (
-            points[i1, 0] - points[i0, 0],
-            points[i1, 1] - points[i0, 1],
-            points[i1, 2] - points[i0, 2],
+        n[r, 0], n[r, 1], n[r, 2] = edge_cross(
+            points, simplices[r, 0], simplices[r, 1], simplices[r, 2]
         )
-        b0, b1, b2 = (
-            points[i2, 0] - points[i0, 0],
-            points[i2, 1] - points[i0, 1],
-            points[i2, 2] - points[i0, 2],
-        )
-        n[r, 0] = a1 * b2 - a2 * b1
-        n[r, 1] = a2 * b0 - a0 * b2
-        n[r, 2] = a0 * b1 - a1 * b0
     return n
 
 
