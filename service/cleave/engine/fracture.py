@@ -28,8 +28,9 @@ from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern
 
-#: Version of the cutting pipeline; part of every result's identity.
-ENGINE_VERSION = 1
+#: Version of the cutting pipeline; part of every result's identity. 2: the source is
+#: cut in spatial order and faces in several loops are ear-clipped (other bytes than 1).
+ENGINE_VERSION = 2
 
 Target = PreparedMesh | Fragment | Source
 
