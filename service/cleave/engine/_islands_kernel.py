@@ -113,7 +113,8 @@ def split(
     """Group the triangles by component (stable), renumber each component's keys in
     order of first use, and gather each one's vertices. Returns ``(order, tstart, local,
     vpos, vstart, volume, mean, box)``: the soup row of every grouped row, group starts,
-    local triangles, vertex positions and starts; per component its signed volume (about
+    local triangles (int32, as the fragments' meshes keep them), vertex positions and
+    starts; per component its signed volume (about
     ``centre``), vertex mean and box ``(2, 3)``."""
     n = tk.shape[0]
     n_keys = kpos.shape[0]
@@ -129,7 +130,7 @@ def split(
         fill[comp[t]] += 1
     mark = np.full(n_keys, -1, dtype=np.int64)
     lid = np.empty(n_keys, dtype=np.int64)
-    local = np.empty((n, 3), dtype=np.int64)
+    local = np.empty((n, 3), dtype=np.int32)
     vpos = np.empty((3 * n, 3))
     vstart = np.zeros(count + 1, dtype=np.int64)
     volume = np.zeros(count)

@@ -28,7 +28,7 @@ class Piece:
     triangle comes from the cut mesh (``from_mesh``) or from a cutter."""
 
     positions: FloatArray
-    triangles: NDArray[np.int64]
+    triangles: NDArray[np.integer]
     face_id: NDArray[np.int64]
     from_mesh: NDArray[np.bool_]
     known_volume: float | None = None

@@ -37,7 +37,7 @@ def attributes(
     source: Source,
     cells: AlignedCells,
     pos: FloatArray,
-    tri: NDArray[np.int64],
+    tri: NDArray[np.integer],
     face_id: NDArray[np.int64],
     from_mesh: NDArray[np.bool_],
     uv_scale: float,
@@ -125,7 +125,7 @@ def assemble(
     uvs, nrm, mats, gen = attrs
     mesh = SurfaceMesh(
         positions=piece.positions,
-        triangles=piece.triangles.astype(np.int32),
+        triangles=np.asarray(piece.triangles, dtype=np.int32),
         corner_uvs=uvs,
         corner_normals=nrm,
         materials=mats,
