@@ -55,6 +55,10 @@ def bench_fracture(repeats: int, mesh_path: str | None, as_json: bool) -> None:
     if as_json:
         emit_json(report)
         return
+    click.echo(
+        f"{report['mesh']}: Cleave on {report['engine_threads']} engine thread(s) "
+        "(CLEAVE_ENGINE_THREADS); manifold3d on its own threads"
+    )
     for c in report["cases"]:
         click.echo(
             f"{c['case']:>13}: naive {c['naive_ms']:9.1f} ms  cleave {c['cleave_ms']:7.1f} ms  "

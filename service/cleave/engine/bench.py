@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from cleave.engine import _manifold as mf
+from cleave.engine._parallel import engine_threads
 from cleave.engine.align import align
 from cleave.engine.cells import AlignedCells, align_cells
 from cleave.engine.fracture import as_source, fracture
@@ -176,6 +177,7 @@ def run(mesh: Path, repeats: int = 9, naive_repeats: int = 5) -> dict[str, Any]:
     cases.append(_case("refined-4x", fine, p200, centre, scale, None, repeats, 1))
     return {
         "mesh": mesh.name,
+        "engine_threads": engine_threads(),
         "prepare_s": round(prep_s, 3),
         "impact": [float(x) for x in centre],
         "scale": scale,
