@@ -65,7 +65,7 @@ def kdop(
     return pts[:npts].copy(), tris[:nt].copy()
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def kdop_many(
     dirs: np.ndarray,
     support: np.ndarray,
@@ -500,7 +500,7 @@ def piece_sums(
     return integ, ref, areas, support, size
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def mass_many(
     raw: np.ndarray, ref: np.ndarray, mult: np.ndarray, density: float, two: float
 ) -> Any:
