@@ -106,7 +106,9 @@ def _prepare(
             pts[i, 0] -= lo0
             pts[i, 1] -= lo1
         # several loops are ear-clipped one by one when all are counter-clockwise (then
-        # none is a hole, and none can nest in another); with holes: manifold3d
+        # none is a hole, and on a surface without self-crossings none can nest in
+        # another; where the surface crosses itself, the loops' triangles overlap as the
+        # surface does, and the fragments stay closed); with holes: manifold3d
         for li in range(l0, l1):
             if (
                 mode[r] == 2
