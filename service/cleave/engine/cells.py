@@ -37,6 +37,9 @@ class AlignedCells:
     region_offsets: FloatArray
     region_vertices: FloatArray
     region_faces: tuple[NDArray[np.int64], ...]
+    #: The pattern's own (unaligned) cells: what every alignment of it shares (the
+    #: topology caches of the cutting kernels are kept per pattern).
+    pattern_cells: object = None
 
     def cell_vertices(self, i: int) -> FloatArray:
         """Vertices of cell ``i``."""
@@ -87,4 +90,5 @@ def align_cells(pattern: Pattern, alignment: Alignment) -> AlignedCells:
         region_offsets=alignment.scale * poly.offsets + rn @ alignment.origin,
         region_vertices=alignment.to_mesh(poly.vertices),
         region_faces=tuple(poly.faces),
+        pattern_cells=c,
     )

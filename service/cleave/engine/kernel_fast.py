@@ -8,6 +8,7 @@ manifold3d path.
 
 from __future__ import annotations
 
+import weakref
 from typing import Any
 
 import numpy as np
@@ -139,6 +140,23 @@ def canonical_planes(
     """Per face row, the plane both cells of the face use (the lower cell's, negated for
     the upper one; region faces: the region plane), relative to ``ref``; and the row of
     the lower cell (the plane's identity)."""
+    lower, crow, reg, k = _plane_rows(cells)
+    nrm = cells.face_normals
+    off = cells.face_offsets - nrm @ ref
+    pn = np.where(lower[:, None], nrm, -nrm[crow])
+    pd = np.where(lower, off, -off[crow])
+    pn[reg] = rn[k]
+    pd[reg] = rd[k]
+    return np.ascontiguousarray(pn), np.ascontiguousarray(pd), crow
+
+
+def _plane_rows(cells: AlignedCells) -> tuple[NDArray[Any], ...]:
+    """The alignment-free part of :func:`canonical_planes` (once per pattern): per face
+    row whether its cell is the lower one, the row whose plane it uses, the region rows
+    and their region planes."""
+    hit: tuple[NDArray[Any], ...] | None = _topology(cells).get("planes")
+    if hit is not None:
+        return hit
     n = cells.count
     nb = cells.face_neighbors.astype(np.int64)
     owner = np.repeat(np.arange(n), np.diff(cells.cell_face_offsets))
@@ -154,16 +172,26 @@ def canonical_planes(
     if not np.all(ok[inner]):
         raise FastCutError("the pattern has a face without its twin")
     lower = owner < np.where(inner, nb, n)
-    crow = np.where(inner & ~lower, partner, rows)
-    nrm = cells.face_normals
-    off = cells.face_offsets - nrm @ ref
-    pn = np.where(lower[:, None], nrm, -nrm[crow])
-    pd = np.where(lower, off, -off[crow])
+    crow = np.where(inner & ~lower, partner, rows).astype(np.int64)
     reg = ~inner
-    k = -1 - nb[reg]
-    pn[reg] = rn[k]
-    pd[reg] = rd[k]
-    return np.ascontiguousarray(pn), np.ascontiguousarray(pd), crow.astype(np.int64)
+    out = (lower, crow, reg, -1 - nb[reg])
+    _topology(cells)["planes"] = out
+    return out
+
+
+_TOPOLOGY: weakref.WeakKeyDictionary[Any, dict[str, Any]] = weakref.WeakKeyDictionary()
+
+
+def _topology(cells: AlignedCells) -> dict[str, Any]:
+    """The cache of alignment-free arrays of the pattern behind ``cells`` (a fresh one
+    when the cells do not say which pattern they are)."""
+    key = cells.pattern_cells
+    if key is None:
+        return {}
+    found = _TOPOLOGY.get(key)
+    if found is None:
+        found = _TOPOLOGY[key] = {}
+    return found
 
 
 def _loops(descr: tuple[NDArray[Any], ...], kpos: FloatArray) -> tuple[Any, ...]:
@@ -178,12 +206,15 @@ def _twin_rows(cells: AlignedCells, faces: NDArray[np.int64]) -> NDArray[np.int6
     cell towards the owner (its last such row); ``faces`` themselves where none."""
     n = cells.count
     span = n + len(cells.region_normals) + 1
-    nb = cells.face_neighbors.astype(np.int64)
-    owner = np.repeat(np.arange(n, dtype=np.int64), np.diff(cells.cell_face_offsets))
-    gen = np.where(nb >= 0, nb, n + (-1 - nb))
-    key = owner * span + gen
-    order = np.argsort(key, kind="stable")
-    sk = key[order]
+    cached = _topology(cells).get("twins")
+    if cached is None:
+        nb = cells.face_neighbors.astype(np.int64)
+        owner = np.repeat(np.arange(n, dtype=np.int64), np.diff(cells.cell_face_offsets))
+        gen = np.where(nb >= 0, nb, n + (-1 - nb))
+        key = owner * span + gen
+        order = np.argsort(key, kind="stable")
+        cached = _topology(cells)["twins"] = (owner, gen, order, key[order])
+    owner, gen, order, sk = cached
     want = gen[faces] * span + owner[faces]
     pos = np.searchsorted(sk, want, side="right") - 1
     ok = (pos >= 0) & (sk[np.maximum(pos, 0)] == want)
