@@ -109,12 +109,15 @@ def split(
     count: int,
     kpos: np.ndarray,
     centre: np.ndarray,
+    fid: np.ndarray,
+    from_mesh: np.ndarray,
 ) -> Any:
     """Group the triangles by component (stable), renumber each component's keys in
-    order of first use, and gather each one's vertices. Returns ``(order, tstart, local,
-    vpos, vstart, volume, mean, box)``: the soup row of every grouped row, group starts,
-    local triangles (int32, as the fragments' meshes keep them), vertex positions and
-    starts; per component its signed volume (about
+    order of first use, and gather each one's vertices. Returns ``(order, dest, tstart,
+    local, fid, from_mesh, vpos, vstart, volume, mean, box)``: the soup row of every
+    grouped row and the grouped row of every soup row, group starts, local triangles
+    (int32, as the fragments' meshes keep them), the rows' ``fid`` and ``from_mesh`` in
+    group order, vertex positions and starts; per component its signed volume (about
     ``centre``), vertex mean and box ``(2, 3)``."""
     n = tk.shape[0]
     n_keys = kpos.shape[0]
@@ -125,8 +128,15 @@ def split(
         tstart[c + 1] += tstart[c]
     fill = tstart[:-1].copy()
     order = np.empty(n, dtype=np.int64)
+    dest = np.empty(n, dtype=np.int64)
+    fid_s = np.empty(n, dtype=np.int64)
+    fm_s = np.empty(n, dtype=np.bool_)
     for t in range(n):
-        order[fill[comp[t]]] = t
+        j = fill[comp[t]]
+        order[j] = t
+        dest[t] = j
+        fid_s[j] = fid[t]
+        fm_s[j] = from_mesh[t]
         fill[comp[t]] += 1
     mark = np.full(n_keys, -1, dtype=np.int64)
     lid = np.empty(n_keys, dtype=np.int64)
@@ -173,7 +183,7 @@ def split(
         mean[c, 0], mean[c, 1], mean[c, 2] = s0 / m, s1 / m, s2 / m
         box[c, 0, 0], box[c, 0, 1], box[c, 0, 2] = lo0, lo1, lo2
         box[c, 1, 0], box[c, 1, 1], box[c, 1, 2] = hi0, hi1, hi2
-    return order, tstart, local, vpos[:nv], vstart, volume, mean, box
+    return order, dest, tstart, local, fid_s, fm_s, vpos[:nv], vstart, volume, mean, box
 
 
 @nb.njit(cache=True, nogil=True)

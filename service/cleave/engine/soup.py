@@ -35,12 +35,13 @@ def islands_from_soup(
     n_keys = len(kpos)
     tk = np.ascontiguousarray(tk, dtype=np.int64)
     lab = np.ascontiguousarray(lab, dtype=np.int64)
+    fid = np.ascontiguousarray(fid, dtype=np.int64)
     adj = source.edge_adjacency()
     if adj is None:  # not a closed oriented 2-manifold: match every edge
         adj = np.zeros((0, 3), dtype=np.int32)
     status, comp, ncomp, whole = soup_components(
         tk,
-        np.ascontiguousarray(fid, dtype=np.int64),
+        fid,
         from_mesh,
         lab,
         source._cache_tris(),
@@ -52,13 +53,10 @@ def islands_from_soup(
     if status == 2:
         raise SoupError("a fragment is not closed (an edge without its twin)")
     out: list[RawIsland] = []
-    order_c, tstart, local, vpos, vstart, vols, means, boxes = split(
-        tk, comp, int(ncomp), kpos, kpos.mean(axis=0)
+    order_c, dest, tstart, local, fid_s, fm_s, vpos, vstart, vols, means, boxes = split(
+        tk, comp, int(ncomp), kpos, kpos.mean(axis=0), fid, from_mesh
     )
-    fid_s, fm_s = fid[order_c], from_mesh[order_c]
     # in soup order (the source is read nearly in order), written in island order
-    dest = np.empty(len(order_c), dtype=np.int64)
-    dest[order_c] = np.arange(len(order_c))
     uvs, nrm, mats, gen = attributes(source, cells, kpos, tk, fid, from_mesh, uv_scale, whole, dest)
     for ci in range(int(ncomp)):
         t0, t1 = int(tstart[ci]), int(tstart[ci + 1])
