@@ -100,3 +100,23 @@ def test_one_engine_thread_runs_the_parts_in_order_without_a_pool(
     _parallel.run_parts(seen.append, [(i,) for i in range(4)])
     assert seen == [0, 1, 2, 3]
     assert _parallel._pool is None
+
+
+def test_concurrent_fractures_give_the_bytes_of_sequential_ones(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Requests on several worker threads share the engine's threads (parts no thread
+    has started are run by their caller): the same bytes as one at a time."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "2")
+    pm = prepared("spot.obj")
+    patterns = [cleave_patterns.build(n) for n in ("uniform-64", "glass", "bricks")]
+
+    def one(i: int) -> bytes:
+        return fracture(pm, patterns[i % 3], centre(pm), None, None, None, i).to_glb()
+
+    sequential = [one(i) for i in range(6)]
+    with ThreadPoolExecutor(3) as pool:
+        concurrent = list(pool.map(one, range(6)))
+    assert concurrent == sequential
