@@ -14,7 +14,7 @@ from tests.engine.conftest import centre, covering_scale, prepared
 
 @pytest.mark.parametrize(("n", "parts"), [(0, 2), (1, 2), (7, 2), (10, 3), (5, 8)])
 def test_split_even_covers_the_range_in_order(n: int, parts: int) -> None:
-    ranges = _parallel.split_even(n, parts)
+    ranges = _parallel.split_even(n, parts, min_size=1)
     flat = [i for lo, hi in ranges for i in range(lo, hi)]
     assert flat == list(range(n))
     assert all(hi > lo for lo, hi in ranges) or n == 0
@@ -23,11 +23,19 @@ def test_split_even_covers_the_range_in_order(n: int, parts: int) -> None:
 
 def test_split_weighted_balances_and_covers() -> None:
     w = np.array([100, 1, 1, 1, 1, 1, 1, 100, 5, 5], dtype=np.int64)
-    ranges = _parallel.split_weighted(w, 2)
+    ranges = _parallel.split_weighted(w, 2, min_total=1)
     assert [i for lo, hi in ranges for i in range(lo, hi)] == list(range(len(w)))
     sums = [int(w[lo:hi].sum()) for lo, hi in ranges]
     assert len(ranges) == 2 and max(sums) <= 0.7 * w.sum()
     assert _parallel.split_weighted(np.zeros(0, dtype=np.int64), 2) == [(0, 0)]
+
+
+def test_small_work_stays_in_one_part() -> None:
+    assert _parallel.split_even(3000, 2, min_size=2048) == [(0, 3000)]
+    assert _parallel.split_even(4096, 2, min_size=2048) == [(0, 2048), (2048, 4096)]
+    w = np.full(10, 300, dtype=np.int64)
+    assert _parallel.split_weighted(w, 2, min_total=2048) == [(0, 10)]
+    assert len(_parallel.split_weighted(w, 2, min_total=1000)) == 2
 
 
 def test_run_parts_runs_every_part_once_and_raises_a_parts_error(
@@ -43,6 +51,7 @@ def test_run_parts_runs_every_part_once_and_raises_a_parts_error(
 
     _parallel.run_parts(record, [(i,) for i in range(5)])
     assert sorted(seen) == [0, 1, 2, 3, 4]
+    assert _parallel.run_parts(lambda i: i * i, [(i,) for i in range(5)]) == [0, 1, 4, 9, 16]
 
     def fail(i: int) -> None:
         if i == 3:

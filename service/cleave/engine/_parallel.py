@@ -17,10 +17,12 @@ import os
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+
+T = TypeVar("T")
 
 _MAX_THREADS = 8
 _pool: ThreadPoolExecutor | None = None
@@ -57,42 +59,47 @@ def _executor() -> ThreadPoolExecutor:
         return _pool
 
 
-def run_parts(fn: Callable[..., object], parts: Sequence[tuple[Any, ...]]) -> None:
-    """``fn(*part)`` for every part, the first in the calling thread and the others on
-    the engine's threads at the same time (a part no thread has started is run here);
-    one after the other when the engine has one thread."""
+def run_parts(fn: Callable[..., T], parts: Sequence[tuple[Any, ...]]) -> list[T]:
+    """``[fn(*part) for part in parts]``, the first part in the calling thread and the
+    others on the engine's threads at the same time (a part no thread has started is run
+    here); one after the other when the engine has one thread."""
     if len(parts) <= 1 or engine_threads() <= 1:
-        for part in parts:
-            fn(*part)
-        return
+        return [fn(*part) for part in parts]
     pool = _executor()
-    futures: list[Future[object]] = [pool.submit(fn, *part) for part in parts[1:]]
+    futures: list[Future[T]] = [pool.submit(fn, *part) for part in parts[1:]]
+    out: list[T] = []
     try:
-        fn(*parts[0])
+        out.append(fn(*parts[0]))
     finally:
         for fut, part in zip(futures, parts[1:], strict=True):
-            if fut.cancel():
-                fn(*part)
-            else:
-                fut.result()
+            out.append(fn(*part) if fut.cancel() else fut.result())
+    return out
 
 
-def split_even(n: int, parts: int | None = None) -> list[tuple[int, int]]:
+#: The least work (rows, triangles) worth a part of its own: smaller passes stay whole.
+MIN_PART = 2048
+
+
+def split_even(n: int, parts: int | None = None, min_size: int = MIN_PART) -> list[tuple[int, int]]:
     """``[lo, hi)`` ranges covering ``range(n)`` in ``parts`` (default: the engine's
-    threads) nearly equal pieces, none empty."""
-    k = max(1, min(engine_threads() if parts is None else parts, n))
+    threads) nearly equal pieces of at least ``min_size`` (one piece when ``n`` is
+    smaller), none empty."""
+    k = max(1, min(engine_threads() if parts is None else parts, n // max(min_size, 1)))
     bounds = [n * i // k for i in range(k + 1)]
     return [(bounds[i], bounds[i + 1]) for i in range(k)]
 
 
-def split_weighted(weights: NDArray[np.int64], parts: int | None = None) -> list[tuple[int, int]]:
-    """``[lo, hi)`` ranges of items whose ``weights`` add up to nearly equal totals."""
+def split_weighted(
+    weights: NDArray[np.int64], parts: int | None = None, min_total: int = MIN_PART
+) -> list[tuple[int, int]]:
+    """``[lo, hi)`` ranges of items whose ``weights`` add up to nearly equal totals of
+    about ``min_total`` or more (one range when they add up to less)."""
     n = len(weights)
-    k = max(1, min(engine_threads() if parts is None else parts, n))
-    if k == 1:
-        return [(0, n)]
     cum = np.cumsum(weights)
     total = int(cum[-1]) if n else 0
+    k = max(1, min(engine_threads() if parts is None else parts, n, total // max(min_total, 1)))
+    if k == 1:
+        return [(0, n)]
     cuts = [0]
     for i in range(1, k):
         cuts.append(max(cuts[-1], int(np.searchsorted(cum, total * i / k))))

@@ -27,9 +27,6 @@ class Assembled:
     code: NDArray[np.int64]
 
 
-#: Rows below which the attribute pass is not split over threads.
-_SPLIT_ROWS = 4096
-
 Attributes = tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int32], NDArray[np.bool_]]
 
 
@@ -100,7 +97,7 @@ def attributes(
         exterior(*ext, r0, r1)
         interior(*cut, r0, r1)
 
-    run_parts(part, split_even(n) if n >= _SPLIT_ROWS else [(0, n)])
+    run_parts(part, split_even(n))
     return uvs, nrm, mats, gen
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine._gc import paused
-from cleave.engine._parallel import engine_threads, run_parts
+from cleave.engine._parallel import run_parts
 from cleave.engine.align import Alignment, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
@@ -22,7 +22,7 @@ from cleave.engine.islands import RawIsland, merge_tiny, order
 from cleave.engine.kernel_fast import FastCutError
 from cleave.engine.model import FractureResult, Fragment
 from cleave.engine.options import FractureOptions
-from cleave.engine.physics import initial_velocities, piece_physics
+from cleave.engine.physics import PiecePhysics, initial_velocities, piece_physics
 from cleave.engine.source import Source, source_from_prepared, source_from_surface
 from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
@@ -148,19 +148,17 @@ class FractureStream:
             self._ids.append(_fragment_id(self.id, isl.cell, k))
         self.timings["assemble"] = time.perf_counter() - t2
         t3 = time.perf_counter()
-        # the physics here, the bond graph on another of the engine's threads meanwhile
-        done: dict[int, Any] = {}
 
-        def step(which: int) -> None:
+        # the physics here, the bond graph on another of the engine's threads meanwhile
+        def step(which: int) -> Any:
             if which == 0:
                 meshes = [a.mesh for a in self._parts]
-                done[0] = piece_physics(meshes, opts.density, opts.hull_vertices)
-            else:
-                done[1] = bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
+                return piece_physics(meshes, opts.density, opts.hull_vertices)
+            return bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
 
-        run_parts(step, [(0,), (1,)] if engine_threads() > 1 else [(1,), (0,)])
-        self._physics = done[0]
-        self._bonds: list[dict[int, float]] = done[1]
+        physics, bonds = run_parts(step, [(0,), (1,)])
+        self._physics: list[PiecePhysics] = physics
+        self._bonds: list[dict[int, float]] = bonds
         falloff = opts.falloff if opts.falloff is not None else self.alignment.scale
         self._velocities = initial_velocities(
             np.array([ph.mass.center_of_mass for ph in self._physics]).reshape(-1, 3),

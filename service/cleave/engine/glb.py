@@ -73,24 +73,16 @@ def _render(
     return blob, int(count), sizes.tolist(), bounds
 
 
-#: Triangles below which the render pass is not split over threads.
-_SPLIT_TRIANGLES = 8192
-
-
 def _render_all(
     nodes: Sequence[GlbNode], n_mats: int
 ) -> list[tuple[NDArray[np.uint8], int, list[int], NDArray[np.float64]]]:
     """:func:`_render` of every node, the nodes split over the engine's threads."""
-    out: list[Any] = [None] * len(nodes)
 
-    def part(lo: int, hi: int) -> None:
-        for i in range(lo, hi):
-            out[i] = _render(nodes[i].mesh, nodes[i].translation, n_mats)
+    def part(lo: int, hi: int) -> list[Any]:
+        return [_render(nodes[i].mesh, nodes[i].translation, n_mats) for i in range(lo, hi)]
 
     sizes = np.array([node.mesh.triangle_count for node in nodes], dtype=np.int64)
-    split = int(sizes.sum()) >= _SPLIT_TRIANGLES
-    run_parts(part, split_weighted(sizes) if split else [(0, len(nodes))])
-    return out
+    return [r for rendered in run_parts(part, split_weighted(sizes)) for r in rendered]
 
 
 class _Builder:

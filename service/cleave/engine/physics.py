@@ -128,10 +128,6 @@ def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) ->
     return out
 
 
-#: Triangles below which the sums are not split over threads.
-_SPLIT_TRIANGLES = 8192
-
-
 def _piece_sums(
     pos: FloatArray,
     tri: NDArray[np.integer],
@@ -142,14 +138,14 @@ def _piece_sums(
 ) -> tuple[FloatArray, ...]:
     """:func:`piece_sums`, the pieces split over the engine's threads (each piece's sums
     are its own, so the split changes no bit)."""
-    k = len(voff) - 1
-    parts = split_weighted(np.diff(toff)) if toff[-1] >= _SPLIT_TRIANGLES else [(0, k)]
-    done: list[tuple[FloatArray, ...]] = [()] * len(parts)
 
-    def run(j: int, f0: int, f1: int) -> None:
-        done[j] = piece_sums(pos, tri, cut, voff[f0 : f1 + 1], toff[f0 : f1 + 1], dirs)
+    def run(f0: int, f1: int) -> tuple[FloatArray, ...]:
+        out: tuple[FloatArray, ...] = piece_sums(
+            pos, tri, cut, voff[f0 : f1 + 1], toff[f0 : f1 + 1], dirs
+        )
+        return out
 
-    run_parts(run, [(j, f0, f1) for j, (f0, f1) in enumerate(parts)])
+    done = run_parts(run, split_weighted(np.diff(toff)))
     if len(done) == 1:
         return done[0]
     return tuple(np.concatenate(x) for x in zip(*done, strict=True))
