@@ -150,23 +150,7 @@ def interior(
         g1 = a2 * b0 - a0 * b2
         g2 = a0 * b1 - a1 * b0
         sign = -1.0 if g0 * n0 + g1 * n1 + g2 * n2 < 0 else 1.0
-        # tangent basis: u = n x e (e the axis of n's smallest component), v = n x u
-        m0, m1, m2 = abs(n0), abs(n1), abs(n2)
-        e0, e1, e2 = 0.0, 0.0, 0.0
-        if m0 <= m1 and m0 <= m2:
-            e0 = 1.0
-        elif m1 <= m2:
-            e1 = 1.0
-        else:
-            e2 = 1.0
-        u0 = n1 * e2 - n2 * e1
-        u1 = n2 * e0 - n0 * e2
-        u2 = n0 * e1 - n1 * e0
-        lu = max(np.sqrt(u0 * u0 + u1 * u1 + u2 * u2), 1e-300)
-        u0, u1, u2 = u0 / lu, u1 / lu, u2 / lu
-        v0 = n1 * u2 - n2 * u1
-        v1 = n2 * u0 - n0 * u2
-        v2 = n0 * u1 - n1 * u0
+        u0, u1, u2, v0, v1, v2 = tangent_basis(n0, n1, n2)
         d = dest[r]
         mat_out[d] = material
         gen_out[d] = True
@@ -179,3 +163,23 @@ def interior(
             nrm_out[d, k, 1] = n1 * sign
             nrm_out[d, k, 2] = n2 * sign
     return None
+
+
+@nb.njit(cache=True, inline="always")
+def tangent_basis(n0: float, n1: float, n2: float) -> tuple[float, ...]:
+    """:func:`cleave.engine.uv.plane_basis` of one unit normal, compiled: ``(u, v)`` with
+    ``u = n × e`` (``e`` the axis of ``n``'s smallest component) made unit, ``v = n × u``."""
+    m0, m1, m2 = abs(n0), abs(n1), abs(n2)
+    e0, e1, e2 = 0.0, 0.0, 0.0
+    if m0 <= m1 and m0 <= m2:
+        e0 = 1.0
+    elif m1 <= m2:
+        e1 = 1.0
+    else:
+        e2 = 1.0
+    u0 = n1 * e2 - n2 * e1
+    u1 = n2 * e0 - n0 * e2
+    u2 = n0 * e1 - n1 * e0
+    lu = max(np.sqrt(u0 * u0 + u1 * u1 + u2 * u2), 1e-300)
+    u0, u1, u2 = u0 / lu, u1 / lu, u2 / lu
+    return u0, u1, u2, n1 * u2 - n2 * u1, n2 * u0 - n0 * u2, n0 * u1 - n1 * u0

@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine._attr_kernel import tangent_basis
 from cleave.engine._walk_earcut import earclip
 
 FloatArray = NDArray[np.float64]
@@ -34,26 +35,9 @@ def _basis(normals: np.ndarray, r: int, out: np.ndarray) -> None:
     :func:`cleave.engine.uv.plane_basis` for the normal ``normals[r]``."""
     n0, n1, n2 = normals[r, 0], normals[r, 1], normals[r, 2]
     ln = (n0 * n0 + n1 * n1 + n2 * n2) ** 0.5
-    n0, n1, n2 = n0 / ln, n1 / ln, n2 / ln
-    a0, a1, a2 = abs(n0), abs(n1), abs(n2)
-    ax0, ax1, ax2 = 0.0, 0.0, 0.0
-    if a0 <= a1 and a0 <= a2:
-        ax0 = 1.0
-    elif a1 <= a2:
-        ax1 = 1.0
-    else:
-        ax2 = 1.0
-    u0 = n1 * ax2 - n2 * ax1
-    u1 = n2 * ax0 - n0 * ax2
-    u2 = n0 * ax1 - n1 * ax0
-    lu = (u0 * u0 + u1 * u1 + u2 * u2) ** 0.5
-    u0, u1, u2 = u0 / lu, u1 / lu, u2 / lu
-    out[0, 0] = u0
-    out[1, 0] = u1
-    out[2, 0] = u2
-    out[0, 1] = n1 * u2 - n2 * u1
-    out[1, 1] = n2 * u0 - n0 * u2
-    out[2, 1] = n0 * u1 - n1 * u0
+    u0, u1, u2, v0, v1, v2 = tangent_basis(n0 / ln, n1 / ln, n2 / ln)
+    out[0, 0], out[1, 0], out[2, 0] = u0, u1, u2
+    out[0, 1], out[1, 1], out[2, 1] = v0, v1, v2
 
 
 #: Regions up to this many points without holes are ear-clipped (larger ones, and
