@@ -91,7 +91,6 @@ def _in_cell(
 def vertex_labels(
     p: np.ndarray,
     sites: np.ndarray,
-    order: np.ndarray,
     i0: int,
     i1: int,
     rn: np.ndarray,
@@ -102,16 +101,15 @@ def vertex_labels(
     pd: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """The cell containing each vertex ``order[i]``, ``i`` in ``[i0, i1)``, into ``out``
-    (-1 outside the region). Two candidates are tried first (hints only: the plane tests
-    decide, and the cells partition the region, so the label does not depend on them): a
-    greedy walk over the cells' neighbours towards the nearest site, starting from the
-    previous vertex's cell (``order`` is spatially coherent, so each walk is short), and
-    the nearest neighbour of where it stops; then every cell."""
+    """The cell containing each vertex ``v`` in ``[i0, i1)``, into ``out`` (-1 outside
+    the region). Two candidates are tried first (hints only: the plane tests decide, and
+    the cells partition the region, so the label does not depend on them): a greedy walk
+    over the cells' neighbours towards the nearest site, starting from the previous
+    vertex's cell (the source numbers its vertices in spatial order, so each walk is
+    short), and the nearest neighbour of where it stops; then every cell."""
     n = cfo.shape[0] - 1
     c = 0
-    for i in range(i0, i1):
-        v = order[i]
+    for v in range(i0, i1):
         x0, x1, x2 = p[v, 0], p[v, 1], p[v, 2]
         second = -1
         if n > 0:

@@ -49,7 +49,7 @@ def _soup(
     source code (mesh triangle or face row), whether it is mesh surface, its key triple;
     and the key positions."""
     box = source.bounds
-    ref = 0.5 * (box[0] + box[1])
+    ref = source.centre
     p = source.centred_positions()
     tris = source._cache_tris()
     n = cells.count
@@ -66,13 +66,9 @@ def _soup(
     cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
     fnb = np.ascontiguousarray(cells.face_neighbors, dtype=np.int64)
     labels = np.empty(len(p), dtype=np.int64)
-    order = source.vertex_order()
     run_parts(
         ck.vertex_labels,
-        [
-            (p, sites, order, i0, i1, rn, rd, cfo, fnb, pn, pd, labels)
-            for i0, i1 in split_even(len(p))
-        ],
+        [(p, sites, i0, i1, rn, rd, cfo, fnb, pn, pd, labels) for i0, i1 in split_even(len(p))],
     )
     out = ck.cut_triangles(
         p, tris, labels, pn, pd, crow, rn, rd, cfo, fnb, lo, hi, brk, rv.min(axis=0), rv.max(axis=0)

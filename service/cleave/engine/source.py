@@ -66,15 +66,6 @@ class Source:
         out: NDArray[np.int32] | None = self._cache["edge_adjacency"]
         return out
 
-    def vertex_order(self) -> NDArray[np.int64]:
-        """The vertices in Morton (Z-curve) order of their positions: consecutive ones are
-        near each other (computed once)."""
-        out: NDArray[np.int64] | None = self._cache.get("vertex_order")
-        if out is None:
-            out = _morton_order(np.asarray(self.surface.positions, dtype=np.float64))
-            self._cache["vertex_order"] = out
-        return out
-
     def unit_corner_normals(self) -> NDArray[np.float32]:
         """The corner normals scaled to unit length (zero ones kept; computed once)."""
         out: NDArray[np.float32] | None = self._cache.get("unit_normals")
@@ -86,12 +77,11 @@ class Source:
         return out
 
     def centred_positions(self) -> FloatArray:
-        """The vertex positions relative to the bounding box's centre (``0.5 * (lo +
-        hi)``), contiguous (computed once; read-only)."""
+        """The vertex positions relative to :attr:`centre`, contiguous (computed once;
+        read-only)."""
         out: FloatArray | None = self._cache.get("centred")
         if out is None:
-            b = self.bounds
-            out = np.ascontiguousarray(self.surface.positions - 0.5 * (b[0] + b[1]))
+            out = np.ascontiguousarray(self.surface.positions - self.centre)
             out.flags.writeable = False
             self._cache["centred"] = out
         return out
@@ -114,6 +104,12 @@ class Source:
             b.flags.writeable = False
             self._cache["bounds"] = b
         return b
+
+    @property
+    def centre(self) -> FloatArray:
+        """The bounding box's centre, ``0.5 * (lo + hi)``."""
+        b = self.bounds
+        return np.asarray(0.5 * (b[0] + b[1]))
 
     @property
     def size(self) -> float:
