@@ -132,11 +132,6 @@ def union(parts: Sequence[Manifold]) -> Manifold:
     return out
 
 
-def from_piece(piece: Piece) -> Manifold:
-    """A manifold of a piece again (for merging); raises if it is not closed."""
-    return mesh_manifold(piece.positions, piece.triangles, "a fragment")
-
-
 def volume(man: Manifold) -> float:
     """Volume (forces evaluation)."""
     return float(man.volume())

@@ -48,15 +48,6 @@ def _grow_i(a: np.ndarray, need: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _grow_f(a: np.ndarray, need: int) -> np.ndarray:
-    if need <= a.shape[0]:
-        return a
-    b = np.empty((max(need, 2 * a.shape[0]), a.shape[1]), dtype=a.dtype)
-    b[: a.shape[0]] = a
-    return b
-
-
-@nb.njit(cache=True)
 def rem_regions(
     tris: np.ndarray,
     labels: np.ndarray,
