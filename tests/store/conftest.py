@@ -39,14 +39,24 @@ class Minio:
     access_key: str = ACCESS_KEY
     secret_key: str = SECRET_KEY
 
-    def store(self, prefix: str = "", **options: bool) -> S3Store:
-        """An S3Store on the session bucket under ``prefix``."""
+    def store(
+        self,
+        prefix: str = "",
+        *,
+        record_ttl: float = 10.0,
+        page_size: int = 1000,
+        **options: bool,
+    ) -> S3Store:
+        """An S3Store on the session bucket under ``prefix`` (``record_ttl``,
+        ``page_size``: as :class:`S3Store`'s; ``options``: :class:`S3Options` fields)."""
         return S3Store(
             self.bucket,
             prefix,
             S3Options(endpoint=self.endpoint, **options),
             access_key=self.access_key,
             secret_key=self.secret_key,
+            record_ttl=record_ttl,
+            page_size=page_size,
         )
 
 

@@ -102,14 +102,7 @@ def test_deletes_are_seen_by_other_replicas(minio: Minio, s3_prefix: str) -> Non
     with pytest.raises(NotFoundError):
         two.get("meshes", "msh_" + "12" * 8)  # so do reads
     assert not two.exists("meshes", "msh_" + "12" * 8)
-    short = S3Store(
-        minio.bucket,
-        s3_prefix,
-        S3Options(endpoint=minio.endpoint),
-        access_key=minio.access_key,
-        secret_key=minio.secret_key,
-        record_ttl=0.2,
-    )
+    short = minio.store(s3_prefix, record_ttl=0.2)
     one.put("patterns", ID, b"p", {})
     assert short.exists("patterns", ID)
     one.delete("patterns", ID)
@@ -130,14 +123,7 @@ def test_listing_pages_through_many_artifacts(minio: Minio, s3_prefix: str) -> N
     ids = [f"frg_{i:016x}" for i in range(60)]
     with ThreadPoolExecutor(8) as pool:
         list(pool.map(lambda i: store.put("fragments", i, b"", {}, durable=False), ids))
-    paged = S3Store(
-        minio.bucket,
-        s3_prefix,
-        S3Options(endpoint=minio.endpoint),
-        access_key=minio.access_key,
-        secret_key=minio.secret_key,
-        page_size=7,  # nine pages
-    )
+    paged = minio.store(s3_prefix, page_size=7)  # nine pages
     assert [a.id for a in paged.list("fragments")] == ids
 
 
