@@ -57,3 +57,30 @@ def test_serve_refuses_a_bad_environment(monkeypatch: pytest.MonkeyPatch) -> Non
     result = CliRunner().invoke(cli, ["serve"], env={"CLEAVE_WORKERS": "many"})
     assert result.exit_code != 0
     assert "CLEAVE_WORKERS" in result.output
+
+
+def test_engine_threads_from_flag_and_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    from cleave.api.app import create_app
+    from cleave.engine import engine_threads, set_engine_threads
+
+    calls: list[Settings] = []
+    monkeypatch.setattr("uvicorn.run", lambda app, **kw: calls.append(app.state.settings))
+    result = CliRunner().invoke(cli, ["serve", "--engine-threads", "1", "--no-warm"])
+    assert result.exit_code == 0, result.output
+    assert calls[-1].engine_threads == 1
+    assert Settings.from_env({"CLEAVE_ENGINE_THREADS": "3"}).engine_threads == 3
+    try:
+        create_app(Settings(engine_threads=1))  # the app hands it to the engine
+        assert engine_threads() == 1
+    finally:
+        set_engine_threads(None)
+
+
+def test_serve_refuses_bad_engine_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("uvicorn.run", lambda *a, **k: None)
+    result = CliRunner().invoke(cli, ["serve", "--engine-threads", "9"])
+    assert result.exit_code == 2
+    assert "--engine-threads" in result.output and "0<=x<=8" in result.output
+    result = CliRunner().invoke(cli, ["serve"], env={"CLEAVE_ENGINE_THREADS": "lots"})
+    assert result.exit_code != 0
+    assert "CLEAVE_ENGINE_THREADS" in result.output
