@@ -25,7 +25,6 @@ COPY pyproject.toml README.md ./
 COPY geometry/ geometry/
 COPY patterns/ patterns/
 COPY service/ service/
-COPY clients/python/ clients/python/
 RUN /opt/venv/bin/pip install --no-cache-dir -c constraints.txt '.[service]' \
     && /opt/venv/bin/cleave --help >/dev/null
 

@@ -1,9 +1,12 @@
 cmake_minimum_required(VERSION 3.16)
-project(cleave_client VERSION 0.1.0 LANGUAGES CXX)
+project(cleave VERSION 0.1.0 LANGUAGES CXX)
 
-# The Cleave C++ client: library, example, contract program and tests.
-#   cmake -S clients/cpp -B clients/cpp/build -DCMAKE_BUILD_TYPE=Release
+# The Cleave C++ client: library, examples, contract program and tests; installs and
+# exports the CMake package `cleave` (find_package(cleave) -> target cleave::client).
+#   clients/cpp/scripts/fetch-deps.sh        # set-up: the build dependencies
+#   cmake -S clients/cpp -B clients/cpp/build -DCMAKE_PREFIX_PATH=$PWD/.tools/debian/usr
 #   cmake --build clients/cpp/build -j2 && ctest --test-dir clients/cpp/build
+#   cmake --install clients/cpp/build --prefix /opt/cleave
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,56 +16,27 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 get_filename_component(CLEAVE_REPO "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
-set(CLEAVE_DEPS_PREFIX "${CLEAVE_REPO}/.tools/debian" CACHE PATH
-    "Where scripts/fetch-deps.sh unpacks the Debian dev packages")
-option(CLEAVE_FETCH_DEPS "Run scripts/fetch-deps.sh when a header is missing" ON)
 option(CLEAVE_BUILD_TESTS "Build the tests" ON)
 
-# --- dependencies: libcurl headers + nlohmann/json, system-wide or from the prefix -------
-set(_cleave_hint_dirs "${CLEAVE_DEPS_PREFIX}/usr/include")
-if(CMAKE_LIBRARY_ARCHITECTURE)
-  list(APPEND _cleave_hint_dirs "${CLEAVE_DEPS_PREFIX}/usr/include/${CMAKE_LIBRARY_ARCHITECTURE}")
-endif()
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 
-macro(cleave_find_headers)
-  find_path(CLEAVE_CURL_INCLUDE_DIR curl/curl.h HINTS ${_cleave_hint_dirs})
-  find_path(CLEAVE_JSON_INCLUDE_DIR nlohmann/json.hpp HINTS ${_cleave_hint_dirs})
-endmacro()
-
-cleave_find_headers()
-if((NOT CLEAVE_CURL_INCLUDE_DIR OR NOT CLEAVE_JSON_INCLUDE_DIR) AND CLEAVE_FETCH_DEPS)
-  message(STATUS "Fetching the C++ client's dependencies (scripts/fetch-deps.sh)")
-  execute_process(
-    COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/scripts/fetch-deps.sh" "${CLEAVE_DEPS_PREFIX}"
-    RESULT_VARIABLE _cleave_fetch_rc)
-  if(NOT _cleave_fetch_rc EQUAL 0)
-    message(FATAL_ERROR "scripts/fetch-deps.sh failed (${_cleave_fetch_rc})")
-  endif()
-  unset(CLEAVE_CURL_INCLUDE_DIR CACHE)
-  unset(CLEAVE_JSON_INCLUDE_DIR CACHE)
-  cleave_find_headers()
+# --- dependencies: CMake's own find modules / package configs, nothing downloaded here --
+# System-wide (apt-get install libcurl4-openssl-dev nlohmann-json3-dev) or in a prefix on
+# CMAKE_PREFIX_PATH (scripts/fetch-deps.sh unpacks both into <repo>/.tools/debian/usr).
+set(_cleave_deps_hint "install libcurl4-openssl-dev and nlohmann-json3-dev, or run \
+clients/cpp/scripts/fetch-deps.sh and configure with \
+-DCMAKE_PREFIX_PATH=${CLEAVE_REPO}/.tools/debian/usr")
+find_package(CURL)
+if(NOT CURL_FOUND)
+  message(FATAL_ERROR "libcurl (headers and library) not found: ${_cleave_deps_hint}")
 endif()
-if(NOT CLEAVE_CURL_INCLUDE_DIR)
-  message(FATAL_ERROR "curl/curl.h not found: run clients/cpp/scripts/fetch-deps.sh")
+find_package(nlohmann_json 3.2)
+if(NOT nlohmann_json_FOUND)
+  message(FATAL_ERROR "nlohmann_json not found: ${_cleave_deps_hint}")
 endif()
-if(NOT CLEAVE_JSON_INCLUDE_DIR)
-  message(FATAL_ERROR "nlohmann/json.hpp not found: run clients/cpp/scripts/fetch-deps.sh")
-endif()
-
-# The system's libcurl (libcurl.so from a system-wide dev package, else the runtime
-# libcurl.so.4 itself; the unpacked dev package's libcurl.so is a symlink to it).
-find_library(CLEAVE_CURL_LIBRARY NAMES curl libcurl.so.4)
-if(NOT CLEAVE_CURL_LIBRARY)
-  message(FATAL_ERROR "libcurl not found (install the libcurl4 package)")
-endif()
-message(STATUS "libcurl: ${CLEAVE_CURL_LIBRARY} (headers ${CLEAVE_CURL_INCLUDE_DIR})")
-message(STATUS "nlohmann/json: ${CLEAVE_JSON_INCLUDE_DIR}")
-
-add_library(cleave_curl INTERFACE)
-target_include_directories(cleave_curl SYSTEM INTERFACE "${CLEAVE_CURL_INCLUDE_DIR}")
-target_link_libraries(cleave_curl INTERFACE "${CLEAVE_CURL_LIBRARY}")
-add_library(cleave_json INTERFACE)
-target_include_directories(cleave_json SYSTEM INTERFACE "${CLEAVE_JSON_INCLUDE_DIR}")
+message(STATUS "libcurl ${CURL_VERSION_STRING}: ${CURL_LIBRARIES} (headers ${CURL_INCLUDE_DIRS})")
+message(STATUS "nlohmann_json ${nlohmann_json_VERSION}: ${nlohmann_json_DIR}")
 
 set(CLEAVE_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
@@ -74,23 +48,55 @@ add_library(cleave_client
   src/client.cpp
   src/stream.cpp)
 add_library(cleave::client ALIAS cleave_client)
+set_target_properties(cleave_client PROPERTIES
+  EXPORT_NAME client
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_include_directories(cleave_client PUBLIC
-  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>")
-target_link_libraries(cleave_client PUBLIC cleave_json PRIVATE cleave_curl)
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>"
+  "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
+target_compile_features(cleave_client PUBLIC cxx_std_17)
+# nlohmann/json is in the public headers; libcurl stays private (a link-only dependency
+# of the static library).
+target_link_libraries(cleave_client PUBLIC nlohmann_json::nlohmann_json PRIVATE CURL::libcurl)
 target_compile_options(cleave_client PRIVATE ${CLEAVE_WARNINGS})
+
+# --- the CMake package: install(), export() and cleaveConfig.cmake -----------------------
+set(CLEAVE_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/cleave")
+if(BUILD_SHARED_LIBS)
+  set(CLEAVE_FIND_CURL "")
+else()
+  set(CLEAVE_FIND_CURL "find_dependency(CURL)")
+endif()
+install(TARGETS cleave_client EXPORT cleaveTargets
+  ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+  LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+  RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+install(DIRECTORY include/cleave DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+install(EXPORT cleaveTargets NAMESPACE cleave:: DESTINATION "${CLEAVE_CMAKE_DIR}")
+# The build tree is a package too (cleave_DIR=<build>), for a consumer that builds beside it.
+export(EXPORT cleaveTargets NAMESPACE cleave:: FILE "${CMAKE_CURRENT_BINARY_DIR}/cleaveTargets.cmake")
+configure_package_config_file(cmake/cleaveConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/cleaveConfig.cmake"
+  INSTALL_DESTINATION "${CLEAVE_CMAKE_DIR}")
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/cleaveConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/cleaveConfig.cmake"
+              "${CMAKE_CURRENT_BINARY_DIR}/cleaveConfigVersion.cmake"
+        DESTINATION "${CLEAVE_CMAKE_DIR}")
 
 # --- programs --------------------------------------------------------------------------------
 add_executable(fracture_example examples/fracture_example.cpp)
-target_link_libraries(fracture_example PRIVATE cleave_client)
+target_link_libraries(fracture_example PRIVATE cleave::client)
 target_compile_options(fracture_example PRIVATE ${CLEAVE_WARNINGS})
 
 add_executable(game_loop_example examples/game_loop_example.cpp)
-target_link_libraries(game_loop_example PRIVATE cleave_client)
+target_link_libraries(game_loop_example PRIVATE cleave::client)
 target_compile_options(game_loop_example PRIVATE ${CLEAVE_WARNINGS})
 
 # The shared contract scenario (tests/contract/SCENARIO.md); run by tests/contract.
 add_executable(cleave_contract tools/contract.cpp)
-target_link_libraries(cleave_contract PRIVATE cleave_client)
+target_link_libraries(cleave_contract PRIVATE cleave::client)
 target_compile_options(cleave_contract PRIVATE ${CLEAVE_WARNINGS})
 
 # --- tests ------------------------------------------------------------------------------------

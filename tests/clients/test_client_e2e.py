@@ -82,8 +82,9 @@ def test_fracture_streams_fragments_as_they_arrive(live: LiveServer, bunny: dict
         glb = client.download_result(stream.result_id)
         trimesh.load(io.BytesIO(glb), file_type="glb")  # loads
         (json_len,) = struct.unpack_from("<I", glb, 12)
-        nodes = json.loads(glb[20 : 20 + json_len])["nodes"]
-        assert [n["extras"]["id"] for n in nodes] == [f.id for f in fragments]
+        doc = json.loads(glb[20 : 20 + json_len])
+        roots = [doc["nodes"][i] for i in doc["scenes"][doc.get("scene", 0)]["nodes"]]
+        assert [n["extras"]["id"] for n in roots] == [f.id for f in fragments]
         same = client.fracture_glb(bunny["id"], "uniform-200", impact, direction=[0, -1, 0], seed=5)
         assert same == glb
         # A cached replay streams the same fragments.

@@ -1,13 +1,20 @@
 #!/bin/sh
-# Install the C++ client's build dependencies (libcurl headers, nlohmann/json) from
-# Debian packages into <repo>/.tools/debian, without root and without touching the system:
+# Set-up step (run by `make test-setup`, never by CMake): install the C++ client's build
+# dependencies (libcurl headers, nlohmann/json) from Debian packages into
+# <repo>/.tools/debian, without root and without touching the system:
 #
 #   clients/cpp/scripts/fetch-deps.sh [PREFIX]      (default: <repo>/.tools/debian)
 #
+# PREFIX/usr is then an ordinary install prefix: configure with
+# -DCMAKE_PREFIX_PATH=PREFIX/usr and CMake's own find_package(CURL) (FindCURL) and
+# find_package(nlohmann_json) (the package's nlohmann_jsonConfig.cmake) find them there.
+#
 # A package is skipped when its header is already installed system-wide or in PREFIX.
 # Otherwise `apt-get download` fetches the pinned version and `dpkg -x` unpacks it into
-# PREFIX. The build links the system's libcurl.so.4 (package libcurl4, already installed);
-# only its headers come from libcurl4-openssl-dev, so the dev package must be the same
+# PREFIX. The build links the system's libcurl.so.4 (package libcurl4, already installed):
+# the unpacked development link libcurl.so is pointed at it and the static libcurl.a
+# removed, so nothing links curl's static archive (whose own dependencies are not here).
+# Only curl's headers come from libcurl4-openssl-dev, so the dev package must be the same
 # upstream release (7.88.1). Tried in order: the installed libcurl4's exact version, the
 # pinned version below, then (same upstream release only) whatever apt offers now, since
 # Debian's mirror drops superseded security revisions.
@@ -102,4 +109,23 @@ fi
 # nlohmann/json: header-only.
 if ! have_header nlohmann/json.hpp; then
     fetch nlohmann-json3-dev "$JSON_DEV_PIN"
+fi
+
+# The unpacked libcurl.so is a relative link to the runtime library, which lives in the
+# system's lib directory, not in PREFIX: point it there (every run, so an older tree is
+# repaired too) and drop the static archive.
+devlib="$prefix/usr/lib/$multiarch"
+if [ -e "$devlib/libcurl.a" ] || [ -L "$devlib/libcurl.so" ]; then
+    runtime=
+    for dir in "/usr/lib/$multiarch" "/lib/$multiarch" /usr/lib /lib; do
+        if [ -e "$dir/libcurl.so.4" ]; then runtime=$(readlink -f "$dir/libcurl.so.4"); break; fi
+    done
+    if [ -z "$runtime" ]; then
+        say "libcurl.so.4 (package libcurl4) not found"; exit 1
+    fi
+    if [ "$(readlink "$devlib/libcurl.so" 2>/dev/null)" != "$runtime" ]; then
+        ln -sf "$runtime" "$devlib/libcurl.so"
+        say "$devlib/libcurl.so -> $runtime"
+    fi
+    rm -f "$devlib/libcurl.a"
 fi

@@ -1,5 +1,7 @@
-# Unit tests of the frame parser, then integration tests against a real server that the
-# `server.start` fixture launches (tests/server.sh) and `server.stop` stops.
+# Unit tests of the frame parser, the installed CMake package (a consumer project built with
+# find_package(cleave) against a temporary install prefix), then integration tests against a
+# real server that the `server.start` fixture launches (tests/server.sh) and `server.stop`
+# stops.
 
 set(CLEAVE_SERVE_BIN "${CLEAVE_REPO}/.venv/bin/cleave" CACHE FILEPATH
     "The cleave command the integration tests serve with")
@@ -14,14 +16,29 @@ set(CLEAVE_SERVER_STATE "${CMAKE_CURRENT_BINARY_DIR}/server")
 set(CLEAVE_SERVER_SH "${CMAKE_CURRENT_SOURCE_DIR}/server.sh")
 
 add_executable(frames_test frames_test.cpp)
-target_link_libraries(frames_test PRIVATE cleave_client cleave_curl)
+target_link_libraries(frames_test PRIVATE cleave::client CURL::libcurl)
 target_compile_options(frames_test PRIVATE ${CLEAVE_WARNINGS})
 
 add_executable(client_test client_test.cpp)
-target_link_libraries(client_test PRIVATE cleave_client)
+target_link_libraries(client_test PRIVATE cleave::client)
 target_compile_options(client_test PRIVATE ${CLEAVE_WARNINGS})
 
 add_test(NAME frames COMMAND frames_test)
+
+# `cmake --install` into a fresh prefix, then configure, build and run tests/consumer (which
+# only says find_package(cleave)) against it. Lists travel with '|' for ';'.
+string(REPLACE ";" "|" _cleave_prefix_path "${CMAKE_PREFIX_PATH}")
+add_test(NAME package
+         COMMAND "${CMAKE_COMMAND}"
+                 "-DCLEAVE_BUILD_DIR=${PROJECT_BINARY_DIR}"
+                 "-DCLEAVE_CONFIG=$<CONFIG>"
+                 "-DCONSUMER_SOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer"
+                 "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package"
+                 "-DGENERATOR=${CMAKE_GENERATOR}"
+                 "-DCXX_COMPILER=${CMAKE_CXX_COMPILER}"
+                 "-DDEPS_PREFIX_PATH=${_cleave_prefix_path}"
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/package_test.cmake")
+set_tests_properties(package PROPERTIES TIMEOUT 300)
 
 add_test(NAME server.start
          COMMAND sh "${CLEAVE_SERVER_SH}" start "${CLEAVE_SERVER_STATE}" "${CLEAVE_SERVE_BIN}"

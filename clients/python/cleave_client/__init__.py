@@ -1,4 +1,5 @@
-"""Python client for the Cleave HTTP service (httpx; sync and async).
+"""Python client for the Cleave HTTP service (httpx; sync and async; its own distribution,
+``cleave-client``, whose only dependency is httpx).
 
 ::
 
@@ -11,8 +12,10 @@
                 print(fragment.id, fragment.volume, len(fragment.glb))
         glb = cleave.download_result(stream.result_id)
 
-Errors are :class:`APIError` subclasses carrying the problem details (``status``,
-``type``, ``title``, ``detail``, ``problem``).
+Methods return the service's JSON objects typed as the TypedDicts of
+:mod:`cleave_client.types` (generated from ``openapi/openapi.json``). Errors are
+:class:`APIError` subclasses carrying the problem details (``status``, ``type``,
+``title``, ``detail``, ``problem``).
 """
 
 from cleave_client._async import AsyncClient, AsyncFractureStream

@@ -1,10 +1,17 @@
-"""The asynchronous client (same methods as :class:`~cleave_client.Client`, awaited)."""
+"""The asynchronous client: :class:`AsyncClient` and :class:`AsyncFractureStream`.
+
+``_async.py`` is the one source of both clients: ``clients/python/scripts/unasync.py``
+writes ``_sync.py`` from it, the same code without ``async``/``await`` (and the ``Async``
+prefix). Edit ``_async.py`` and run the script; a test fails when ``_sync.py`` is stale.
+Request bodies and response checks live in ``_common.py``.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import AsyncIterator, Callable
+from collections import deque
+from collections.abc import AsyncIterator
 from contextlib import AbstractAsyncContextManager
 from types import TracebackType
 from typing import Any
@@ -14,57 +21,84 @@ import httpx
 from cleave_client import _common as c
 from cleave_client._errors import JobFailedError, JobTimeoutError, StreamError
 from cleave_client._frames import FrameDecoder
-from cleave_client._models import Fragment, StreamState
-
-Progress = Callable[[float], None]
+from cleave_client._models import (
+    Fragment,
+    FragmentMeta,
+    ResultInfo,
+    StreamHeader,
+    StreamState,
+    StreamTrailer,
+)
+from cleave_client._openapi import (
+    FractureOptions,
+    FractureRequest,
+    Health,
+    JobInfo,
+    MeshInfo,
+    MeshList,
+    PatternCells,
+    PatternInfo,
+    PatternList,
+    Ready,
+    SwapAnswer,
+    VariantSetInfo,
+    VariantSetList,
+)
 
 
 class AsyncFractureStream:
-    """The fragments of a fracture as an async iterator (``async for frag in stream``).
+    """The fragments of a fracture, yielded as their frames arrive
+    (``async for fragment in stream``).
 
-    Create it with ``await client.fracture(...)``; :attr:`header` is available then,
-    :attr:`trailer` after the last fragment. ``async with`` (or exhausting it) releases
-    the connection.
+    Made by ``await client.fracture(...)``: :attr:`header` is there on return,
+    :attr:`trailer` after the last fragment. Iterate it once; ``async with`` (or
+    exhausting it) releases the connection. A failure after the stream started raises
+    :class:`~cleave_client.StreamError`.
     """
 
     def __init__(self, cm: AbstractAsyncContextManager[httpx.Response]) -> None:
         self._cm = cm
-        self._response: httpx.Response | None = None
         self.state = StreamState()
         self._decoder = FrameDecoder()
-        self._pending: list[Fragment] = []
+        self._pending: deque[Fragment] = deque()
         self._closed = False
         self._chunks: AsyncIterator[bytes] | None = None
 
     async def _open(self) -> AsyncFractureStream:
-        self._response = await self._cm.__aenter__()
-        if self._response.status_code >= 400:
-            await self._response.aread()
-            error = c.problem_of(self._response)
+        """Send the request and read up to the HEAD frame (raise the problem if refused)."""
+        response = await self._cm.__aenter__()
+        try:
+            if response.status_code >= 400:
+                await response.aread()
+                raise c.problem_of(response)
+            self._chunks = response.aiter_bytes()
+            while self.state.header is None:
+                if not await self._pump():
+                    raise StreamError("the fragment stream ended before its HEAD frame")
+        except BaseException:
             await self.aclose()
-            raise error
-        self._chunks = self._response.aiter_bytes()
-        while not self.state.header:
-            if not await self._pump():
-                break
+            raise
         return self
 
     @property
-    def header(self) -> dict[str, Any]:
-        """The HEAD frame."""
+    def header(self) -> StreamHeader:
+        """The HEAD frame (IDs, cell count, the fragment count if known)."""
+        if self.state.header is None:
+            raise StreamError("the stream has no HEAD frame")
         return self.state.header
 
     @property
-    def trailer(self) -> dict[str, Any] | None:
-        """The TAIL frame, once reached."""
+    def trailer(self) -> StreamTrailer | None:
+        """The TAIL frame (status, fragment count, timings), once reached."""
         return self.state.trailer
 
     @property
     def result_id(self) -> str | None:
-        """The stored result's ID."""
+        """The stored result's ID (for ``download_result``)."""
         return self.state.result_id
 
     async def _pump(self) -> bool:
+        """Decode the next chunk; ``False`` at the end of the body."""
         assert self._chunks is not None
         try:
             chunk = await anext(self._chunks)
@@ -73,9 +107,9 @@ class AsyncFractureStream:
         except httpx.HTTPError as exc:
             raise StreamError(f"the fragment stream broke: {exc}") from exc
         for frame in self._decoder.feed(chunk):
-            frag = self.state.accept(frame)
-            if frag is not None:
-                self._pending.append(frag)
+            fragment = self.state.accept(frame)
+            if fragment is not None:
+                self._pending.append(fragment)
         return True
 
     def __aiter__(self) -> AsyncIterator[Fragment]:
@@ -85,7 +119,7 @@ class AsyncFractureStream:
         try:
             while True:
                 while self._pending:
-                    yield self._pending.pop(0)
+                    yield self._pending.popleft()
                 if self.state.trailer is not None:
                     return
                 if not await self._pump():
@@ -112,7 +146,13 @@ class AsyncFractureStream:
 
 
 class AsyncClient:
-    """An asynchronous Cleave client (httpx); ``async with AsyncClient(url) as client``."""
+    """The asynchronous Cleave client (httpx).
+
+    ``AsyncClient("http://127.0.0.1:8000", api_key=...)``; use it with ``async with`` or
+    call :meth:`aclose`. Methods return the service's JSON as the TypedDicts of
+    :mod:`cleave_client.types`; errors are raised as :class:`~cleave_client.APIError`
+    subclasses carrying the problem details.
+    """
 
     def __init__(
         self,
@@ -144,13 +184,23 @@ class AsyncClient:
     ) -> None:
         await self.aclose()
 
-    async def health(self) -> dict[str, Any]:
-        """``GET /healthz``."""
-        return c.as_dict(await self._http.get("/healthz"))
+    async def _json(self, path: str, model: type[c.Model]) -> c.Model:
+        return c.parse(await self._http.get(path), model)
 
-    async def ready(self) -> dict[str, Any]:
-        """``GET /readyz``."""
-        return c.as_dict(await self._http.get("/readyz"))
+    async def _bytes(self, path: str) -> bytes:
+        return c.check(await self._http.get(path)).content
+
+    # -- service --------------------------------------------------------------------
+
+    async def health(self) -> Health:
+        """``GET /healthz``."""
+        return await self._json("/healthz", Health)
+
+    async def ready(self) -> Ready:
+        """``GET /readyz`` (raises :class:`OverloadedError` while warming up)."""
+        return await self._json("/readyz", Ready)
+
+    # -- patterns ---------------------------------------------------------------------
 
     async def create_pattern(
         self,
@@ -160,30 +210,35 @@ class AsyncClient:
         seed: int = 0,
         region: str = "cube",
         **params: Any,
-    ) -> dict[str, Any]:
-        """Generate a pattern on the service; its metadata."""
+    ) -> PatternInfo:
+        """Generate a pattern on the service (same parameters, same ID); its metadata."""
         body = c.pattern_body(kind, cells, seed, region, params)
-        return c.as_dict(await self._http.post("/v1/patterns", json=body))
+        return c.parse(await self._http.post("/v1/patterns", json=body), PatternInfo)
 
-    async def upload_pattern(self, data: c.FileInput) -> dict[str, Any]:
-        """Upload a pattern file; its metadata."""
+    async def upload_pattern(self, data: c.FileInput) -> PatternInfo:
+        """Upload a pattern file (``.cpat`` bytes or path); its metadata."""
         blob, _ = c.read_input(data)
-        r = await self._http.post(
-            "/v1/patterns", content=blob, headers={"content-type": c.PATTERN_MEDIA}
-        )
-        return c.as_dict(r)
+        headers = {"content-type": c.PATTERN_MEDIA}
+        r = await self._http.post("/v1/patterns", content=blob, headers=headers)
+        return c.parse(r, PatternInfo)
 
-    async def list_patterns(self) -> list[dict[str, Any]]:
+    async def list_patterns(self) -> list[PatternInfo]:
         """Every stored pattern's metadata."""
-        return list(c.as_dict(await self._http.get("/v1/patterns"))["patterns"])
+        return (await self._json("/v1/patterns", PatternList))["patterns"]
 
-    async def get_pattern(self, pattern_id: str) -> dict[str, Any]:
+    async def get_pattern(self, pattern_id: str) -> PatternInfo:
         """A pattern's metadata."""
-        return c.as_dict(await self._http.get(f"/v1/patterns/{pattern_id}"))
+        return await self._json(f"/v1/patterns/{pattern_id}", PatternInfo)
 
     async def download_pattern(self, pattern_id: str) -> bytes:
         """A pattern's file."""
-        return c.check(await self._http.get(f"/v1/patterns/{pattern_id}/file")).content
+        return await self._bytes(f"/v1/patterns/{pattern_id}/file")
+
+    async def pattern_cells(self, pattern_id: str) -> PatternCells:
+        """Every cell of a pattern as JSON."""
+        return await self._json(f"/v1/patterns/{pattern_id}/cells", PatternCells)
+
+    # -- meshes -----------------------------------------------------------------------
 
     async def start_mesh_upload(
         self,
@@ -192,39 +247,27 @@ class AsyncClient:
         name: str | None = None,
         format: str | None = None,
         max_hull_vertices: int | None = None,
-    ) -> dict[str, Any]:
-        """Upload a mesh file; the preparation job without waiting."""
+    ) -> JobInfo:
+        """Upload a mesh file; the preparation job (``202``) without waiting."""
         blob, filename = c.read_input(data)
-        params: dict[str, Any] = {
-            k: v
-            for k, v in (
-                ("name", name),
-                ("format", format),
-                ("max_hull_vertices", max_hull_vertices),
-            )
-            if v is not None
-        }
-        r = await self._http.post(
-            "/v1/meshes",
-            content=blob,
-            params=params,
-            headers={"content-type": c.mesh_media(filename, format)},
-        )
-        return c.as_dict(r)
+        params = c.upload_params(name, format, max_hull_vertices)
+        headers = {"content-type": c.mesh_media(filename, format)}
+        r = await self._http.post("/v1/meshes", content=blob, params=params, headers=headers)
+        return c.parse(r, JobInfo)
 
     async def wait_job(
         self,
         job_id: str,
         *,
-        progress: Progress | None = None,
+        progress: c.Progress | None = None,
         timeout: float = 600.0,
         poll: float = 0.1,
-    ) -> dict[str, Any]:
+    ) -> JobInfo:
         """Poll a job until it finishes; ``progress(fraction)`` on every change."""
         deadline = time.monotonic() + timeout
         last = -1.0
         while True:
-            job = c.as_dict(await self._http.get(f"/v1/jobs/{job_id}"))
+            job = await self._json(f"/v1/jobs/{job_id}", JobInfo)
             if progress is not None and job["progress"] != last:
                 last = float(job["progress"])
                 progress(last)
@@ -243,27 +286,36 @@ class AsyncClient:
         name: str | None = None,
         format: str | None = None,
         max_hull_vertices: int | None = None,
-        progress: Progress | None = None,
+        progress: c.Progress | None = None,
         timeout: float = 600.0,
-    ) -> dict[str, Any]:
+    ) -> MeshInfo:
         """Upload a mesh and wait for its preparation; the prepared mesh's metadata."""
         job = await self.start_mesh_upload(
-            data, name=name, format=format, max_hull_vertices=max_hull_vertices
+            data,
+            name=name,
+            format=format,
+            max_hull_vertices=max_hull_vertices,
         )
         done = await self.wait_job(job["id"], progress=progress, timeout=timeout)
-        return await self.get_mesh(str(done["result"]["mesh_id"]))
+        return await self.get_mesh(c.job_result(done, "mesh_id"))
 
-    async def get_mesh(self, mesh_id: str) -> dict[str, Any]:
-        """A prepared mesh's metadata."""
-        return c.as_dict(await self._http.get(f"/v1/meshes/{mesh_id}"))
+    async def get_mesh(self, mesh_id: str) -> MeshInfo:
+        """A prepared mesh's metadata (diagnosis, repairs, decomposition)."""
+        return await self._json(f"/v1/meshes/{mesh_id}", MeshInfo)
 
-    async def list_meshes(self) -> list[dict[str, Any]]:
+    async def list_meshes(self) -> list[MeshInfo]:
         """Every prepared mesh's metadata."""
-        return list(c.as_dict(await self._http.get("/v1/meshes"))["meshes"])
+        return (await self._json("/v1/meshes", MeshList))["meshes"]
+
+    async def download_mesh(self, mesh_id: str) -> bytes:
+        """A prepared mesh's artifact."""
+        return await self._bytes(f"/v1/meshes/{mesh_id}/file")
 
     async def delete_mesh(self, mesh_id: str) -> None:
         """Delete a prepared mesh."""
         c.check(await self._http.delete(f"/v1/meshes/{mesh_id}"))
+
+    # -- fracture ---------------------------------------------------------------------
 
     async def fracture(
         self,
@@ -275,9 +327,9 @@ class AsyncClient:
         radius: float | None = None,
         scale: float | None = None,
         seed: int = 0,
-        options: dict[str, Any] | None = None,
+        options: FractureOptions | None = None,
     ) -> AsyncFractureStream:
-        """Fracture a mesh; ``async for`` over the result for fragments as they arrive."""
+        """Fracture a mesh; iterate the stream (``async for``) for fragments as they arrive."""
         body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
         return await self._stream(f"/v1/meshes/{mesh_id}/fracture", body)
 
@@ -291,7 +343,7 @@ class AsyncClient:
         radius: float | None = None,
         scale: float | None = None,
         seed: int = 0,
-        options: dict[str, Any] | None = None,
+        options: FractureOptions | None = None,
     ) -> AsyncFractureStream:
         """Fracture a fragment of an earlier result again."""
         body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
@@ -307,30 +359,32 @@ class AsyncClient:
         radius: float | None = None,
         scale: float | None = None,
         seed: int = 0,
-        options: dict[str, Any] | None = None,
+        options: FractureOptions | None = None,
     ) -> bytes:
-        """Fracture a mesh and get one GLB."""
+        """Fracture a mesh and get one GLB (a node per fragment, physics in extras)."""
         body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
-        r = await self._http.post(
-            f"/v1/meshes/{mesh_id}/fracture", json=body, headers={"accept": c.GLB}
-        )
-        return c.check(r).content
+        path, headers = f"/v1/meshes/{mesh_id}/fracture", {"accept": c.GLB}
+        return c.check(await self._http.post(path, json=body, headers=headers)).content
 
-    async def _stream(self, path: str, body: dict[str, Any]) -> AsyncFractureStream:
+    async def _stream(self, path: str, body: FractureRequest) -> AsyncFractureStream:
         cm = self._http.stream("POST", path, json=body, headers={"accept": c.FRAMES})
         return await AsyncFractureStream(cm)._open()
 
-    async def get_result(self, result_id: str) -> dict[str, Any]:
+    async def get_result(self, result_id: str) -> ResultInfo:
         """A stored result's metadata."""
-        return c.as_dict(await self._http.get(f"/v1/results/{result_id}"))
+        return await self._json(f"/v1/results/{result_id}", ResultInfo)
 
     async def download_result(self, result_id: str) -> bytes:
         """A stored result as one GLB."""
-        return c.check(await self._http.get(f"/v1/results/{result_id}/glb")).content
+        return await self._bytes(f"/v1/results/{result_id}/glb")
+
+    async def get_fragment(self, fragment_id: str) -> FragmentMeta:
+        """A stored fragment's metadata."""
+        return await self._json(f"/v1/fragments/{fragment_id}", FragmentMeta)
 
     async def download_fragment(self, fragment_id: str) -> bytes:
         """A stored fragment as GLB."""
-        return c.check(await self._http.get(f"/v1/fragments/{fragment_id}/glb")).content
+        return await self._bytes(f"/v1/fragments/{fragment_id}/glb")
 
     # -- swap variants ------------------------------------------------------------------
 
@@ -343,11 +397,12 @@ class AsyncClient:
         seed: int = 0,
         radius: float | None = None,
         scale: float | None = None,
-        options: dict[str, Any] | None = None,
-    ) -> dict[str, Any]:
+        options: FractureOptions | None = None,
+    ) -> JobInfo:
         """Start building a variant set; the job (``202``) without waiting."""
         body = c.variants_body(pattern, count, seed, radius, scale, options)
-        return c.as_dict(await self._http.post(f"/v1/meshes/{mesh_id}/variants", json=body))
+        r = await self._http.post(f"/v1/meshes/{mesh_id}/variants", json=body)
+        return c.parse(r, JobInfo)
 
     async def build_variants(
         self,
@@ -358,22 +413,28 @@ class AsyncClient:
         seed: int = 0,
         radius: float | None = None,
         scale: float | None = None,
-        options: dict[str, Any] | None = None,
-        progress: Progress | None = None,
+        options: FractureOptions | None = None,
+        progress: c.Progress | None = None,
         timeout: float = 1800.0,
-    ) -> dict[str, Any]:
+    ) -> VariantSetInfo:
         """Build a variant set and wait for it; its manifest (sites, normals, IDs)."""
         job = await self.start_variants(
-            mesh_id, pattern, count, seed=seed, radius=radius, scale=scale, options=options
+            mesh_id,
+            pattern,
+            count,
+            seed=seed,
+            radius=radius,
+            scale=scale,
+            options=options,
         )
         done = await self.wait_job(job["id"], progress=progress, timeout=timeout)
-        set_id = str(done["result"]["set_id"])
+        set_id = c.job_result(done, "set_id")
         sets = (await self.list_variants(mesh_id))["sets"]
         return next(s for s in sets if s["id"] == set_id)
 
-    async def list_variants(self, mesh_id: str) -> dict[str, Any]:
+    async def list_variants(self, mesh_id: str) -> VariantSetList:
         """A mesh's variant sets and the ``current`` one."""
-        return c.as_dict(await self._http.get(f"/v1/meshes/{mesh_id}/variants"))
+        return await self._json(f"/v1/meshes/{mesh_id}/variants", VariantSetList)
 
     async def swap(
         self,
@@ -382,11 +443,11 @@ class AsyncClient:
         *,
         direction: c.Vec3 | None = None,
         set_id: str | None = None,
-    ) -> dict[str, Any]:
+    ) -> SwapAnswer:
         """The best variant for an impact: ``variant_id``, ``distance``, ``transform``…"""
         body = c.swap_body(impact, direction, set_id)
-        return c.as_dict(await self._http.post(f"/v1/meshes/{mesh_id}/swap", json=body))
+        return c.parse(await self._http.post(f"/v1/meshes/{mesh_id}/swap", json=body), SwapAnswer)
 
     async def download_variant(self, variant_id: str) -> bytes:
         """A variant's GLB."""
-        return c.check(await self._http.get(f"/v1/variants/{variant_id}")).content
+        return await self._bytes(f"/v1/variants/{variant_id}")

@@ -4,17 +4,28 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import httpx
 
-from cleave_client._errors import APIError, error_for
+from cleave_client._errors import APIError, CleaveClientError, error_for
+from cleave_client._openapi import (
+    FractureOptions,
+    FractureRequest,
+    JobInfo,
+    PatternParams,
+    VariantRequest,
+)
 
 Vec3 = Sequence[float]
-PatternRef = str | dict[str, Any]
+#: A pattern ID, a built-in pattern name (``"uniform-200"``), or generator parameters.
+PatternRef = str | PatternParams
 FileInput = bytes | str | os.PathLike[str]
+#: Job progress, a fraction in [0, 1], reported on every change.
+Progress = Callable[[float], None]
+Model = TypeVar("Model")
 
 FRAMES = "application/vnd.cleave.fragments"
 GLB = "model/gltf-binary"
@@ -48,6 +59,14 @@ def mesh_media(name: str | None, fmt: str | None) -> str:
     return MESH_MEDIA.get(key or "", "application/octet-stream")
 
 
+def upload_params(
+    name: str | None, fmt: str | None, max_hull_vertices: int | None
+) -> dict[str, str | int]:
+    """The query parameters of a mesh upload (those given)."""
+    given = (("name", name), ("format", fmt), ("max_hull_vertices", max_hull_vertices))
+    return {k: v for k, v in given if v is not None}
+
+
 def fracture_body(
     pattern: PatternRef,
     impact: Vec3,
@@ -55,10 +74,10 @@ def fracture_body(
     radius: float | None,
     scale: float | None,
     seed: int,
-    options: dict[str, Any] | None,
-) -> dict[str, Any]:
+    options: FractureOptions | None,
+) -> FractureRequest:
     """The JSON body of a fracture request."""
-    body: dict[str, Any] = {
+    body: FractureRequest = {
         "pattern": pattern,
         "impact": [float(v) for v in impact],
         "seed": seed,
@@ -80,10 +99,10 @@ def variants_body(
     seed: int,
     radius: float | None,
     scale: float | None,
-    options: dict[str, Any] | None,
-) -> dict[str, Any]:
+    options: FractureOptions | None,
+) -> VariantRequest:
     """The JSON body of a variant-set build request."""
-    body: dict[str, Any] = {"pattern": pattern, "count": count, "seed": seed}
+    body: VariantRequest = {"pattern": pattern, "count": count, "seed": seed}
     if radius is not None:
         body["radius"] = float(radius)
     if scale is not None:
@@ -136,9 +155,22 @@ def check(response: httpx.Response) -> httpx.Response:
     return response
 
 
-def as_dict(response: httpx.Response) -> dict[str, Any]:
-    """A JSON object response."""
+def parse(response: httpx.Response, model: type[Model]) -> Model:
+    """A JSON object response as ``model`` (a TypedDict): checked to be an object with
+    the model's required keys."""
     data = check(response).json()
     if not isinstance(data, dict):
-        raise TypeError(f"expected a JSON object from {response.request.url}")
-    return data
+        raise CleaveClientError(f"expected a JSON object from {response.request.url}")
+    missing = sorted(getattr(model, "__required_keys__", frozenset()) - data.keys())
+    if missing:
+        name = getattr(model, "__name__", "object")
+        raise CleaveClientError(f"{response.request.url}: not a {name}, it lacks {missing}")
+    return cast(Model, data)
+
+
+def job_result(job: JobInfo, key: str) -> str:
+    """An ID from a succeeded job's ``result`` (``mesh_id``, ``set_id``)."""
+    result = job["result"] or {}
+    if key not in result:
+        raise CleaveClientError(f"job {job['id']} succeeded without a {key}")
+    return str(result[key])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 
@@ -68,8 +69,8 @@ class StreamError(CleaveClientError):
 class JobFailedError(CleaveClientError):
     """A background job (mesh preparation) failed; ``problem`` says why."""
 
-    def __init__(self, job: dict[str, Any]) -> None:
-        self.job = job
+    def __init__(self, job: Mapping[str, Any]) -> None:
+        self.job = dict(job)
         self.problem: dict[str, Any] = job.get("error") or {}
         super().__init__(
             f"job {job.get('id')} failed: {self.problem.get('detail', 'unknown error')}"

@@ -1,9 +1,17 @@
-"""The synchronous client."""
+# Generated from _async.py by clients/python/scripts/unasync.py: do not edit.
+"""The synchronous client: :class:`Client` and :class:`FractureStream`.
+
+``_async.py`` is the one source of both clients: ``clients/python/scripts/unasync.py``
+writes ``_sync.py`` from it, the same code without ``async``/``await`` (and the ``Async``
+prefix). Edit ``_async.py`` and run the script; a test fails when ``_sync.py`` is stale.
+Request bodies and response checks live in ``_common.py``.
+"""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections import deque
+from collections.abc import Iterator
 from contextlib import AbstractContextManager
 from types import TracebackType
 from typing import Any
@@ -13,52 +21,85 @@ import httpx
 from cleave_client import _common as c
 from cleave_client._errors import JobFailedError, JobTimeoutError, StreamError
 from cleave_client._frames import FrameDecoder
-from cleave_client._models import Fragment, StreamState
-
-Progress = Callable[[float], None]
+from cleave_client._models import (
+    Fragment,
+    FragmentMeta,
+    ResultInfo,
+    StreamHeader,
+    StreamState,
+    StreamTrailer,
+)
+from cleave_client._openapi import (
+    FractureOptions,
+    FractureRequest,
+    Health,
+    JobInfo,
+    MeshInfo,
+    MeshList,
+    PatternCells,
+    PatternInfo,
+    PatternList,
+    Ready,
+    SwapAnswer,
+    VariantSetInfo,
+    VariantSetList,
+)
 
 
 class FractureStream:
-    """The fragments of a fracture, yielded as their frames arrive.
+    """The fragments of a fracture, yielded as their frames arrive
+    (``for fragment in stream``).
 
-    Iterate it (once); :attr:`header` is available on creation, :attr:`trailer` after
-    the last fragment. Use it as a context manager (or exhaust it) to release the
-    connection. A failure after the stream started raises :class:`StreamError`.
+    Made by ``client.fracture(...)``: :attr:`header` is there on return,
+    :attr:`trailer` after the last fragment. Iterate it once; ``with`` (or
+    exhausting it) releases the connection. A failure after the stream started raises
+    :class:`~cleave_client.StreamError`.
     """
 
     def __init__(self, cm: AbstractContextManager[httpx.Response]) -> None:
         self._cm = cm
-        self._response = cm.__enter__()
-        if self._response.status_code >= 400:
-            self._response.read()
-            error = c.problem_of(self._response)
-            self.close()
-            raise error
         self.state = StreamState()
         self._decoder = FrameDecoder()
-        self._chunks = self._response.iter_bytes()
-        self._pending: list[Fragment] = []
+        self._pending: deque[Fragment] = deque()
         self._closed = False
-        while not self.state.header:
-            if not self._pump():
-                break
+        self._chunks: Iterator[bytes] | None = None
+
+    def _open(self) -> FractureStream:
+        """Send the request and read up to the HEAD frame (raise the problem if refused)."""
+        response = self._cm.__enter__()
+        try:
+            if response.status_code >= 400:
+                response.read()
+                raise c.problem_of(response)
+            self._chunks = response.iter_bytes()
+            while self.state.header is None:
+                if not self._pump():
+                    raise StreamError("the fragment stream ended before its HEAD frame")
+        except BaseException:
+            self.close()
+            raise
+        return self
 
     @property
-    def header(self) -> dict[str, Any]:
-        """The HEAD frame (IDs, cell count, fragment count if known)."""
+    def header(self) -> StreamHeader:
+        """The HEAD frame (IDs, cell count, the fragment count if known)."""
+        if self.state.header is None:
+            raise StreamError("the stream has no HEAD frame")
         return self.state.header
 
     @property
-    def trailer(self) -> dict[str, Any] | None:
+    def trailer(self) -> StreamTrailer | None:
         """The TAIL frame (status, fragment count, timings), once reached."""
         return self.state.trailer
 
     @property
     def result_id(self) -> str | None:
-        """The stored result's ID."""
+        """The stored result's ID (for ``download_result``)."""
         return self.state.result_id
 
     def _pump(self) -> bool:
+        """Decode the next chunk; ``False`` at the end of the body."""
+        assert self._chunks is not None
         try:
             chunk = next(self._chunks)
         except StopIteration:
@@ -66,16 +107,19 @@ class FractureStream:
         except httpx.HTTPError as exc:
             raise StreamError(f"the fragment stream broke: {exc}") from exc
         for frame in self._decoder.feed(chunk):
-            frag = self.state.accept(frame)
-            if frag is not None:
-                self._pending.append(frag)
+            fragment = self.state.accept(frame)
+            if fragment is not None:
+                self._pending.append(fragment)
         return True
 
     def __iter__(self) -> Iterator[Fragment]:
+        return self._iterate()
+
+    def _iterate(self) -> Iterator[Fragment]:
         try:
             while True:
                 while self._pending:
-                    yield self._pending.pop(0)
+                    yield self._pending.popleft()
                 if self.state.trailer is not None:
                     return
                 if not self._pump():
@@ -85,7 +129,7 @@ class FractureStream:
 
     def close(self) -> None:
         """Release the connection."""
-        if not getattr(self, "_closed", False):
+        if not self._closed:
             self._closed = True
             self._cm.__exit__(None, None, None)
 
@@ -102,11 +146,12 @@ class FractureStream:
 
 
 class Client:
-    """A synchronous Cleave client (httpx).
+    """The synchronous Cleave client (httpx).
 
-    ``Client("http://127.0.0.1:8000", api_key=...)``; use as a context manager or call
-    :meth:`close`. Errors are raised as :class:`~cleave_client.APIError` subclasses
-    carrying the problem details.
+    ``Client("http://127.0.0.1:8000", api_key=...)``; use it with ``with`` or
+    call :meth:`close`. Methods return the service's JSON as the TypedDicts of
+    :mod:`cleave_client.types`; errors are raised as :class:`~cleave_client.APIError`
+    subclasses carrying the problem details.
     """
 
     def __init__(
@@ -139,15 +184,21 @@ class Client:
     ) -> None:
         self.close()
 
+    def _json(self, path: str, model: type[c.Model]) -> c.Model:
+        return c.parse(self._http.get(path), model)
+
+    def _bytes(self, path: str) -> bytes:
+        return c.check(self._http.get(path)).content
+
     # -- service --------------------------------------------------------------------
 
-    def health(self) -> dict[str, Any]:
+    def health(self) -> Health:
         """``GET /healthz``."""
-        return c.as_dict(self._http.get("/healthz"))
+        return self._json("/healthz", Health)
 
-    def ready(self) -> dict[str, Any]:
+    def ready(self) -> Ready:
         """``GET /readyz`` (raises :class:`OverloadedError` while warming up)."""
-        return c.as_dict(self._http.get("/readyz"))
+        return self._json("/readyz", Ready)
 
     # -- patterns ---------------------------------------------------------------------
 
@@ -159,32 +210,33 @@ class Client:
         seed: int = 0,
         region: str = "cube",
         **params: Any,
-    ) -> dict[str, Any]:
+    ) -> PatternInfo:
         """Generate a pattern on the service (same parameters, same ID); its metadata."""
         body = c.pattern_body(kind, cells, seed, region, params)
-        return c.as_dict(self._http.post("/v1/patterns", json=body))
+        return c.parse(self._http.post("/v1/patterns", json=body), PatternInfo)
 
-    def upload_pattern(self, data: c.FileInput) -> dict[str, Any]:
+    def upload_pattern(self, data: c.FileInput) -> PatternInfo:
         """Upload a pattern file (``.cpat`` bytes or path); its metadata."""
         blob, _ = c.read_input(data)
-        r = self._http.post("/v1/patterns", content=blob, headers={"content-type": c.PATTERN_MEDIA})
-        return c.as_dict(r)
+        headers = {"content-type": c.PATTERN_MEDIA}
+        r = self._http.post("/v1/patterns", content=blob, headers=headers)
+        return c.parse(r, PatternInfo)
 
-    def list_patterns(self) -> list[dict[str, Any]]:
+    def list_patterns(self) -> list[PatternInfo]:
         """Every stored pattern's metadata."""
-        return list(c.as_dict(self._http.get("/v1/patterns"))["patterns"])
+        return (self._json("/v1/patterns", PatternList))["patterns"]
 
-    def get_pattern(self, pattern_id: str) -> dict[str, Any]:
+    def get_pattern(self, pattern_id: str) -> PatternInfo:
         """A pattern's metadata."""
-        return c.as_dict(self._http.get(f"/v1/patterns/{pattern_id}"))
+        return self._json(f"/v1/patterns/{pattern_id}", PatternInfo)
 
     def download_pattern(self, pattern_id: str) -> bytes:
         """A pattern's file."""
-        return c.check(self._http.get(f"/v1/patterns/{pattern_id}/file")).content
+        return self._bytes(f"/v1/patterns/{pattern_id}/file")
 
-    def pattern_cells(self, pattern_id: str) -> dict[str, Any]:
+    def pattern_cells(self, pattern_id: str) -> PatternCells:
         """Every cell of a pattern as JSON."""
-        return c.as_dict(self._http.get(f"/v1/patterns/{pattern_id}/cells"))
+        return self._json(f"/v1/patterns/{pattern_id}/cells", PatternCells)
 
     # -- meshes -----------------------------------------------------------------------
 
@@ -195,39 +247,27 @@ class Client:
         name: str | None = None,
         format: str | None = None,
         max_hull_vertices: int | None = None,
-    ) -> dict[str, Any]:
+    ) -> JobInfo:
         """Upload a mesh file; the preparation job (``202``) without waiting."""
         blob, filename = c.read_input(data)
-        params: dict[str, Any] = {
-            k: v
-            for k, v in (
-                ("name", name),
-                ("format", format),
-                ("max_hull_vertices", max_hull_vertices),
-            )
-            if v is not None
-        }
-        r = self._http.post(
-            "/v1/meshes",
-            content=blob,
-            params=params,
-            headers={"content-type": c.mesh_media(filename, format)},
-        )
-        return c.as_dict(r)
+        params = c.upload_params(name, format, max_hull_vertices)
+        headers = {"content-type": c.mesh_media(filename, format)}
+        r = self._http.post("/v1/meshes", content=blob, params=params, headers=headers)
+        return c.parse(r, JobInfo)
 
     def wait_job(
         self,
         job_id: str,
         *,
-        progress: Progress | None = None,
+        progress: c.Progress | None = None,
         timeout: float = 600.0,
         poll: float = 0.1,
-    ) -> dict[str, Any]:
+    ) -> JobInfo:
         """Poll a job until it finishes; ``progress(fraction)`` on every change."""
         deadline = time.monotonic() + timeout
         last = -1.0
         while True:
-            job = c.as_dict(self._http.get(f"/v1/jobs/{job_id}"))
+            job = self._json(f"/v1/jobs/{job_id}", JobInfo)
             if progress is not None and job["progress"] != last:
                 last = float(job["progress"])
                 progress(last)
@@ -246,27 +286,30 @@ class Client:
         name: str | None = None,
         format: str | None = None,
         max_hull_vertices: int | None = None,
-        progress: Progress | None = None,
+        progress: c.Progress | None = None,
         timeout: float = 600.0,
-    ) -> dict[str, Any]:
+    ) -> MeshInfo:
         """Upload a mesh and wait for its preparation; the prepared mesh's metadata."""
         job = self.start_mesh_upload(
-            data, name=name, format=format, max_hull_vertices=max_hull_vertices
+            data,
+            name=name,
+            format=format,
+            max_hull_vertices=max_hull_vertices,
         )
         done = self.wait_job(job["id"], progress=progress, timeout=timeout)
-        return self.get_mesh(str(done["result"]["mesh_id"]))
+        return self.get_mesh(c.job_result(done, "mesh_id"))
 
-    def get_mesh(self, mesh_id: str) -> dict[str, Any]:
+    def get_mesh(self, mesh_id: str) -> MeshInfo:
         """A prepared mesh's metadata (diagnosis, repairs, decomposition)."""
-        return c.as_dict(self._http.get(f"/v1/meshes/{mesh_id}"))
+        return self._json(f"/v1/meshes/{mesh_id}", MeshInfo)
 
-    def list_meshes(self) -> list[dict[str, Any]]:
+    def list_meshes(self) -> list[MeshInfo]:
         """Every prepared mesh's metadata."""
-        return list(c.as_dict(self._http.get("/v1/meshes"))["meshes"])
+        return (self._json("/v1/meshes", MeshList))["meshes"]
 
     def download_mesh(self, mesh_id: str) -> bytes:
         """A prepared mesh's artifact."""
-        return c.check(self._http.get(f"/v1/meshes/{mesh_id}/file")).content
+        return self._bytes(f"/v1/meshes/{mesh_id}/file")
 
     def delete_mesh(self, mesh_id: str) -> None:
         """Delete a prepared mesh."""
@@ -284,9 +327,9 @@ class Client:
         radius: float | None = None,
         scale: float | None = None,
         seed: int = 0,
-        options: dict[str, Any] | None = None,
+        options: FractureOptions | None = None,
     ) -> FractureStream:
-        """Fracture a mesh; iterate the returned stream for fragments as they arrive."""
+        """Fracture a mesh; iterate the stream (``for``) for fragments as they arrive."""
         body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
         return self._stream(f"/v1/meshes/{mesh_id}/fracture", body)
 
@@ -300,7 +343,7 @@ class Client:
         radius: float | None = None,
         scale: float | None = None,
         seed: int = 0,
-        options: dict[str, Any] | None = None,
+        options: FractureOptions | None = None,
     ) -> FractureStream:
         """Fracture a fragment of an earlier result again."""
         body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
@@ -316,32 +359,32 @@ class Client:
         radius: float | None = None,
         scale: float | None = None,
         seed: int = 0,
-        options: dict[str, Any] | None = None,
+        options: FractureOptions | None = None,
     ) -> bytes:
         """Fracture a mesh and get one GLB (a node per fragment, physics in extras)."""
         body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
-        r = self._http.post(f"/v1/meshes/{mesh_id}/fracture", json=body, headers={"accept": c.GLB})
-        return c.check(r).content
+        path, headers = f"/v1/meshes/{mesh_id}/fracture", {"accept": c.GLB}
+        return c.check(self._http.post(path, json=body, headers=headers)).content
 
-    def _stream(self, path: str, body: dict[str, Any]) -> FractureStream:
+    def _stream(self, path: str, body: FractureRequest) -> FractureStream:
         cm = self._http.stream("POST", path, json=body, headers={"accept": c.FRAMES})
-        return FractureStream(cm)
+        return FractureStream(cm)._open()
 
-    def get_result(self, result_id: str) -> dict[str, Any]:
+    def get_result(self, result_id: str) -> ResultInfo:
         """A stored result's metadata."""
-        return c.as_dict(self._http.get(f"/v1/results/{result_id}"))
+        return self._json(f"/v1/results/{result_id}", ResultInfo)
 
     def download_result(self, result_id: str) -> bytes:
         """A stored result as one GLB."""
-        return c.check(self._http.get(f"/v1/results/{result_id}/glb")).content
+        return self._bytes(f"/v1/results/{result_id}/glb")
 
-    def get_fragment(self, fragment_id: str) -> dict[str, Any]:
+    def get_fragment(self, fragment_id: str) -> FragmentMeta:
         """A stored fragment's metadata."""
-        return c.as_dict(self._http.get(f"/v1/fragments/{fragment_id}"))
+        return self._json(f"/v1/fragments/{fragment_id}", FragmentMeta)
 
     def download_fragment(self, fragment_id: str) -> bytes:
         """A stored fragment as GLB."""
-        return c.check(self._http.get(f"/v1/fragments/{fragment_id}/glb")).content
+        return self._bytes(f"/v1/fragments/{fragment_id}/glb")
 
     # -- swap variants ------------------------------------------------------------------
 
@@ -354,11 +397,12 @@ class Client:
         seed: int = 0,
         radius: float | None = None,
         scale: float | None = None,
-        options: dict[str, Any] | None = None,
-    ) -> dict[str, Any]:
+        options: FractureOptions | None = None,
+    ) -> JobInfo:
         """Start building a variant set; the job (``202``) without waiting."""
         body = c.variants_body(pattern, count, seed, radius, scale, options)
-        return c.as_dict(self._http.post(f"/v1/meshes/{mesh_id}/variants", json=body))
+        r = self._http.post(f"/v1/meshes/{mesh_id}/variants", json=body)
+        return c.parse(r, JobInfo)
 
     def build_variants(
         self,
@@ -369,22 +413,28 @@ class Client:
         seed: int = 0,
         radius: float | None = None,
         scale: float | None = None,
-        options: dict[str, Any] | None = None,
-        progress: Progress | None = None,
+        options: FractureOptions | None = None,
+        progress: c.Progress | None = None,
         timeout: float = 1800.0,
-    ) -> dict[str, Any]:
+    ) -> VariantSetInfo:
         """Build a variant set and wait for it; its manifest (sites, normals, IDs)."""
         job = self.start_variants(
-            mesh_id, pattern, count, seed=seed, radius=radius, scale=scale, options=options
+            mesh_id,
+            pattern,
+            count,
+            seed=seed,
+            radius=radius,
+            scale=scale,
+            options=options,
         )
         done = self.wait_job(job["id"], progress=progress, timeout=timeout)
-        set_id = str(done["result"]["set_id"])
-        sets = self.list_variants(mesh_id)["sets"]
+        set_id = c.job_result(done, "set_id")
+        sets = (self.list_variants(mesh_id))["sets"]
         return next(s for s in sets if s["id"] == set_id)
 
-    def list_variants(self, mesh_id: str) -> dict[str, Any]:
+    def list_variants(self, mesh_id: str) -> VariantSetList:
         """A mesh's variant sets and the ``current`` one."""
-        return c.as_dict(self._http.get(f"/v1/meshes/{mesh_id}/variants"))
+        return self._json(f"/v1/meshes/{mesh_id}/variants", VariantSetList)
 
     def swap(
         self,
@@ -393,11 +443,11 @@ class Client:
         *,
         direction: c.Vec3 | None = None,
         set_id: str | None = None,
-    ) -> dict[str, Any]:
+    ) -> SwapAnswer:
         """The best variant for an impact: ``variant_id``, ``distance``, ``transform``…"""
         body = c.swap_body(impact, direction, set_id)
-        return c.as_dict(self._http.post(f"/v1/meshes/{mesh_id}/swap", json=body))
+        return c.parse(self._http.post(f"/v1/meshes/{mesh_id}/swap", json=body), SwapAnswer)
 
     def download_variant(self, variant_id: str) -> bytes:
         """A variant's GLB."""
-        return c.check(self._http.get(f"/v1/variants/{variant_id}")).content
+        return self._bytes(f"/v1/variants/{variant_id}")
