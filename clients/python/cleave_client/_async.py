@@ -14,7 +14,7 @@ from collections import deque
 from collections.abc import AsyncIterator
 from contextlib import AbstractAsyncContextManager
 from types import TracebackType
-from typing import Any
+from typing import Any, Unpack
 
 import httpx
 
@@ -30,7 +30,6 @@ from cleave_client._models import (
     StreamTrailer,
 )
 from cleave_client._openapi import (
-    FractureOptions,
     FractureRequest,
     Health,
     JobInfo,
@@ -322,15 +321,10 @@ class AsyncClient:
         mesh_id: str,
         pattern: c.PatternRef,
         impact: c.Vec3,
-        *,
-        direction: c.Vec3 | None = None,
-        radius: float | None = None,
-        scale: float | None = None,
-        seed: int = 0,
-        options: FractureOptions | None = None,
+        **args: Unpack[c.FractureArgs],
     ) -> AsyncFractureStream:
         """Fracture a mesh; iterate the stream (``async for``) for fragments as they arrive."""
-        body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
+        body = c.fracture_body(pattern, impact, args)
         return await self._stream(f"/v1/meshes/{mesh_id}/fracture", body)
 
     async def fracture_fragment(
@@ -338,15 +332,10 @@ class AsyncClient:
         fragment_id: str,
         pattern: c.PatternRef,
         impact: c.Vec3,
-        *,
-        direction: c.Vec3 | None = None,
-        radius: float | None = None,
-        scale: float | None = None,
-        seed: int = 0,
-        options: FractureOptions | None = None,
+        **args: Unpack[c.FractureArgs],
     ) -> AsyncFractureStream:
         """Fracture a fragment of an earlier result again."""
-        body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
+        body = c.fracture_body(pattern, impact, args)
         return await self._stream(f"/v1/fragments/{fragment_id}/fracture", body)
 
     async def fracture_glb(
@@ -354,15 +343,10 @@ class AsyncClient:
         mesh_id: str,
         pattern: c.PatternRef,
         impact: c.Vec3,
-        *,
-        direction: c.Vec3 | None = None,
-        radius: float | None = None,
-        scale: float | None = None,
-        seed: int = 0,
-        options: FractureOptions | None = None,
+        **args: Unpack[c.FractureArgs],
     ) -> bytes:
         """Fracture a mesh and get one GLB (a node per fragment, physics in extras)."""
-        body = c.fracture_body(pattern, impact, direction, radius, scale, seed, options)
+        body = c.fracture_body(pattern, impact, args)
         path, headers = f"/v1/meshes/{mesh_id}/fracture", {"accept": c.GLB}
         return c.check(await self._http.post(path, json=body, headers=headers)).content
 
@@ -393,14 +377,10 @@ class AsyncClient:
         mesh_id: str,
         pattern: c.PatternRef,
         count: int,
-        *,
-        seed: int = 0,
-        radius: float | None = None,
-        scale: float | None = None,
-        options: FractureOptions | None = None,
+        **args: Unpack[c.VariantArgs],
     ) -> JobInfo:
         """Start building a variant set; the job (``202``) without waiting."""
-        body = c.variants_body(pattern, count, seed, radius, scale, options)
+        body = c.variants_body(pattern, count, args)
         r = await self._http.post(f"/v1/meshes/{mesh_id}/variants", json=body)
         return c.parse(r, JobInfo)
 
@@ -410,23 +390,12 @@ class AsyncClient:
         pattern: c.PatternRef,
         count: int,
         *,
-        seed: int = 0,
-        radius: float | None = None,
-        scale: float | None = None,
-        options: FractureOptions | None = None,
         progress: c.Progress | None = None,
         timeout: float = 1800.0,
+        **args: Unpack[c.VariantArgs],
     ) -> VariantSetInfo:
         """Build a variant set and wait for it; its manifest (sites, normals, IDs)."""
-        job = await self.start_variants(
-            mesh_id,
-            pattern,
-            count,
-            seed=seed,
-            radius=radius,
-            scale=scale,
-            options=options,
-        )
+        job = await self.start_variants(mesh_id, pattern, count, **args)
         done = await self.wait_job(job["id"], progress=progress, timeout=timeout)
         set_id = c.job_result(done, "set_id")
         sets = (await self.list_variants(mesh_id))["sets"]

@@ -6,7 +6,7 @@ import json
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TypeVar, cast
+from typing import Any, TypedDict, TypeVar, cast
 
 import httpx
 
@@ -67,56 +67,69 @@ def upload_params(
     return {k: v for k, v in given if v is not None}
 
 
-def fracture_body(
-    pattern: PatternRef,
-    impact: Vec3,
-    direction: Vec3 | None,
-    radius: float | None,
-    scale: float | None,
-    seed: int,
-    options: FractureOptions | None,
-) -> FractureRequest:
+class VariantArgs(TypedDict, total=False):
+    """The optional keyword arguments of a variant-set build (``start_variants``,
+    ``build_variants``); each omitted one takes the service's default."""
+
+    #: seed of the site sampling and of the fractures (0)
+    seed: int
+    #: local fracture radius (default: the whole mesh breaks)
+    radius: float | None
+    #: the pattern's half-size in mesh units (default from the mesh size)
+    scale: float | None
+    #: engine output options
+    options: FractureOptions | None
+
+
+class FractureArgs(VariantArgs, total=False):
+    """The optional keyword arguments of a fracture (``fracture``, ``fracture_fragment``,
+    ``fracture_glb``): those of a variant set and the impact ``direction``."""
+
+    #: impact direction, into the object (default: the inward normal)
+    direction: Vec3 | None
+
+
+def _vec(v: Vec3) -> list[float]:
+    return [float(x) for x in v]
+
+
+def _shared(body: FractureRequest | VariantRequest, args: VariantArgs) -> None:
+    """Add the arguments both requests take (those given) to ``body``."""
+    radius, scale, options = args.get("radius"), args.get("scale"), args.get("options")
+    if radius is not None:
+        body["radius"] = float(radius)
+    if scale is not None:
+        body["scale"] = float(scale)
+    if options:
+        body["options"] = options
+
+
+def fracture_body(pattern: PatternRef, impact: Vec3, args: FractureArgs) -> FractureRequest:
     """The JSON body of a fracture request."""
     body: FractureRequest = {
         "pattern": pattern,
-        "impact": [float(v) for v in impact],
-        "seed": seed,
+        "impact": _vec(impact),
+        "seed": args.get("seed", 0),
     }
+    direction = args.get("direction")
     if direction is not None:
-        body["direction"] = [float(v) for v in direction]
-    if radius is not None:
-        body["radius"] = float(radius)
-    if scale is not None:
-        body["scale"] = float(scale)
-    if options:
-        body["options"] = options
+        body["direction"] = _vec(direction)
+    _shared(body, args)
     return body
 
 
-def variants_body(
-    pattern: PatternRef,
-    count: int,
-    seed: int,
-    radius: float | None,
-    scale: float | None,
-    options: FractureOptions | None,
-) -> VariantRequest:
+def variants_body(pattern: PatternRef, count: int, args: VariantArgs) -> VariantRequest:
     """The JSON body of a variant-set build request."""
-    body: VariantRequest = {"pattern": pattern, "count": count, "seed": seed}
-    if radius is not None:
-        body["radius"] = float(radius)
-    if scale is not None:
-        body["scale"] = float(scale)
-    if options:
-        body["options"] = options
+    body: VariantRequest = {"pattern": pattern, "count": count, "seed": args.get("seed", 0)}
+    _shared(body, args)
     return body
 
 
 def swap_body(impact: Vec3, direction: Vec3 | None, set_id: str | None) -> dict[str, Any]:
     """The JSON body of a swap lookup."""
-    body: dict[str, Any] = {"impact": [float(v) for v in impact]}
+    body: dict[str, Any] = {"impact": _vec(impact)}
     if direction is not None:
-        body["direction"] = [float(v) for v in direction]
+        body["direction"] = _vec(direction)
     if set_id is not None:
         body["set"] = set_id
     return body
