@@ -16,7 +16,7 @@ from cleave.api.config import Settings
 from cleave.api.core import Core
 from cleave.api.http import BodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
-from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants
+from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants, viewer
 from cleave.api.schemas import PatternCells, PatternParams, Problem
 from cleave.engine import set_engine_threads
 from cleave.store import Store, open_store
@@ -73,7 +73,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     errors.install(app)
     # Per-hit routes first: Starlette matches routes in order, and a swap or health check
     # should not pay for trying every other route.
-    for module in (health, variants, patterns, meshes, fracture, jobs):
+    for module in (health, variants, patterns, meshes, fracture, jobs, viewer):
         app.include_router(module.router)
     app.add_middleware(BodyLimitMiddleware, limit=cfg.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)

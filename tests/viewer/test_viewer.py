@@ -1,0 +1,215 @@
+"""The fracture viewer in a real browser against a real server: it loads cleanly, a click
+fractures the sample (one fragment mesh per streamed fragment), the fragments fall onto
+the floor, a fragment fractures again, swap mode shows the sites and loads a variant,
+uploads report their progress and their problems, the API key stays for the session."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from typing import Any
+
+import httpx
+
+from tests.viewer.conftest import Viewer
+from tests.viewer.images import check_picture
+
+#: A contact solver lets resting bodies sink by a sliver: below the floor means more.
+FLOOR_TOLERANCE = 0.01
+
+
+def fracture_sample(viewer: Viewer) -> dict[str, Any]:
+    """Click the mesh's centre; return the state once every fragment has arrived."""
+    viewer.click_at(viewer.hook("v.pagePoint()"))
+    viewer.wait("s.stream !== null && s.busy === 0")
+    return viewer.state()
+
+
+def test_page_loads_without_console_errors(viewer: Viewer) -> None:
+    state = viewer.state()
+    assert state["ready"] and state["meshVisible"] and state["error"] is None
+    sample = httpx.get(f"{viewer.server.url}/v1/meshes/sample").json()
+    assert state["mesh"] == sample["id"]
+    assert viewer.page.title() == "Cleave viewer"
+    assert viewer.page.locator("#mesh-info").inner_text().count("1280") >= 1
+    assert viewer.console.unexpected() == []
+    check_picture(viewer.screenshot("loaded.png"), centre=(0.5, 0.5))
+
+
+def test_click_fractures_the_sample_and_the_fragments_fall(viewer: Viewer) -> None:
+    state = fracture_sample(viewer)
+    tail = state["stream"]["trailer"]
+    assert tail["status"] == "ok" and tail["fragments"] > 10
+    assert state["fragmentMeshes"] == state["fragments"] == tail["fragments"]
+    assert state["bodies"] == tail["fragments"]
+    assert state["shapes"] >= tail["fragments"]
+    assert not state["meshVisible"]
+    stats = viewer.page.locator("#stats").inner_text()
+    assert f"{tail['fragments']} fragments" in stats and "KiB" in stats
+    check_picture(viewer.screenshot("fractured.png"))
+
+    before = {f["id"]: f for f in viewer.hook("v.fragments()")}
+    viewer.hook("v.step(Math.round(1 / v.stepSeconds))")
+    after = {f["id"]: f for f in viewer.hook("v.fragments()")}
+    state = viewer.state()
+    assert abs(state["time"] - 1.0) < 1e-6
+    drops = [before[k]["com"][1] - after[k]["com"][1] for k in before]
+    assert sum(drops) / len(drops) > 0.05 * state["size"], "the fragments did not fall"
+    assert sum(d > 0 for d in drops) >= 0.8 * len(drops)
+    lowest = min(f["minY"] for f in after.values())
+    assert lowest >= state["floorY"] - FLOOR_TOLERANCE * state["size"], (lowest, state["floorY"])
+    check_picture(viewer.screenshot("fallen.png"))
+    assert viewer.console.unexpected() == []
+
+
+def test_a_fragment_fractures_again(viewer: Viewer) -> None:
+    first = fracture_sample(viewer)
+    ids = {f["id"] for f in viewer.hook("v.fragments()")}
+    largest = max(viewer.hook("v.fragments()"), key=lambda f: f["maxY"] - f["minY"])
+    viewer.click_at(viewer.hook("v.pagePoint(arg)", largest["id"]))
+    viewer.wait(f"s.stream.source !== {json.dumps(first['mesh'])}")
+    state = viewer.state()
+    source = state["stream"]["source"]
+    assert source in ids, "a fragment of the first fracture was fractured"
+    children = state["stream"]["trailer"]["fragments"]
+    assert children >= 1
+    now = viewer.hook("v.fragments()")
+    assert source not in {f["id"] for f in now}
+    assert len(now) == len(ids) - 1 + children == state["fragmentMeshes"]
+    assert sum(f["parent"] == source for f in now) == children
+    assert viewer.console.unexpected() == []
+
+
+def test_swap_mode_shows_the_sites_and_a_click_loads_a_variant(viewer: Viewer) -> None:
+    viewer.hook("v.setMode('swap')")
+    viewer.wait("s.busy === 0")
+    viewer.page.fill("#vset-count", "4")
+    viewer.page.click("#build-vset")
+    viewer.wait("s.sites === 4 && s.variantSet !== null")
+    state = viewer.state()
+    check_picture(viewer.screenshot("sites.png"), centre=(0.5, 0.5))
+    viewer.click_at(viewer.hook("v.pagePoint()"))
+    viewer.wait("s.swap !== null")
+    state = viewer.state()
+    swap = state["swap"]
+    assert swap["set_id"] == state["variantSet"] and swap["distance"] >= 0
+    sets = httpx.get(f"{viewer.server.url}/v1/meshes/{state['mesh']}/variants").json()
+    manifest = next(s for s in sets["sets"] if s["id"] == swap["set_id"])
+    assert state["fragments"] == manifest["variants"][swap["index"]]["fragments"]
+    assert state["fragmentMeshes"] == state["fragments"] == state["bodies"]
+    shown = viewer.page.locator("#swap-result").inner_text()
+    assert swap["variant_id"] in shown and "from the click" in shown
+    # Before the first set is built, listing the sets answers 404 (none yet).
+    assert viewer.console.unexpected(allowed=("404",)) == []
+
+
+def drop_file(viewer: Viewer, name: str, text: str) -> None:
+    """Drop a file on the view, as a person dragging it from their desktop would."""
+    viewer.page.evaluate(
+        """([name, text]) => {
+            const data = new DataTransfer();
+            data.items.add(new File([text], name));
+            const stage = document.getElementById("stage");
+            for (const type of ["dragover", "drop"]) {
+                const init = { dataTransfer: data, bubbles: true, cancelable: true };
+                stage.dispatchEvent(new DragEvent(type, init));
+            }
+        }""",
+        [name, text],
+    )
+
+
+def test_an_invalid_upload_shows_the_problem(viewer: Viewer) -> None:
+    junk = "this is not a mesh\n"
+    drop_file(viewer, "broken.obj", junk)
+    viewer.wait("s.error !== null")
+    # The same upload over HTTP: the job's problem is what the page shows.
+    headers = {"X-API-Key": viewer.server.api_key, "Content-Type": "model/obj"}
+    job = httpx.post(f"{viewer.server.url}/v1/meshes", content=junk, headers=headers).json()
+    for _ in range(600):
+        job = httpx.get(f"{viewer.server.url}/v1/jobs/{job['id']}").json()
+        if job["status"] in ("succeeded", "failed"):
+            break
+        viewer.page.wait_for_timeout(50)
+    assert job["status"] == "failed"
+    problem = job["error"]
+    banner = viewer.page.locator("#error")
+    assert banner.is_visible()
+    assert viewer.page.locator("#error-title").inner_text() == problem["title"]
+    assert viewer.page.locator("#error-detail").inner_text() == problem["detail"]
+    assert viewer.state()["meshVisible"], "the mesh shown before stays"
+
+
+def test_an_upload_reports_progress_and_shows_the_prepared_mesh(viewer: Viewer) -> None:
+    box = textwrap.dedent(
+        """\
+        v 0 0 0
+        v 1 0 0
+        v 1 1 0
+        v 0 1 0
+        v 0 0 1
+        v 1 0 1
+        v 1 1 1
+        v 0 1 1
+        f 1 4 3
+        f 1 3 2
+        f 5 6 7
+        f 5 7 8
+        f 1 2 6
+        f 1 6 5
+        f 2 3 7
+        f 2 7 6
+        f 3 4 8
+        f 3 8 7
+        f 4 1 5
+        f 4 5 8
+        """
+    )
+    viewer.page.evaluate(
+        """() => { window.progressSeen = [];
+            new MutationObserver(() => window.progressSeen.push(
+                Number(document.getElementById("job-progress").value))
+            ).observe(document.getElementById("job-progress"), { attributes: true }); }"""
+    )
+    sample = viewer.state()["mesh"]
+    drop_file(viewer, "unit box.obj", box)
+    viewer.wait(f"s.mesh !== {json.dumps(sample)}")
+    state = viewer.state()
+    mesh = httpx.get(f"{viewer.server.url}/v1/meshes/{state['mesh']}").json()
+    assert mesh["name"] == "unit-box" and mesh["triangles"] == 12
+    seen = viewer.page.evaluate("window.progressSeen")
+    assert seen and seen == sorted(seen), seen
+    assert state["error"] is None and state["meshVisible"]
+    assert viewer.page.locator("#mesh").input_value() == mesh["id"]
+    assert viewer.console.unexpected() == []
+
+
+def test_the_api_key_is_entered_once_and_kept_for_the_session(viewer: Viewer) -> None:
+    viewer.page.reload()
+    viewer.wait("s.mesh !== null")
+    assert viewer.page.locator("#api-key").input_value() == viewer.server.api_key
+    viewer.hook("v.pause()")
+    state = fracture_sample(viewer)
+    assert state["error"] is None and state["fragments"] > 0
+    # Without it, the write is refused and the page says why.
+    viewer.page.fill("#api-key", "")
+    viewer.page.dispatch_event("#api-key", "change")
+    viewer.hook("v.setMode('fracture')")
+    viewer.page.click("#restore")
+    viewer.click_at(viewer.hook("v.pagePoint()"))
+    viewer.wait("s.error !== null")
+    assert viewer.page.locator("#error-title").inner_text() == "401 API key required"
+    assert "API key" in viewer.page.locator("#error-detail").inner_text()
+
+
+def test_a_new_pattern_from_generator_parameters_is_previewed(viewer: Viewer) -> None:
+    viewer.page.click("#new-pattern summary")
+    viewer.page.select_option("#pattern-kind", "uniform")
+    viewer.page.fill("#pattern-fields input[name=cells]", "24")
+    viewer.page.fill("#pattern-fields input[name=seed]", "5")
+    viewer.page.click("#create-pattern")
+    viewer.wait("s.previewCells === 24")
+    chosen = viewer.page.locator("#pattern").input_value()
+    info = httpx.get(f"{viewer.server.url}/v1/patterns/{chosen}").json()
+    assert info["kind"] == "uniform" and info["cells"] == 24 and info["seed"] == 5
+    assert viewer.console.unexpected() == []
