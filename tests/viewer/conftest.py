@@ -151,11 +151,15 @@ class Viewer:
     def click_at(self, point: dict[str, float]) -> None:
         self.page.mouse.click(point["x"], point["y"])
 
-    def screenshot(self, name: str) -> Path:
+    def screenshot(self, name: str, whole_page: bool = False) -> Path:
+        """The 3D view (or the whole page) as ``out/viewer/<name>``."""
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         path = ARTIFACTS / name
         self.hook("v.render()")
-        self.page.locator("#view").screenshot(path=str(path))
+        if whole_page:
+            self.page.screenshot(path=str(path))
+        else:
+            self.page.locator("#view").screenshot(path=str(path))
         return path
 
 

@@ -59,6 +59,8 @@ def test_click_fractures_the_sample_and_the_fragments_fall(viewer: Viewer) -> No
     lowest = min(f["minY"] for f in after.values())
     assert lowest >= state["floorY"] - FLOOR_TOLERANCE * state["size"], (lowest, state["floorY"])
     check_picture(viewer.screenshot("fallen.png"))
+    # The README's picture (docs/viewer.png is a copy): the page with the fallen fragments.
+    viewer.screenshot("page.png", whole_page=True)
     assert viewer.console.unexpected() == []
 
 
