@@ -1,4 +1,3 @@
-# syntax=docker/dockerfile:1
 # Cleave: the fracture-pattern HTTP service. Build from the repository root:
 #
 #   docker build -f docker/Dockerfile -t cleave:0.1.0 .
@@ -6,30 +5,47 @@
 # Two stages: the builder installs the project with its pins (constraints.txt) into a
 # virtualenv; the runtime is python:3.11-slim with that virtualenv, no compilers, no extra
 # Debian packages, and a non-root user. Configuration is by CLEAVE_* environment variables
-# (see service/cleave/api/config.py and docs/deploy.md).
+# (see service/cleave/api/config.py and docs/deploy.md). Where no registry for base images
+# is reachable, `make image-build` builds it with buildah on a base made from Debian
+# packages (docker/image/base.sh), given as BASE.
+
+# The base of both stages: the official image, pinned by tag (tests/deploy checks the
+# default; hadolint cannot check a tag held in an ARG). Another base must give the same: a
+# Python 3.11 with venv as `python` on PATH, and useradd.
+ARG BASE=python:3.11.14-slim-bookworm
 
 # -- builder: the pinned, non-editable install --------------------------------------------
-# Base images are pinned by tag, written out (hadolint cannot check a tag held in an ARG);
-# both stages use the same one, checked by tests/deploy.
-FROM python:3.11.14-slim-bookworm AS builder
+FROM ${BASE} AS builder
 
+# PIP_CERT: a CA bundle for pip to trust (a TLS-intercepting proxy), when the build mounts
+# one; unset, pip trusts its own. Only the builder sees it; the runtime image does not.
+ARG PIP_CERT
 ENV PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PIP_NO_CACHE_DIR=1 \
     PYTHONDONTWRITEBYTECODE=1
 
 RUN python -m venv /opt/venv
 WORKDIR /src
-COPY constraints.txt ./
-RUN /opt/venv/bin/pip install --no-cache-dir -c constraints.txt pip
-COPY pyproject.toml README.md ./
+
+# 1. The dependencies, from the project's metadata and pins alone: a layer that a change
+#    to the sources (or the README) leaves cached.
+COPY constraints.txt pyproject.toml docker/requirements.py ./
+RUN /opt/venv/bin/pip install --no-cache-dir -c constraints.txt pip \
+    && python requirements.py pyproject.toml service >requirements.txt \
+    && /opt/venv/bin/pip install --no-cache-dir -c constraints.txt -r requirements.txt
+
+# 2. The project itself, without reinstalling its dependencies; `pip check` fails the
+#    build if step 1 missed one. One COPY per source tree the project installs.
+COPY README.md ./
 COPY geometry/ geometry/
 COPY patterns/ patterns/
 COPY service/ service/
-RUN /opt/venv/bin/pip install --no-cache-dir -c constraints.txt '.[service]' \
+RUN /opt/venv/bin/pip install --no-cache-dir --no-deps -c constraints.txt '.[service]' \
+    && /opt/venv/bin/pip check \
     && /opt/venv/bin/cleave --help >/dev/null
 
 # -- runtime -----------------------------------------------------------------------------
-FROM python:3.11.14-slim-bookworm AS runtime
+FROM ${BASE} AS runtime
 
 ARG CLEAVE_UID=10001
 RUN groupadd --system --gid "${CLEAVE_UID}" cleave \

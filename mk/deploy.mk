@@ -20,3 +20,23 @@ CHECKS += deploy-check
 
 deploy-check: test-setup
 	BIN=$(BIN) HELM=$(HELM) bash docker/check.sh
+
+# The image, built and run here without a Docker daemon (docs/deploy.md, "Build and run
+# the image without Docker"): `image-tools` installs buildah, runc and mmdebstrap (pinned
+# Debian packages, apt-get); `image-build` builds docker/Dockerfile with buildah on a base
+# made from Debian packages (cached in .tools/image; layers cached too, so a re-run with
+# unchanged sources takes seconds); `image-test` runs the image with runc, non-root and
+# read-only, and checks /healthz, the README's curl and a restart on the same volumes.
+.PHONY: image-tools image-build image-test
+test-setup: image-tools
+
+image-tools:
+	sh docker/image/install-tools.sh
+
+image-build: image-tools
+	BIN=$(abspath $(BIN)) sh docker/image/build.sh
+
+CHECKS += image-test
+
+image-test: setup image-build
+	$(BIN)/pytest tests/deploy/image_checks.py -q -s

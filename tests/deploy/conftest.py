@@ -82,7 +82,8 @@ class Stage:
 
 
 def parse_dockerfile(path: Path = DOCKERFILE) -> list[Stage]:
-    """The Dockerfile's stages with their instructions (continuations joined)."""
+    """The Dockerfile's stages with their instructions (continuations joined); a base
+    given by an ``ARG`` before the first ``FROM`` reads as that argument's default."""
     stages: list[Stage] = []
     text = path.read_text(encoding="utf-8")
     logical: list[tuple[int, str]] = []
@@ -100,13 +101,18 @@ def parse_dockerfile(path: Path = DOCKERFILE) -> list[Stage]:
             continue
         logical.append((start, buf + line))
         buf = ""
+    global_args: dict[str, str] = {}
     for n, line in logical:
         keyword, _, args = line.partition(" ")
         keyword = keyword.upper()
-        if keyword == "FROM":
+        if keyword == "ARG" and not stages:
+            name, _, default = args.strip().partition("=")
+            global_args[name] = default
+        elif keyword == "FROM":
             m = re.fullmatch(r"(\S+)(?:\s+AS\s+(\S+))?", args.strip(), re.IGNORECASE)
             assert m, f"Dockerfile:{n}: unreadable FROM"
-            stages.append(Stage(m.group(1), m.group(2)))
+            base = re.sub(r"\$\{?(\w+)\}?", lambda v: global_args[v.group(1)], m.group(1))
+            stages.append(Stage(base, m.group(2)))
         elif stages:
             stages[-1].instructions.append(Instruction(keyword, args.strip(), n))
     return stages

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import re
 import subprocess
+import tomllib
 from pathlib import Path
 
 import yaml
@@ -26,6 +27,53 @@ def test_stages_are_pinned_and_slim() -> None:
     for stage in stages:
         assert re.fullmatch(r"python:3\.11\.\d+-slim-[a-z]+", stage.base), stage.base
     assert stages[0].base == stages[1].base, "builder and runtime should share the base"
+
+
+def test_the_base_is_an_argument_defaulting_to_the_official_image() -> None:
+    # `make image-build` passes a base made from Debian packages; `docker build` without
+    # --build-arg BASE gets the official image, pinned by tag.
+    text = DOCKERFILE.read_text(encoding="utf-8")
+    assert re.findall(r"^FROM (\S+)", text, re.M) == ["${BASE}", "${BASE}"]
+    (default,) = re.findall(r"^ARG BASE=(\S+)$", text, re.M)
+    assert re.fullmatch(r"python:3\.11\.\d+-slim-bookworm", default), default
+    assert text.index("ARG BASE=") < text.index("FROM ")
+
+
+def test_no_parser_directive_pulls_a_frontend() -> None:
+    # `# syntax=...` makes `docker build` pull that frontend image first, which fails
+    # offline; without it the builder's own frontend reads the file.
+    text = DOCKERFILE.read_text(encoding="utf-8")
+    assert not re.search(r"^#\s*syntax\s*=", text, re.M | re.I)
+
+
+def test_dependencies_are_installed_before_the_sources_are_copied() -> None:
+    ins = parse_dockerfile()[0].instructions
+    deps = [n for n, i in enumerate(ins) if i.keyword == "RUN" and "-r requirements.txt" in i.args]
+    assert len(deps) == 1, "one RUN installs the dependencies"
+    copied_before = {
+        Path(src).name
+        for i in ins[: deps[0]]
+        if i.keyword == "COPY"
+        for src in i.args.split()[:-1]
+        if not src.startswith("--")
+    }
+    # the metadata and pins only: a source change leaves the dependency layer cached
+    assert copied_before == {"constraints.txt", "pyproject.toml", "requirements.py"}
+    sources = [n for n, i in enumerate(ins) if i.keyword == "COPY" and "service/" in i.args]
+    assert sources and sources[0] > deps[0]
+    (project,) = [i.args for i in ins if i.keyword == "RUN" and "'.[service]'" in i.args]
+    assert "--no-deps" in project and "pip check" in project
+
+
+def test_requirements_script_lists_the_project_and_service_dependencies() -> None:
+    script = [str(BIN / "python"), str(DOCKER / "requirements.py"), str(REPO / "pyproject.toml")]
+    done = subprocess.run([*script, "service"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    project = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    expected = project["dependencies"] + project["optional-dependencies"]["service"]
+    assert done.stdout.split() == list(dict.fromkeys(expected))
+    done = subprocess.run([*script, "no-such-extra"], capture_output=True, text=True, timeout=60)
+    assert done.returncode != 0 and "no extra no-such-extra" in done.stderr
 
 
 def test_install_uses_the_pins_and_is_not_editable() -> None:
@@ -161,3 +209,13 @@ def test_build_context_leaves_out_local_state() -> None:
         "docker/helm/cleave/values.yaml",
     ]:
         assert ignored(path, patterns), f"{path} would be sent to the Docker daemon"
+
+
+def test_the_image_checks_run_in_make_test() -> None:
+    # tests/deploy/image_checks.py has no test_ prefix (the default pytest run leaves the
+    # built image alone); `make image-test`, one of the CHECKS of `make test`, runs it.
+    mk = (REPO / "mk" / "deploy.mk").read_text(encoding="utf-8")
+    assert "CHECKS += image-test" in mk
+    recipe = mk.split("\nimage-test:", 1)[1].split("\n\n", 1)[0]
+    assert "pytest tests/deploy/image_checks.py" in recipe
+    assert (REPO / "tests" / "deploy" / "image_checks.py").is_file()

@@ -207,7 +207,9 @@ def test_image_starts_and_serves_the_built_ins(runtime_stage: Stage, tmp_path: P
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
         log.close()
-    # uvicorn shuts down gracefully, then re-raises the signal (exit 143 under Docker).
+    # uvicorn shuts down gracefully, then re-raises the signal, which kills a process that
+    # is not PID 1 (here; 143 under `docker run --init`). As a container's PID 1 the
+    # re-raised signal is ignored and the status is 0 (tests/deploy/image_checks.py).
     serve_log = (tmp_path / "serve.log").read_text()
     assert proc.returncode in (0, -signal.SIGTERM), serve_log[-3000:]
     assert "Application shutdown complete" in serve_log
