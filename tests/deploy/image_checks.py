@@ -100,7 +100,8 @@ def image() -> Iterator[Image]:
 
 
 class Container:
-    """One ``docker run`` of the image: a runc bundle over the mounted root file system."""
+    """One ``docker run`` of the image: a runc bundle over the mounted root file system.
+    ``name`` is also its cgroup's: unique per test process, so two runs do not collide."""
 
     def __init__(self, image: Image, name: str, work: Path, volumes: dict[str, Path]) -> None:
         self.image, self.name, self.work = image, name, work
@@ -250,7 +251,9 @@ def volumes(image: Image, tmp_path_factory: pytest.TempPathFactory) -> dict[str,
 def first(
     image: Image, volumes: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
 ) -> Iterator[Container]:
-    container = Container(image, "cleave-first", tmp_path_factory.mktemp("first"), volumes)
+    container = Container(
+        image, f"cleave-first-{os.getpid()}", tmp_path_factory.mktemp("first"), volumes
+    )
     try:
         seconds = container.start()
         print(f"\nfirst start (empty volumes) to /healthz: {seconds:.1f} s")
@@ -325,7 +328,9 @@ def test_a_restart_on_the_same_volumes_serves_the_stored_result(
     assert status == 0, f"exit status {status} on SIGTERM:\n{log[-3000:]}"
     first.remove()
 
-    again = Container(image, "cleave-again", tmp_path_factory.mktemp("again"), volumes)
+    again = Container(
+        image, f"cleave-again-{os.getpid()}", tmp_path_factory.mktemp("again"), volumes
+    )
     try:
         seconds = again.start()
         print(f"\nrestart on the same volumes to /healthz: {seconds:.1f} s")
