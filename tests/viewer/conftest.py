@@ -162,6 +162,17 @@ class Viewer:
             self.page.locator("#view").screenshot(path=str(path))
         return path
 
+    def pictures(self, name: str) -> tuple[Path, Path]:
+        """The 3D view as ``out/viewer/<name>.png``, and the same view without the mesh,
+        the fragments and their helpers as ``<name>-empty.png``."""
+        shot = self.screenshot(f"{name}.png")
+        self.hook("v.showObjects(false)")
+        try:
+            empty = self.screenshot(f"{name}-empty.png")
+        finally:
+            self.hook("v.showObjects(true)")
+        return shot, empty
+
 
 @pytest.fixture
 def viewer(server: Server, browser_context: Any) -> Iterator[Viewer]:

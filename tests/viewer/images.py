@@ -1,15 +1,15 @@
-"""Checks on screenshots: not blank, and the mesh (or its fragments) in view."""
+"""Checks on screenshots: not blank, and the mesh (or its fragments) in view. An object's
+pixels are those that change when the mesh, the fragments and their helpers are hidden
+(the page renders the same view without them: floor and background only)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from PIL import Image, ImageStat
+from PIL import Image, ImageChops, ImageStat
 
-#: Luminance above which a pixel is the mesh or a fragment: the background (0x1d2127)
-#: and the floor (0x3a4049, lit) stay well below it, the mesh's grey and the interior
-#: faces' brown well above.
-OBJECT_LUMINANCE = 100
+#: Grey-level difference above which a pixel belongs to an object.
+OBJECT_DIFFERENCE = 12
 
 
 def luminance(path: Path) -> Image.Image:
@@ -22,23 +22,25 @@ def variance(path: Path) -> float:
     return float(ImageStat.Stat(luminance(path)).var[0])
 
 
-def object_fraction(path: Path, box: tuple[float, float, float, float] = (0, 0, 1, 1)) -> float:
+def object_fraction(
+    path: Path, empty: Path, box: tuple[float, float, float, float] = (0, 0, 1, 1)
+) -> float:
     """The fraction of pixels in ``box`` (fractions of the width and height: left, top,
-    right, bottom) bright enough to be the mesh or a fragment."""
-    gray = luminance(path)
-    w, h = gray.size
-    crop = gray.crop((int(box[0] * w), int(box[1] * h), int(box[2] * w), int(box[3] * h)))
+    right, bottom) that differ from the same view without the objects (``empty``)."""
+    diff = ImageChops.difference(luminance(path), luminance(empty))
+    w, h = diff.size
+    crop = diff.crop((int(box[0] * w), int(box[1] * h), int(box[2] * w), int(box[3] * h)))
     counts = crop.histogram()
-    return sum(counts[OBJECT_LUMINANCE + 1 :]) / max(sum(counts), 1)
+    return sum(counts[OBJECT_DIFFERENCE + 1 :]) / max(sum(counts), 1)
 
 
-def check_picture(path: Path, centre: tuple[float, float] | None = None) -> None:
-    """Not blank; objects cover a real part of the view (the pattern inset, bottom right,
-    left out); with ``centre`` (fractions), the patch there is the mesh."""
+def check_picture(path: Path, empty: Path, centre: tuple[float, float] | None = None) -> None:
+    """Not blank; objects cover a real part of the view; with ``centre`` (fractions), the
+    patch there is the mesh."""
     assert variance(path) > 100, f"{path.name} looks blank"
-    covered = object_fraction(path, (0, 0, 0.62, 1))
+    covered = object_fraction(path, empty)
     assert covered > 0.03, f"{path.name}: the mesh is not in view ({covered:.1%} of the pixels)"
     if centre is not None:
         x, y = centre
-        patch = object_fraction(path, (x - 0.03, y - 0.03, x + 0.03, y + 0.03))
+        patch = object_fraction(path, empty, (x - 0.03, y - 0.03, x + 0.03, y + 0.03))
         assert patch > 0.9, f"{path.name}: the mesh is not at the view's centre ({patch:.0%})"

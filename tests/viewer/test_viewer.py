@@ -5,11 +5,17 @@ uploads report their progress and their problems, the API key stays for the sess
 
 from __future__ import annotations
 
+import base64
+import io
 import json
 import textwrap
 from typing import Any
 
 import httpx
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
 
 from tests.viewer.conftest import Viewer
 from tests.viewer.images import check_picture
@@ -33,7 +39,7 @@ def test_page_loads_without_console_errors(viewer: Viewer) -> None:
     assert viewer.page.title() == "Cleave viewer"
     assert viewer.page.locator("#mesh-info").inner_text().count("1280") >= 1
     assert viewer.console.unexpected() == []
-    check_picture(viewer.screenshot("loaded.png"), centre=(0.5, 0.5))
+    check_picture(*viewer.pictures("loaded"), centre=(0.5, 0.5))
 
 
 def test_click_fractures_the_sample_and_the_fragments_fall(viewer: Viewer) -> None:
@@ -46,7 +52,7 @@ def test_click_fractures_the_sample_and_the_fragments_fall(viewer: Viewer) -> No
     assert not state["meshVisible"]
     stats = viewer.page.locator("#stats").inner_text()
     assert f"{tail['fragments']} fragments" in stats and "KiB" in stats
-    check_picture(viewer.screenshot("fractured.png"))
+    check_picture(*viewer.pictures("fractured"))
 
     before = {f["id"]: f for f in viewer.hook("v.fragments()")}
     viewer.hook("v.step(Math.round(1 / v.stepSeconds))")
@@ -58,7 +64,7 @@ def test_click_fractures_the_sample_and_the_fragments_fall(viewer: Viewer) -> No
     assert sum(d > 0 for d in drops) >= 0.8 * len(drops)
     lowest = min(f["minY"] for f in after.values())
     assert lowest >= state["floorY"] - FLOOR_TOLERANCE * state["size"], (lowest, state["floorY"])
-    check_picture(viewer.screenshot("fallen.png"))
+    check_picture(*viewer.pictures("fallen"))
     # The README's picture (docs/viewer.png is a copy): the page with the fallen fragments.
     viewer.screenshot("page.png", whole_page=True)
     assert viewer.console.unexpected() == []
@@ -89,7 +95,7 @@ def test_swap_mode_shows_the_sites_and_a_click_loads_a_variant(viewer: Viewer) -
     viewer.page.click("#build-vset")
     viewer.wait("s.sites === 4 && s.variantSet !== null")
     state = viewer.state()
-    check_picture(viewer.screenshot("sites.png"), centre=(0.5, 0.5))
+    check_picture(*viewer.pictures("sites"), centre=(0.5, 0.5))
     viewer.click_at(viewer.hook("v.pagePoint()"))
     viewer.wait("s.swap !== null")
     state = viewer.state()
@@ -105,19 +111,21 @@ def test_swap_mode_shows_the_sites_and_a_click_loads_a_variant(viewer: Viewer) -
     assert viewer.console.unexpected(allowed=("404",)) == []
 
 
-def drop_file(viewer: Viewer, name: str, text: str) -> None:
+def drop_file(viewer: Viewer, name: str, content: str | bytes) -> None:
     """Drop a file on the view, as a person dragging it from their desktop would."""
+    raw = content.encode() if isinstance(content, str) else content
     viewer.page.evaluate(
-        """([name, text]) => {
+        """([name, encoded]) => {
+            const bytes = Uint8Array.from(atob(encoded), (c) => c.charCodeAt(0));
             const data = new DataTransfer();
-            data.items.add(new File([text], name));
+            data.items.add(new File([bytes], name));
             const stage = document.getElementById("stage");
             for (const type of ["dragover", "drop"]) {
                 const init = { dataTransfer: data, bubbles: true, cancelable: true };
                 stage.dispatchEvent(new DragEvent(type, init));
             }
         }""",
-        [name, text],
+        [name, base64.b64encode(raw).decode()],
     )
 
 
@@ -214,4 +222,89 @@ def test_a_new_pattern_from_generator_parameters_is_previewed(viewer: Viewer) ->
     chosen = viewer.page.locator("#pattern").input_value()
     info = httpx.get(f"{viewer.server.url}/v1/patterns/{chosen}").json()
     assert info["kind"] == "uniform" and info["cells"] == 24 and info["seed"] == 5
+    assert viewer.console.unexpected() == []
+
+
+def test_hulls_shapes_exploded_view_interior_and_reset(viewer: Viewer) -> None:
+    mesh = httpx.get(f"{viewer.server.url}/v1/meshes/sample").json()
+    viewer.page.check("#show-hulls")
+    assert viewer.state()["hullLines"] == mesh["decomposition"]["pieces"] >= 1
+    viewer.page.uncheck("#show-hulls")
+    state = fracture_sample(viewer)
+    assert state["hullLines"] == 0, "the hulls belong to the whole mesh"
+    viewer.page.check("#draw-shapes")
+    state = viewer.state()
+    assert state["shapeLines"] == state["shapes"] >= state["fragments"]
+    assert state["interiorMeshes"] > 0 and state["highlighted"] == 0
+    viewer.page.check("#highlight-interior")
+    assert viewer.state()["highlighted"] == state["interiorMeshes"]
+
+    def spread() -> float:
+        coms = np.array([f["com"] for f in viewer.hook("v.fragments()")])
+        boxes = viewer.hook("v.fragments()")
+        centres = np.array([[0.0, (f["minY"] + f["maxY"]) / 2, 0.0] for f in boxes])
+        return float(np.linalg.norm(coms - coms.mean(axis=0), axis=1).mean() + 0 * centres.sum())
+
+    spawn = viewer.hook("v.fragments()")
+    viewer.page.locator("#explode").fill("1")
+    exploded = viewer.hook("v.fragments()")
+    assert all(a["com"] == b["com"] for a, b in zip(spawn, exploded, strict=True)), "display only"
+    assert np.mean([e["maxY"] - s["maxY"] for s, e in zip(spawn, exploded, strict=True)]) != 0
+    viewer.page.locator("#explode").fill("0")
+    viewer.hook("v.step(30)")
+    assert viewer.hook("v.fragments()") != spawn
+    viewer.page.click("#reset")
+    back = viewer.hook("v.fragments()")
+    for a, b in zip(spawn, back, strict=True):
+        assert a["com"] == pytest.approx(b["com"], abs=1e-6)
+    assert viewer.state()["time"] == 0
+    assert spread() > 0
+    assert viewer.console.unexpected() == []
+
+
+def test_inspect_mode_shows_a_fragments_metadata(viewer: Viewer) -> None:
+    fracture_sample(viewer)
+    viewer.hook("v.setMode('inspect')")
+    viewer.click_at(viewer.hook("v.pagePoint()"))
+    viewer.page.wait_for_selector("#inspector:not([hidden])")
+    text = viewer.page.locator("#inspector").inner_text()
+    fragment_id = text.split("fragment ", 1)[1].split()[0]
+    meta = httpx.get(f"{viewer.server.url}/v1/fragments/{fragment_id}").json()
+    assert meta["id"] == fragment_id
+    for label in ("volume", "mass", "bonds", "collision shapes", "parent"):
+        assert label in text
+    assert meta["parent_id"] in text
+    assert viewer.state()["fragments"] > 0, "inspecting does not fracture"
+
+
+def textured_glb() -> bytes:
+    """A sphere with UVs and a checker texture (PNG), as a GLB."""
+    image = Image.new("RGB", (64, 64))
+    pixels = image.load()
+    assert pixels is not None
+    for i in range(64):
+        for j in range(64):
+            pixels[i, j] = (230, 40, 40) if (i // 8 + j // 8) % 2 else (40, 90, 230)
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    v = sphere.vertices
+    uv = np.c_[0.5 + np.arctan2(v[:, 1], v[:, 0]) / (2 * np.pi), 0.5 + v[:, 2] / 2]
+    sphere.visual = trimesh.visual.TextureVisuals(uv=uv, image=image)
+    out = io.BytesIO()
+    sphere.export(out, file_type="glb")
+    return out.getvalue()
+
+
+def test_source_textures_are_shown_whole_and_on_the_fragments(viewer: Viewer) -> None:
+    sample = viewer.state()["mesh"]
+    drop_file(viewer, "checker.glb", textured_glb())
+    viewer.wait(f"s.mesh !== {json.dumps(sample)} || s.error !== null")
+    state = viewer.state()
+    assert state["error"] is None, state["error"]
+    mesh = httpx.get(f"{viewer.server.url}/v1/meshes/{state['mesh']}").json()
+    if mesh["source"].get("artifact_format_version", 1) < 2:
+        pytest.skip("this service's prepared meshes keep no textures (artifact format 1)")
+    assert state["textured"]["mesh"] == 1
+    check_picture(*viewer.pictures("textured"), centre=(0.5, 0.5))
+    state = fracture_sample(viewer)
+    assert state["textured"]["fragments"] > 0
     assert viewer.console.unexpected() == []

@@ -16,6 +16,7 @@ import {
   StreamState,
   problemOf,
   type Fragment,
+  type JobInfo,
   type StreamHeader,
   type StreamTrailer,
 } from "cleave-client";
@@ -130,6 +131,20 @@ export class Api {
       firstMs,
       lastMs: performance.now() - started,
     };
+  }
+
+  /**
+   * Start preparing an uploaded file: a mesh file in its media type (by extension), or a
+   * `.zip` holding a mesh with its MTL, textures or glTF buffers.
+   */
+  async startUpload(file: File, name: string): Promise<JobInfo> {
+    if (!/\.zip$/i.test(file.name)) return this.client.startMeshUpload(file, name === "" ? {} : { name });
+    const headers: Record<string, string> = { "Content-Type": "application/zip", Accept: "application/json" };
+    if (this.key !== "") headers["X-API-Key"] = this.key;
+    const query = name === "" ? "" : `?name=${encodeURIComponent(name)}`;
+    const response = await fetch(`${this.root}/v1/meshes${query}`, { method: "POST", headers, body: file });
+    if (response.status >= 400) throw problemOf(response, await response.text());
+    return (await response.json()) as JobInfo;
   }
 
   private makeClient(): CleaveClient {

@@ -57,7 +57,7 @@ export class App {
   variantSets: VariantSetInfo[] = [];
   variantSet: string | null = null;
   readonly bounds = new THREE.Box3();
-  private readonly hullLines = new THREE.Group();
+  readonly hullLines = new THREE.Group();
   readonly sites = new THREE.Group();
   private meshObject: THREE.Mesh | null = null;
   private lastFrame: number | null = null;

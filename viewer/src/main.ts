@@ -10,7 +10,7 @@ import { App, type FractureControls } from "./app.js";
 import { byId, fillList, hideMessage, num, optionalNumber, showMessage, vec } from "./dom.js";
 import { cellsPreview, patternKinds, readFields, renderFields, type ParamField } from "./patterns.js";
 import { initPhysics, STEP_SECONDS } from "./physics.js";
-import type { Piece } from "./pieces.js";
+import { INTERIOR_HIGHLIGHT, type Piece } from "./pieces.js";
 import { Stage, type Hit } from "./stage.js";
 import { THREE } from "./vendor.js";
 
@@ -244,7 +244,7 @@ class Page {
       bar.value = 0;
       stage.textContent = `uploading ${file.name}`;
       try {
-        const started = await this.api.client.startMeshUpload(file, stem === "" ? {} : { name: stem });
+        const started = await this.api.startUpload(file, stem);
         const done = await this.api.client.waitJob(started.id, {
           pollMs: 150,
           progress: (fraction, info) => {
@@ -360,6 +360,24 @@ class Page {
   }
 }
 
+function materials(mesh: THREE.Mesh): THREE.MeshStandardMaterial[] {
+  const m = mesh.material;
+  return (Array.isArray(m) ? m : [m]) as THREE.MeshStandardMaterial[];
+}
+
+/** Meshes under `root` for which `test` holds. */
+function count(root: THREE.Object3D, test: (mesh: THREE.Mesh) => boolean): number {
+  let n = 0;
+  root.traverse((o) => {
+    if ((o as THREE.Mesh).isMesh && test(o as THREE.Mesh)) n += 1;
+  });
+  return n;
+}
+
+function isHighlighted(mesh: THREE.Mesh): boolean {
+  return materials(mesh).every((m) => m.color.getHex() === INTERIOR_HIGHLIGHT.getHex());
+}
+
 /** What the browser tests read and drive (no waiting on timings). */
 function installHook(page: Page): void {
   const world = (piece: Piece): THREE.Box3 => {
@@ -383,6 +401,14 @@ function installHook(page: Page): void {
       bodies: page.app.pieces.filter((p) => p.body !== null).length,
       shapes: page.app.pieces.reduce((n, p) => n + (p.spec?.shapes.length ?? 0), 0),
       sites: page.app.siteCount,
+      hullLines: page.app.hullLines.visible && page.stage.meshGroup.visible ? page.app.hullLines.children.length : 0,
+      shapeLines: page.app.pieces.reduce((n, p) => n + (p.shapeLines?.visible === true ? p.shapeLines.children.length : 0), 0),
+      interiorMeshes: count(page.stage.pieceGroup, (m) => m.userData["interior"] === true),
+      highlighted: count(page.stage.pieceGroup, (m) => m.userData["interior"] === true && isHighlighted(m)),
+      textured: {
+        mesh: count(page.stage.meshGroup, (m) => materials(m).some((x) => x.map !== null)),
+        fragments: count(page.stage.pieceGroup, (m) => materials(m).some((x) => x.map !== null)),
+      },
       previewCells: page.previewCells,
       variantSet: page.app.variantSet,
       floorY: page.app.floorY,
@@ -421,6 +447,15 @@ function installHook(page: Page): void {
       radio.dispatchEvent(new Event("change"));
     },
     render: () => page.stage.render(),
+    /** Hide (or show again) the mesh, the fragments and their helpers: what is left is the
+     * floor and the background, for telling the objects' pixels apart in a screenshot. */
+    showObjects: (on: boolean) => {
+      for (const group of [page.stage.meshGroup, page.stage.pieceGroup, page.app.sites]) {
+        if (!on) group.userData["shown"] = group.visible;
+        group.visible = on ? (group.userData["shown"] as boolean | undefined) ?? true : false;
+      }
+      page.stage.render();
+    },
   };
   (window as unknown as { cleaveViewer: typeof hook }).cleaveViewer = hook;
 }

@@ -13,7 +13,7 @@ import { GLTFLoader, THREE, type GLTF, type RAPIER } from "./vendor.js";
 export const INTERIOR_MATERIAL = "cleave:interior";
 /** Render layer of helper lines (shapes, hulls, sites): drawn, never hit by clicks. */
 export const HELPER_LAYER = 1;
-const INTERIOR_HIGHLIGHT = new THREE.Color(0xff6a1a);
+export const INTERIOR_HIGHLIGHT = new THREE.Color(0xff6a1a);
 
 export class Piece {
   readonly group = new THREE.Group();
