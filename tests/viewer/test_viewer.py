@@ -105,6 +105,7 @@ def test_swap_mode_shows_the_sites_and_a_click_loads_a_variant(viewer: Viewer) -
     manifest = next(s for s in sets["sets"] if s["id"] == swap["set_id"])
     assert state["fragments"] == manifest["variants"][swap["index"]]["fragments"]
     assert state["fragmentMeshes"] == state["fragments"] == state["bodies"]
+    assert state["shapes"] >= state["fragments"], "every variant body has its shapes"
     shown = viewer.page.locator("#swap-result").inner_text()
     assert swap["variant_id"] in shown and "from the click" in shown
     # Before the first set is built, listing the sets answers 404 (none yet).
@@ -239,26 +240,28 @@ def test_hulls_shapes_exploded_view_interior_and_reset(viewer: Viewer) -> None:
     viewer.page.check("#highlight-interior")
     assert viewer.state()["highlighted"] == state["interiorMeshes"]
 
-    def spread() -> float:
-        coms = np.array([f["com"] for f in viewer.hook("v.fragments()")])
-        boxes = viewer.hook("v.fragments()")
-        centres = np.array([[0.0, (f["minY"] + f["maxY"]) / 2, 0.0] for f in boxes])
-        return float(np.linalg.norm(coms - coms.mean(axis=0), axis=1).mean() + 0 * centres.sum())
+    middle = np.mean(np.array(mesh["bounds"]), axis=0)
+
+    def spread(fragments: list[dict[str, Any]]) -> float:
+        """Mean distance of the fragments' drawn centres from the mesh's centre."""
+        centres = np.array([f["centre"] for f in fragments])
+        return float(np.linalg.norm(centres - middle, axis=1).mean())
 
     spawn = viewer.hook("v.fragments()")
     viewer.page.locator("#explode").fill("1")
     exploded = viewer.hook("v.fragments()")
-    assert all(a["com"] == b["com"] for a, b in zip(spawn, exploded, strict=True)), "display only"
-    assert np.mean([e["maxY"] - s["maxY"] for s, e in zip(spawn, exploded, strict=True)]) != 0
+    assert [f["com"] for f in exploded] == [f["com"] for f in spawn], "the bodies stay"
+    assert spread(exploded) > 1.5 * spread(spawn), "the exploded view pushes the fragments out"
     viewer.page.locator("#explode").fill("0")
+    assert spread(viewer.hook("v.fragments()")) == pytest.approx(spread(spawn))
     viewer.hook("v.step(30)")
-    assert viewer.hook("v.fragments()") != spawn
+    moved = viewer.hook("v.fragments()")
+    assert any(a["com"] != b["com"] for a, b in zip(spawn, moved, strict=True))
     viewer.page.click("#reset")
     back = viewer.hook("v.fragments()")
     for a, b in zip(spawn, back, strict=True):
         assert a["com"] == pytest.approx(b["com"], abs=1e-6)
     assert viewer.state()["time"] == 0
-    assert spread() > 0
     assert viewer.console.unexpected() == []
 
 
@@ -308,3 +311,23 @@ def test_source_textures_are_shown_whole_and_on_the_fragments(viewer: Viewer) ->
     state = fracture_sample(viewer)
     assert state["textured"]["fragments"] > 0
     assert viewer.console.unexpected() == []
+
+
+def test_a_fragments_glb_physics_and_its_frame_metadata_agree(viewer: Viewer) -> None:
+    """The two sources of a body (FRAG metadata; the GLB's OMI_physics_body / _shape, or
+    its extras) give the same mass, centre of mass, inertia, velocities and shapes."""
+    fracture_sample(viewer)
+    for fragment in viewer.hook("v.fragments()")[:5]:
+        both = viewer.page.evaluate("(id) => window.cleaveViewer.bodies(id)", fragment["id"])
+        frame, glb = both["frame"], both["glb"]
+        assert frame is not None and glb is not None
+        assert glb["mass"] == pytest.approx(frame["mass"], rel=1e-9)
+        assert glb["com"] == pytest.approx(frame["com"], abs=1e-6)
+        scale = np.abs(np.array(frame["inertia"])).max()
+        assert np.allclose(glb["inertia"], frame["inertia"], atol=1e-6 * scale)
+        assert glb["linearVelocity"] == pytest.approx(frame["linearVelocity"], abs=1e-6)
+        assert glb["angularVelocity"] == pytest.approx(frame["angularVelocity"], abs=1e-6)
+        assert len(glb["shapes"]) == len(frame["shapes"]) >= 1
+        for a, b in zip(glb["shapes"], frame["shapes"], strict=True):
+            pa, pb = np.array(a).reshape(-1, 3), np.array(b).reshape(-1, 3)
+            assert pa.shape == pb.shape and np.allclose(pa, pb, atol=1e-5), "same hull points"

@@ -199,3 +199,12 @@ export async function bodyFromNode(gltf: GLTF, node: THREE.Object3D): Promise<Bo
     shapes,
   };
 }
+
+/** The inertia tensor `R diag(moments) Rᵀ` of a body (mesh axes), row by row. */
+export function tensorOf(spec: BodySpec): number[][] {
+  const r = new THREE.Matrix4().makeRotationFromQuaternion(new THREE.Quaternion(...spec.frame));
+  const e = r.elements; // column-major: R[i][j] = e[4 j + i]
+  return [0, 1, 2].map((i) =>
+    [0, 1, 2].map((j) => [0, 1, 2].reduce((sum, k) => sum + e[4 * k + i]! * spec.moments[k]! * e[4 * k + j]!, 0)),
+  );
+}

@@ -7,6 +7,7 @@
 import "./viewer.css";
 import { Api, describe, type PatternInfo, type PatternParams } from "./api.js";
 import { App, type FractureControls } from "./app.js";
+import { bodyFromMeta, bodyFromNode, tensorOf, type BodySpec } from "./bodies.js";
 import { byId, fillList, hideMessage, num, optionalNumber, showMessage, vec } from "./dom.js";
 import { cellsPreview, patternKinds, readFields, renderFields, type ParamField } from "./patterns.js";
 import { initPhysics, STEP_SECONDS } from "./physics.js";
@@ -429,6 +430,7 @@ function installHook(page: Page): void {
           id: piece.id,
           parent: String(piece.meta["parent_id"] ?? ""),
           com: position.toArray(),
+          centre: box.getCenter(new THREE.Vector3()).toArray(),
           minY: box.min.y,
           maxY: box.max.y,
           shapes: piece.spec?.shapes.length ?? 0,
@@ -445,6 +447,24 @@ function installHook(page: Page): void {
       if (radio === null) throw new Error(`no click mode ${mode}`);
       radio.checked = true;
       radio.dispatchEvent(new Event("change"));
+    },
+    /** Fragment `id`'s rigid body as read from its FRAG metadata and from its own GLB. */
+    bodies: async (id: string) => {
+      const piece = page.app.pieces.find((p) => p.id === id);
+      const node = piece?.gltf?.scene.children[0];
+      if (piece === undefined || piece.gltf === null || node === undefined) return null;
+      const describeBody = (spec: BodySpec | null) =>
+        spec === null
+          ? null
+          : {
+              mass: spec.mass,
+              com: spec.com,
+              inertia: tensorOf(spec),
+              linearVelocity: spec.linearVelocity,
+              angularVelocity: spec.angularVelocity,
+              shapes: spec.shapes.map((shape) => Array.from(shape.points)),
+            };
+      return { frame: describeBody(bodyFromMeta(piece.meta)), glb: describeBody(await bodyFromNode(piece.gltf, node)) };
     },
     render: () => page.stage.render(),
     /** Hide (or show again) the mesh, the fragments and their helpers: what is left is the

@@ -19,6 +19,8 @@ export class Piece {
   readonly group = new THREE.Group();
   body: RAPIER.RigidBody | null = null;
   shapeLines: THREE.Group | null = null;
+  /** The fragment's own GLB, when it came alone (a FRAG frame). */
+  gltf: GLTF | null = null;
   /** Where the body started (world frame). */
   spawn: Pose;
   /** Fixed offset of the exploded view per unit of explosion (world frame). */
@@ -160,7 +162,9 @@ export async function pieceFromFrame(meta: Record<string, unknown>, glb: Uint8Ar
     const fromGlb = node === undefined ? null : await bodyFromNode(gltf, node);
     if (fromGlb !== null) spec = spec === null ? fromGlb : { ...spec, shapes: fromGlb.shapes };
   }
-  return new Piece(String(meta["id"]), meta, spec, gltf.scene);
+  const piece = new Piece(String(meta["id"]), meta, spec, gltf.scene);
+  piece.gltf = gltf;
+  return piece;
 }
 
 /** Every fragment node of a multi-fragment GLB (a variant): one piece each. */
