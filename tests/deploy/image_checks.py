@@ -311,7 +311,23 @@ def test_the_readme_curl_fractures_the_sample(first: Container, fractured: Any) 
     assert status == 200 and stored == glb
 
 
-def test_a_restart_on_the_same_volumes_serves_the_stored_result(
+def test_the_image_serves_the_viewer(image: Image, first: Container) -> None:
+    # The viewer's static files ship as package data: the image's COPY of service/ and the
+    # non-editable install must carry every one the work tree has, and the service serve
+    # them. (Compared with the image's installed copy, not the work tree's, which another
+    # engineer may rebuild while this runs.)
+    static = REPO / "service" / "cleave" / "api" / "static" / "viewer"
+    names = sorted(p.name for p in static.iterdir() if p.is_file())
+    assert "index.html" in names, "no viewer in the work tree"
+    (installed,) = image.rootfs.glob("opt/venv/lib/python3.*/site-packages/cleave/api/static")
+    assert sorted(p.name for p in (installed / "viewer").iterdir()) == names
+    for name in names:
+        url = f"{first.base}/viewer" + ("" if name == "index.html" else f"/{name}")
+        status, body, _ = get(url)
+        assert status == 200 and body == (installed / "viewer" / name).read_bytes(), url
+
+
+def test_a_restart_on_the_same_volumes_serves_the_stored_result(  # last: stops `first`
     image: Image,
     volumes: dict[str, Path],
     first: Container,
