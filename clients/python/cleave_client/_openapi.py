@@ -57,6 +57,14 @@ class FractureOptions(TypedDict):
     falloff: NotRequired[float | None]
     #: vertex budget of each collision hull (64)
     hull_vertices: NotRequired[int | None]
+    #: base colour of the cut faces, linear RGB or RGBA in [0, 1] (default: the mesh's material
+    #: named cleave:interior, else 0.55, 0.35, 0.25)
+    interior_colour: NotRequired[list[float] | None]
+    #: name of the cut faces' material (cleave:interior)
+    interior_name: NotRequired[str | None]
+    #: base-colour texture of the cut faces: a PNG or JPEG, base64 (at most 4 MiB decoded), mapped
+    #: by their planar UVs (interior_uv_scale)
+    interior_texture: NotRequired[str | None]
     #: mesh units per UV unit on cut faces (1)
     interior_uv_scale: NotRequired[float | None]
     #: auto: fast kernel, verified, else manifold3d

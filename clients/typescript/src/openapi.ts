@@ -480,6 +480,21 @@ export interface components {
              */
             hull_vertices?: number | null;
             /**
+             * Interior Colour
+             * @description base colour of the cut faces, linear RGB or RGBA in [0, 1] (default: the mesh's material named cleave:interior, else 0.55, 0.35, 0.25)
+             */
+            interior_colour?: number[] | null;
+            /**
+             * Interior Name
+             * @description name of the cut faces' material (cleave:interior)
+             */
+            interior_name?: string | null;
+            /**
+             * Interior Texture
+             * @description base-colour texture of the cut faces: a PNG or JPEG, base64 (at most 4 MiB decoded), mapped by their planar UVs (interior_uv_scale)
+             */
+            interior_texture?: string | null;
+            /**
              * Interior Uv Scale
              * @description mesh units per UV unit on cut faces (1)
              */
@@ -1656,12 +1671,13 @@ export interface operations {
             path?: never;
             cookie?: never;
         };
-        /** @description the mesh file as the raw body (its media type), or multipart/form-data with the file in the field `file` */
+        /** @description the mesh file as the raw body (its media type), or multipart/form-data with the file in the field `file`. Textures: a GLB embeds its images; an OBJ with its MTL and images (or a glTF with its buffers and images) comes as a .zip (`application/zip`) holding exactly one mesh file, the other files named relative to it */
         requestBody: {
             content: {
                 "application/octet-stream": string;
                 "application/ply": string;
                 "application/sla": string;
+                "application/zip": string;
                 "model/gltf+json": string;
                 "model/gltf-binary": string;
                 "model/obj": string;

@@ -23,6 +23,12 @@ STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 #: Seeds over HTTP stay within the integers every JSON parser represents exactly.
 MAX_SEED = 2**53 - 1
 
+_Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+Rgba = Annotated[list[_Unit], Field(min_length=3, max_length=4)]
+
+#: Longest base64 interior texture (4 MiB decoded; the engine checks the decoded size).
+MAX_TEXTURE_BASE64 = 4 * (4 * 1024 * 1024 // 3 + 1)
+
 
 def _field_type(spec: ParamSpec) -> tuple[Any, Any]:
     bounds: dict[str, Any] = {}
@@ -230,6 +236,19 @@ class FractureOptions(BaseModel):
     )
     kernel: Literal["auto", "manifold"] | None = Field(
         None, description="auto: fast kernel, verified, else manifold3d"
+    )
+    interior_name: Annotated[
+        str | None, Field(min_length=1, max_length=100, pattern=r"^[^\x00-\x1f\x7f]+$")
+    ] = Field(None, description="name of the cut faces' material (cleave:interior)")
+    interior_colour: Rgba | None = Field(
+        None,
+        description="base colour of the cut faces, linear RGB or RGBA in [0, 1] (default: "
+        "the mesh's material named cleave:interior, else 0.55, 0.35, 0.25)",
+    )
+    interior_texture: Annotated[str | None, Field(max_length=MAX_TEXTURE_BASE64)] = Field(
+        None,
+        description="base-colour texture of the cut faces: a PNG or JPEG, base64 "
+        "(at most 4 MiB decoded), mapped by their planar UVs (interior_uv_scale)",
     )
 
 

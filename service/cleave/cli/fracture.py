@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import time
 from pathlib import Path
 
@@ -23,6 +24,18 @@ from cleave.cli._base import emit_json, parse_vec3
 @click.option("--density", type=float, default=1000.0, show_default=True)
 @click.option("--hull-vertices", type=click.IntRange(4, 255), default=64, show_default=True)
 @click.option("--uv-scale", type=float, default=1.0, show_default=True, help="interior UV scale")
+@click.option("--interior-name", default=None, help="name of the cut faces' material")
+@click.option(
+    "--interior-colour",
+    default=None,
+    help="cut faces' base colour r,g,b[,a] in [0, 1] (default: the mesh's, else brown)",
+)
+@click.option(
+    "--interior-texture",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="cut faces' base-colour texture (PNG or JPEG)",
+)
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True)
 @click.option("--json", "as_json", is_flag=True, help="print a JSON summary")
 def fracture(
@@ -36,6 +49,9 @@ def fracture(
     density: float,
     hull_vertices: int,
     uv_scale: float,
+    interior_name: str | None,
+    interior_colour: str | None,
+    interior_texture: Path | None,
     output: Path,
     as_json: bool,
 ) -> None:
@@ -48,7 +64,18 @@ def fracture(
     prepared = load_prepared(mesh)
     t_prep = time.perf_counter() - t0
     pattern = resolve_pattern(pattern_spec)
-    opts = FractureOptions(density=density, hull_vertices=hull_vertices, interior_uv_scale=uv_scale)
+    opts = FractureOptions(
+        density=density,
+        hull_vertices=hull_vertices,
+        interior_uv_scale=uv_scale,
+        interior_name=interior_name,
+        interior_colour=_colour(interior_colour),
+        interior_texture=(
+            None
+            if interior_texture is None
+            else base64.b64encode(interior_texture.read_bytes()).decode()
+        ),
+    )
     t1 = time.perf_counter()
     result = run(
         prepared,
@@ -78,3 +105,20 @@ def fracture(
             f"{summary['fragments']} fragments, {summary['triangles']} triangles, "
             f"{t_frac * 1e3:.1f} ms → {output}"
         )
+
+
+def _colour(value: str | None) -> tuple[float, ...] | None:
+    """An ``r,g,b[,a]`` option value as numbers (range checked by the options)."""
+    if value is None:
+        return None
+    try:
+        parts = tuple(float(x) for x in value.split(","))
+    except ValueError:
+        raise click.BadParameter(
+            f"expected r,g,b[,a] numbers, got {value!r}", param_hint="--interior-colour"
+        ) from None
+    if len(parts) not in (3, 4):
+        raise click.BadParameter(
+            f"expected three or four numbers, got {value!r}", param_hint="--interior-colour"
+        )
+    return parts

@@ -22,6 +22,7 @@ from cleave.prep import (
     write_artifact,
 )
 from cleave.prep.limits import DEFAULT_MAX_FILE_BYTES, DEFAULT_MAX_TRIANGLES
+from cleave.prep.resources import FolderResources
 from cleave_patterns.progress import progress_bar
 
 
@@ -162,6 +163,7 @@ def prepare(
     """Import, repair and convex-decompose FILE; write the artifact to OUT.
 
     OUT defaults to FILE's name with the extension .cmesh, in the current directory.
+    Material libraries, textures and glTF buffers are read from FILE's folder.
     """
     limits = Limits(max_file_bytes=max_bytes, max_triangles=max_triangles)
     params = PrepareParams(
@@ -175,7 +177,8 @@ def prepare(
     )
     data = _read(file, limits)
     with progress_bar(f"preparing {Path(file).name}") as bar:
-        prepared = prepare_mesh(data, Path(file).name, params, bar)
+        resources = FolderResources(Path(file).parent, limits)
+        prepared = prepare_mesh(data, Path(file).name, params, bar, resources)
     target = Path(out) if out else Path(Path(file).stem + ".cmesh")
     write_artifact(prepared, target)
     if as_json:

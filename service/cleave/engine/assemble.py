@@ -128,6 +128,7 @@ def assemble(
         materials=mats,
         generated=gen,
         material_names=source.material_names,
+        material_set=source.material_set,
     )
     code = np.where(piece.from_mesh, -1, piece.face_id)
     return Assembled(mesh=mesh, cut=~piece.from_mesh, code=code)

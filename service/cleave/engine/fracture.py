@@ -99,7 +99,9 @@ class FractureStream:
     ) -> None:
         t0 = time.perf_counter()
         self.options = opts = options or FractureOptions()
-        self.source = src = as_source(target, opts.interior_uv_scale)
+        self.source = src = as_source(target, opts.interior_uv_scale).with_interior(
+            opts.interior_style()
+        )
         if radius is not None and not (
             isinstance(radius, int | float) and math.isfinite(radius) and radius > 0
         ):

@@ -15,6 +15,8 @@ from numpy.typing import NDArray
 
 from cleave.engine._dedupe_kernel import render_vertices
 from cleave.engine._parallel import run_parts, split_weighted
+from cleave.engine.gltf_materials import add_materials, flip_v, normal_mapped, tangents
+from cleave.prep.materials import MaterialSet
 from cleave.prep.model import SurfaceMesh
 
 _ARRAY_BUFFER = 34962
@@ -128,12 +130,7 @@ class _Builder:
         return len(self.accessors) - 1
 
 
-_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3}
-
-_COLOURS = [
-    (0.80, 0.80, 0.80, 1.0),
-    (0.55, 0.35, 0.25, 1.0),
-]
+_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
 
 
 def _json(doc: dict[str, Any]) -> bytes:
@@ -146,20 +143,33 @@ def _json(doc: dict[str, Any]) -> bytes:
 
 
 def write_glb(
-    nodes: Sequence[GlbNode], material_names: Sequence[str], interior: int, extras: dict[str, Any]
+    nodes: Sequence[GlbNode],
+    material_names: Sequence[str],
+    interior: int,
+    extras: dict[str, Any],
+    material_set: MaterialSet | None = None,
 ) -> bytes:
-    """The GLB of ``nodes``; material ``interior`` is coloured as a cut surface."""
+    """The GLB of ``nodes``; materials as ``material_set`` describes them (textures
+    embedded: :mod:`cleave.engine.gltf_materials`), else flat, ``interior`` as a cut
+    surface."""
     b = _Builder()
     gl_nodes: list[dict[str, Any]] = []
     gl_meshes: list[dict[str, Any]] = []
     n_mats = len(material_names)
     for node, rendered in zip(nodes, _render_all(nodes, n_mats), strict=True):
         blob, count, sizes, bounds = rendered
+        mapped = normal_mapped(material_set, sizes)
+        tangent = tangents(blob, count) if any(mapped) else None
+        flip_v(blob, count)
         at = b.block(blob)
         a_pos = b.accessor(at, count, "VEC3", _FLOAT, _ARRAY_BUFFER, bounds if count else None)
         a_nrm = b.accessor(at + 12 * count, count, "VEC3", _FLOAT, _ARRAY_BUFFER)
         a_uv = b.accessor(at + 24 * count, count, "VEC2", _FLOAT, _ARRAY_BUFFER)
         attributes = {"POSITION": a_pos, "NORMAL": a_nrm, "TEXCOORD_0": a_uv}
+        with_tangents = attributes
+        if tangent is not None:
+            a_tan = b.accessor(b.block(tangent), count, "VEC4", _FLOAT, _ARRAY_BUFFER)
+            with_tangents = {**attributes, "TANGENT": a_tan}
         prims = []
         at += 32 * count
         for m, size in enumerate(sizes):
@@ -167,7 +177,8 @@ def write_glb(
                 continue
             a_idx = b.accessor(at, 3 * size, "SCALAR", _UINT, _ELEMENT_ARRAY_BUFFER)
             at += 12 * size
-            prims.append({"attributes": attributes, "indices": a_idx, "material": m, "mode": 4})
+            attrs = with_tangents if mapped[m] else attributes
+            prims.append({"attributes": attrs, "indices": a_idx, "material": m, "mode": 4})
         gl_meshes.append({"name": node.name, "primitives": prims})
         gl_nodes.append(
             {
@@ -177,32 +188,21 @@ def write_glb(
                 "extras": node.extras,
             }
         )
-    materials = [
-        {
-            "name": name,
-            "pbrMetallicRoughness": {
-                "baseColorFactor": list(_COLOURS[1 if i == interior else 0]),
-                "metallicFactor": 0.0,
-                "roughnessFactor": 0.9,
-            },
-        }
-        for i, name in enumerate(material_names)
-    ]
     doc: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": "cleave"},
         "scene": 0,
         "scenes": [{"name": "fracture", "nodes": list(range(len(gl_nodes))), "extras": extras}],
         "nodes": gl_nodes,
         "meshes": gl_meshes,
-        "materials": materials,
         "accessors": b.accessors,
         "bufferViews": b.views,
     }
+    add_materials(doc, b, material_names, interior, material_set)
     if b.size:
         doc["buffers"] = [{"byteLength": b.size}]
-    else:
-        doc.pop("accessors")
-        doc.pop("bufferViews")
+    for key in ("accessors", "bufferViews"):
+        if not doc[key]:
+            doc.pop(key)
     js = _json(doc)
     js += b" " * (-len(js) % 4)
     total = 12 + 8 + len(js) + (8 + b.size if b.size else 0)

@@ -31,11 +31,13 @@ def resolve_pattern(spec: str) -> Pattern:
 
 
 def load_prepared(path: str | Path) -> PreparedMesh:
-    """A prepared mesh from an artifact file, or from a raw mesh file prepared now."""
+    """A prepared mesh from an artifact file, or from a raw mesh file prepared now (its
+    materials' files — MTL, textures, glTF buffers — read from beside it)."""
     from cleave.prep import from_bytes, is_artifact, prepare_mesh
+    from cleave.prep.resources import FolderResources
 
     p = Path(path)
     data = p.read_bytes()
     if is_artifact(data):
         return from_bytes(data)
-    return prepare_mesh(data, p.name)
+    return prepare_mesh(data, p.name, resources=FolderResources(p.parent))

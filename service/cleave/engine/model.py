@@ -93,6 +93,7 @@ class Fragment:
             self.mesh.material_names,
             self.interior_material,
             {"fragment": self.id},
+            self.mesh.material_set,
         )
 
 
@@ -132,9 +133,12 @@ class FractureResult:
         if not self.fragments:
             names: tuple[str, ...] = ("default",)
             interior = 0
+            material_set = None
         else:
             names = self.fragments[0].mesh.material_names
             interior = self.fragments[0].interior_material
+            material_set = self.fragments[0].mesh.material_set
         extras = {"result": self.id, "source": self.source_id, "pattern": self.pattern_id}
         with paused():
-            return write_glb([f.glb_node() for f in self.fragments], names, interior, extras)
+            nodes = [f.glb_node() for f in self.fragments]
+            return write_glb(nodes, names, interior, extras, material_set)

@@ -4,7 +4,7 @@ or from a fragment of an earlier fracture (repeated fracture, no offline prepara
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -12,12 +12,13 @@ from numpy.typing import NDArray
 
 from cleave.engine.uv import planar_uvs
 from cleave.errors import FractureError
+from cleave.prep.materials import INTERIOR_NAME, InteriorStyle, MaterialSet
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
 
 FloatArray = NDArray[np.float64]
 
 #: Name of the material of interior (cut or repair-added) faces.
-INTERIOR_MATERIAL = "cleave:interior"
+INTERIOR_MATERIAL = INTERIOR_NAME
 
 
 @dataclass(eq=False)
@@ -26,6 +27,8 @@ class Source:
 
     Triangles marked ``generated`` (repair fills, earlier cuts) carry the interior
     material; if they had no interior UVs yet they get planar-projected ones.
+    ``material_set`` describes the materials (aligned with ``material_names``, the
+    interior included), or is ``None``.
     """
 
     id: str
@@ -40,7 +43,18 @@ class Source:
     generated: NDArray[np.bool_]
     tri_normals: FloatArray
     exterior_area: float
+    material_set: MaterialSet | None = None
     _cache: dict[str, Any] = field(default_factory=dict)
+
+    def with_interior(self, style: InteriorStyle | None) -> Source:
+        """This source with its interior (cut-face) material restyled by a request;
+        ``None``: itself. The copy shares the cached topology."""
+        if style is None:
+            return self
+        base = (self.material_set or MaterialSet(())).padded(len(self.material_names))
+        material = style.apply(base.get(self.interior_material))
+        styled = base.with_material(self.interior_material, material)
+        return replace(self, material_set=styled, _cache=self._cache)
 
     def edge_pairs(self) -> NDArray[np.int64] | None:
         """``(E, 4)`` rows ``(t, k, u, j)``: triangle ``t``'s edge ``k`` (from corner ``k``
@@ -147,6 +161,9 @@ def _resolve(
         uvs = np.zeros((len(tris), 3, 2), dtype=np.float32)
     else:
         uvs = np.asarray(surface.corner_uvs, dtype=np.float32).copy()
+    material_set = None
+    if surface.material_set is not None:
+        material_set = surface.material_set.padded(len(names))
     redo = gen & (mats != interior)  # repair-added: not yet interior (earlier cuts are)
     if retag and redo.any():
         g = np.flatnonzero(redo)
@@ -173,6 +190,7 @@ def _resolve(
         generated=gen,
         tri_normals=tri_n,
         exterior_area=float(0.5 * dbl[~gen].sum()),
+        material_set=material_set,
     )
 
 
@@ -201,6 +219,7 @@ def spatially_ordered(surface: SurfaceMesh) -> SurfaceMesh:
         materials=surface.materials[order],
         generated=surface.generated[order],
         material_names=surface.material_names,
+        material_set=surface.material_set,
     )
 
 

@@ -1,9 +1,9 @@
-"""The prepared-mesh artifact (``.cmesh``), version 1. See ``service/cleave/prep/FORMAT.md``.
+"""The prepared-mesh artifact (``.cmesh``), version 2. See ``service/cleave/prep/FORMAT.md``.
 
 Layout, all integers little-endian::
 
     0   8 bytes   magic  b"CLVMESH\\n"
-    8   u32       format version (1)
+    8   u32       format version (2)
     12  u32       header length H
     16  H bytes   header: canonical JSON (UTF-8, sorted keys, no spaces)
     ..  padding   zero bytes up to a multiple of 8
@@ -13,6 +13,8 @@ Layout, all integers little-endian::
 
 The mesh ID (``mesh_`` + 32 hex digits) is a hash of the source file's SHA-256, the
 canonical preparation parameters and the format version, stored in the header.
+Version 2 adds the materials (header ``materials``) and their texture images (arrays
+``image_offsets`` and ``image_data``: each image's original file bytes).
 """
 
 from __future__ import annotations
@@ -30,10 +32,11 @@ from numpy.typing import NDArray
 
 from cleave.errors import MeshFormatError
 from cleave.prep.accel import TriangleGrid
+from cleave.prep.materials import MaterialSet
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
 
 MAGIC = b"CLVMESH\n"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 FORMAT_NAME = "cleave.prepared_mesh"
 ID_PREFIX = "mesh_"
 ID_HEX = 32
@@ -57,6 +60,8 @@ ARRAYS: tuple[tuple[str, str, tuple[int, ...]], ...] = (
     ("grid_dims", "<i8", ()),
     ("grid_starts", "<i8", ()),
     ("grid_items", "<i4", ()),
+    ("image_offsets", "<i8", ()),
+    ("image_data", "|u1", ()),
 )
 
 
@@ -82,6 +87,7 @@ def to_bytes(prepared: PreparedMesh) -> bytes:
     hv = [h.vertices for h in prepared.hulls]
     ht = [h.triangles for h in prepared.hulls]
     grid = prepared.grid
+    images = [] if s.material_set is None else [i.data for i in s.material_set.images()]
     values: dict[str, NDArray[Any]] = {
         "positions": s.positions,
         "triangles": s.triangles,
@@ -98,6 +104,8 @@ def to_bytes(prepared: PreparedMesh) -> bytes:
         "grid_dims": grid.dims if grid else np.zeros(0),
         "grid_starts": grid.starts if grid else np.zeros(0),
         "grid_items": grid.items if grid else np.zeros(0),
+        "image_offsets": np.cumsum([0] + [len(d) for d in images]),
+        "image_data": np.frombuffer(b"".join(images), dtype=np.uint8),
     }
     blobs, table, offset = [], [], 0
     for name, dtype, _tail in ARRAYS:
@@ -117,6 +125,7 @@ def to_bytes(prepared: PreparedMesh) -> bytes:
         "bounds": np.asarray(prepared.bounds).tolist(),
         "material_names": list(s.material_names),
         "has_uvs": s.corner_uvs is not None,
+        "materials": None if s.material_set is None else s.material_set.to_json(),
         "diagnosis": prepared.diagnosis,
         "repairs": list(prepared.repairs),
         "decomposition": decomposition,
@@ -182,6 +191,7 @@ def from_bytes(data: bytes) -> PreparedMesh:
         materials=a["materials"],
         generated=a["generated"].view(np.bool_),
         material_names=tuple(str(n) for n in header.get("material_names", ["default"])),
+        material_set=_material_set(header, a),
     )
     vo, to = a["hull_vertex_offsets"], a["hull_triangle_offsets"]
     hulls = tuple(
@@ -214,6 +224,24 @@ def from_bytes(data: bytes) -> PreparedMesh:
         source=header.get("source", {}),
         grid=grid,
     )
+
+
+def _material_set(header: dict[str, Any], a: dict[str, Any]) -> MaterialSet | None:
+    """The materials of the header with their images' bytes (copied out of the file)."""
+    doc = header.get("materials")
+    if doc is None:
+        return None
+    offsets, data = a["image_offsets"], a["image_data"]
+    if len(offsets) == 0:
+        offsets = np.zeros(1, dtype=np.int64)
+    if offsets[0] != 0 or np.any(np.diff(offsets) < 0) or offsets[-1] != len(data):
+        raise MeshFormatError("prepared-mesh image offsets are malformed")
+    blobs = [data[offsets[i] : offsets[i + 1]].tobytes() for i in range(len(offsets) - 1)]
+    material_set = MaterialSet.from_json(doc, blobs)
+    names = header.get("material_names", [])
+    if len(material_set.materials) != len(names):
+        raise MeshFormatError("prepared-mesh materials do not match the material names")
+    return material_set
 
 
 def _read_arrays(data: bytes, header: dict[str, Any], start: int, end: int) -> dict[str, Any]:

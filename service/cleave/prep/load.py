@@ -4,6 +4,10 @@ Every submesh / primitive / material of the file becomes part of one object: tri
 keep a material index (one per distinct material or submesh name), per-corner UVs and
 per-corner normals. Vertices are then welded by exact position, so UV and normal seams
 no longer split the topology while the corner attributes keep the seams.
+
+Materials keep their description (:mod:`cleave.prep.material_import`): a GLB carries its
+images; an OBJ's MTL and images, or a text glTF's buffers and images, are read through
+``resources`` (the folder beside the file) or come in a ``.zip`` upload with the mesh.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import threading
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -25,6 +29,9 @@ from numpy.typing import NDArray
 
 from cleave.errors import MeshError, MeshFormatError
 from cleave.prep.limits import Limits, check_triangle_estimate
+from cleave.prep.material_import import Catalogue, gltf_catalogue, obj_catalogue, split_gltf
+from cleave.prep.materials import INTERIOR_NAME, MaterialSet
+from cleave.prep.resources import Resources, open_bundle
 from cleave.prep.topology import vertex_components
 
 #: Canonical format names and the file extensions / media types that select them.
@@ -34,6 +41,7 @@ FORMATS: dict[str, str] = {
     "ply": "ply",
     "glb": "glb",
     "gltf": "gltf",
+    "zip": "zip",
 }
 MEDIA_TYPES: dict[str, str] = {
     "model/obj": "obj",
@@ -47,6 +55,8 @@ MEDIA_TYPES: dict[str, str] = {
     "application/ply": "ply",
     "model/gltf-binary": "glb",
     "model/gltf+json": "gltf",
+    "application/zip": "zip",
+    "application/x-zip-compressed": "zip",
 }
 
 
@@ -59,6 +69,9 @@ class RawMesh:
     (T,) index ``material_names``; ``file_vertices`` counts vertices before welding and
     ``file_parts`` the parts connected through vertices equal in position, UV and normal
     (what tools that keep attribute seams, like trimesh, call bodies).
+    ``material_set`` describes the materials (aligned with ``material_names``);
+    ``material_notes`` says what of them could not be kept; ``resources`` lists the
+    companion files read from beside the file, ``(name, SHA-256)`` sorted by name.
     """
 
     positions: NDArray[np.float64]
@@ -70,6 +83,9 @@ class RawMesh:
     file_vertices: int
     file_parts: int
     format: str
+    material_set: MaterialSet | None = None
+    material_notes: tuple[str, ...] = ()
+    resources: tuple[tuple[str, str], ...] = ()
 
 
 def detect_format(data: bytes, name: str | None = None) -> str:
@@ -97,6 +113,8 @@ def sniff_format(data: bytes) -> str:
     head = data[:512]
     if head.startswith(b"glTF"):
         return "glb"
+    if head.startswith(b"PK\x03\x04"):
+        return "zip"
     if head.startswith(b"ply"):
         return "ply"
     stripped = head.lstrip()
@@ -121,10 +139,17 @@ def sniff_format(data: bytes) -> str:
     raise MeshFormatError("unrecognised mesh data (expected OBJ, glTF, GLB, STL or PLY)")
 
 
-def load_mesh(data: bytes, name: str | None = None, limits: Limits | None = None) -> RawMesh:
+def load_mesh(
+    data: bytes,
+    name: str | None = None,
+    limits: Limits | None = None,
+    resources: Resources | None = None,
+) -> RawMesh:
     """Parse mesh file bytes into one welded :class:`RawMesh`.
 
-    ``name`` is a filename, an extension or a media type (sniffed when absent). Raises
+    ``name`` is a filename, an extension or a media type (sniffed when absent); a ``.zip``
+    holds one mesh file and its companion files. ``resources`` are the files beside the
+    mesh (an OBJ's MTL and images, a glTF's buffers and images). Raises
     :class:`MeshFormatError` for unreadable or malformed data and
     :class:`~cleave.errors.MeshLimitError` when over ``limits`` (checked before parsing).
     """
@@ -133,22 +158,42 @@ def load_mesh(data: bytes, name: str | None = None, limits: Limits | None = None
     if len(data) == 0:
         raise MeshFormatError("the mesh file is empty (0 bytes)")
     fmt = detect_format(data, name)
+    outside = resources
+    if fmt == "zip":
+        bundle = open_bundle(data, limits)
+        data, resources, outside = bundle.data, bundle.resources, None
+        fmt = detect_format(data, bundle.name)
+        if fmt == "zip":
+            raise MeshFormatError("a .zip upload must hold a mesh file, not another .zip")
     check_triangle_estimate(data, fmt, limits)
-    if fmt == "gltf":
+    if fmt == "gltf" and resources is None:
         _check_gltf_buffers(data)
-    scene = _parse(data, fmt)
+    scene, catalogue = _parse(data, fmt, resources)
     parts = _collect(scene)
     if not parts:
         raise MeshFormatError(f"the {fmt.upper()} file contains no triangles")
-    return _merge(parts, fmt, limits)
+    mesh = _merge(parts, fmt, limits, catalogue)
+    used = () if outside is None else tuple(sorted(outside.read_files.items()))
+    return replace(mesh, resources=used)
 
 
-def _parse(data: bytes, fmt: str) -> Any:
+def _parse(data: bytes, fmt: str, resources: Resources | None) -> tuple[Any, Catalogue]:
     import trimesh
 
     resolver = None
+    catalogue = Catalogue()
     if fmt == "obj":
+        catalogue = obj_catalogue(_mtllibs(data), _usemtl(data), resources)
         data, resolver = _obj_materials(data)
+    elif fmt in ("glb", "gltf"):
+        src = split_gltf(data, fmt, resources)
+        catalogue = gltf_catalogue(src, resources)
+        data = src.for_trimesh(fmt)
+        resolver = _resolver(src.buffers) if src.buffers else None
+    return _load_scene(trimesh, data, fmt, resolver), catalogue
+
+
+def _load_scene(trimesh: Any, data: bytes, fmt: str, resolver: Any) -> Any:
     try:
         with warnings.catch_warnings(), _quiet_trimesh():
             warnings.simplefilter("ignore")
@@ -176,7 +221,26 @@ def _parse(data: bytes, fmt: str) -> Any:
 
 _USEMTL = re.compile(rb"^[ \t]*usemtl[ \t]+([^\r\n]+?)[ \t]*\r?$", re.MULTILINE)
 _MTLLIB = re.compile(rb"^[ \t]*mtllib[^\r\n]*$", re.MULTILINE)
+_MTLLIB_NAMES = re.compile(rb"^[ \t]*mtllib[ \t]+([^\r\n]+?)[ \t]*\r?$", re.MULTILINE)
 _MTL_NAME = "__cleave_materials.mtl"
+
+
+def _usemtl(data: bytes) -> list[str]:
+    """The OBJ's ``usemtl`` names, in order of first use."""
+    names = dict.fromkeys(m.strip() for m in _USEMTL.findall(data))
+    return [n.decode("utf-8", "replace") for n in names]
+
+
+def _mtllibs(data: bytes) -> list[str]:
+    """The material library files the OBJ's ``mtllib`` statements name (a statement may
+    name several, separated by spaces; a name with spaces is kept whole when it ends in
+    ``.mtl`` only once)."""
+    out: list[str] = []
+    for m in _MTLLIB_NAMES.findall(data):
+        text = m.decode("utf-8", "replace").strip()
+        names = [text] if text.lower().count(".mtl") <= 1 else text.split()
+        out.extend(n for n in names if n not in out)
+    return out
 
 
 def _obj_materials(data: bytes) -> tuple[bytes, Any]:
@@ -188,21 +252,24 @@ def _obj_materials(data: bytes) -> tuple[bytes, Any]:
     names = list(dict.fromkeys(m.strip() for m in _USEMTL.findall(data)))
     if not names:
         return data, None
+    library = b"".join(b"newmtl " + n + b"\nKd 0.8 0.8 0.8\n" for n in names)
+    text = b"mtllib " + _MTL_NAME.encode() + b"\n" + _MTLLIB.sub(b"", data)
+    return text, _resolver({_MTL_NAME: library})
+
+
+def _resolver(files: dict[str, bytes]) -> Any:
+    """A trimesh resolver serving ``files`` (name → bytes) and nothing else."""
     from trimesh.resolvers import Resolver
 
-    library = b"".join(b"newmtl " + n + b"\nKd 0.8 0.8 0.8\n" for n in names)
-
-    class _Library(Resolver):
+    class _Files(Resolver):
         def __init__(self) -> None:
             pass
 
         def get(self, name: str) -> bytes:
-            if name != _MTL_NAME:
-                raise KeyError(name)
-            return library
+            return files[name]
 
         def keys(self) -> list[str]:
-            return [_MTL_NAME]
+            return list(files)
 
         def write(self, name: str, data: bytes) -> None:
             raise NotImplementedError
@@ -210,8 +277,7 @@ def _obj_materials(data: bytes) -> tuple[bytes, Any]:
         def namespaced(self, namespace: str) -> Any:
             return self
 
-    text = b"mtllib " + _MTL_NAME.encode() + b"\n" + _MTLLIB.sub(b"", data)
-    return text, _Library()
+    return _Files()
 
 
 def _check_gltf_buffers(data: bytes) -> None:
@@ -271,13 +337,15 @@ class _Part:
 
 
 def _collect(scene: Any) -> list[_Part]:
-    """Every triangle geometry of the scene, transformed to world space, in node order."""
+    """Every triangle geometry of the scene, transformed to world space, ordered by
+    geometry name and transform (trimesh names some nodes at random: not their order)."""
     import trimesh
 
     parts: list[_Part] = []
     graph = scene.graph
-    for node in sorted(graph.nodes_geometry):
-        transform, geom_name = graph[node]
+    placed = [graph[node] for node in graph.nodes_geometry]
+    placed.sort(key=lambda tg: (str(tg[1]), np.asarray(tg[0], dtype=np.float64).tobytes()))
+    for transform, geom_name in placed:
         geom = scene.geometry.get(geom_name)
         if not isinstance(geom, trimesh.Trimesh):
             continue
@@ -329,15 +397,18 @@ def _material_name(geom: Any, fallback: str) -> str:
     return str(name) if name else fallback
 
 
-def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
+def _merge(parts: list[_Part], fmt: str, limits: Limits, catalogue: Catalogue) -> RawMesh:
     names: list[str] = []
+    described: list[Any] = []
     mats, verts, tris, uvs, normals, rows = [], [], [], [], [], []
     any_uv = any(p.uv is not None for p in parts)
     offset = 0
     for part in parts:
-        if part.name not in names:
-            names.append(part.name)
-        mats.append(np.full(len(part.faces), names.index(part.name), np.int32))
+        name, material = catalogue.resolve(part.name)
+        if name not in names:
+            names.append(name)
+            described.append(material)
+        mats.append(np.full(len(part.faces), names.index(name), np.int32))
         verts.append(part.vertices)
         tris.append(part.faces + offset)
         offset += len(part.vertices)
@@ -364,6 +435,10 @@ def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
         raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
     welded, inverse = weld(vertices)
     _, by_attributes = weld(np.concatenate(rows))
+    if catalogue.interior is not None and INTERIOR_NAME not in names:
+        names.append(INTERIOR_NAME)  # the mesh's cut-face style; no triangle uses it yet
+        described.append(catalogue.interior)
+    material_set = MaterialSet(tuple(described)) if any(described) else None
     return RawMesh(
         positions=welded,
         triangles=inverse.reshape(-1)[triangles].astype(np.int64),
@@ -374,6 +449,8 @@ def _merge(parts: list[_Part], fmt: str, limits: Limits) -> RawMesh:
         file_vertices=len(vertices),
         file_parts=vertex_components(by_attributes[triangles], len(vertices)),
         format=fmt,
+        material_set=material_set,
+        material_notes=tuple(catalogue.notes),
     )
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.prep.accel import TriangleGrid
+from cleave.prep.materials import MaterialSet
 
 FloatArray = NDArray[np.float64]
 
@@ -28,7 +29,9 @@ class SurfaceMesh:
       ``material_names``;
     * ``generated`` (T,) bool — True for triangles that repair added to close the mesh
       (hole fills, caps): not part of the visible surface, the engine treats them as
-      interior.
+      interior;
+    * ``material_set`` — the materials' descriptions (glTF PBR factors and textures),
+      aligned with ``material_names``, or ``None`` when nothing is known of them.
     """
 
     positions: FloatArray
@@ -38,6 +41,7 @@ class SurfaceMesh:
     materials: NDArray[np.int32]
     generated: NDArray[np.bool_]
     material_names: tuple[str, ...] = ("default",)
+    material_set: MaterialSet | None = None
 
     @property
     def triangle_count(self) -> int:

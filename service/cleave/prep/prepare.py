@@ -13,14 +13,15 @@ from numpy.typing import NDArray
 
 from cleave.errors import MeshError
 from cleave.prep.accel import build_grid
-from cleave.prep.artifact import FORMAT_VERSION, mesh_id
+from cleave.prep.artifact import FORMAT_VERSION, canonical_json, mesh_id
 from cleave.prep.decompose import DecomposeParams, decompose
 from cleave.prep.diagnose import diagnose
 from cleave.prep.intersect import crossing_pairs
 from cleave.prep.limits import Limits
-from cleave.prep.load import load_mesh
+from cleave.prep.load import RawMesh, load_mesh
 from cleave.prep.model import PreparedMesh, SurfaceMesh
 from cleave.prep.repair import Repaired, repair
+from cleave.prep.resources import Resources
 from cleave.prep.union import to_manifold
 
 ProgressCallback = Callable[[float], None]
@@ -58,8 +59,11 @@ def prepare_mesh(
     name: str | None = None,
     params: PrepareParams | None = None,
     progress: ProgressCallback | None = None,
+    resources: Resources | None = None,
 ) -> PreparedMesh:
-    """Prepare mesh file bytes for fracture; ``name`` is a filename or media type.
+    """Prepare mesh file bytes for fracture; ``name`` is a filename or media type;
+    ``resources`` the files beside it (materials, textures: see :func:`load_mesh`), whose
+    contents are part of the mesh ID.
 
     Raises :class:`~cleave.errors.MeshFormatError` / :class:`~cleave.errors.MeshLimitError`
     for unreadable or oversized input and :class:`~cleave.errors.MeshError` when the mesh
@@ -69,7 +73,7 @@ def prepare_mesh(
     report = progress if progress is not None else (lambda _f: None)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    raw = load_mesh(data, name, params.limits)
+    raw = load_mesh(data, name, params.limits, resources)
     timings["load"] = time.perf_counter() - t0
     report(0.05)
     t = time.perf_counter()
@@ -82,7 +86,7 @@ def prepare_mesh(
         raise repaired
     timings["repair"] = time.perf_counter() - t
     report(0.15)
-    surface = _surface(repaired)
+    surface = _surface(repaired, raw)
     manifold = to_manifold(surface.positions, surface.triangles)
     status = manifold.status().name  # type: ignore[attr-defined]
     if status != "NoError":
@@ -101,7 +105,7 @@ def prepare_mesh(
     grid = build_grid(surface.positions, surface.triangles)
     timings["grid"] = time.perf_counter() - t
     decomposition["timings"] = {k: round(v, 3) for k, v in timings.items()}
-    source_hash = hashlib.sha256(data).hexdigest()
+    source_hash = source_digest(data, raw.resources)
     pjson = params.to_json()
     bounds = np.stack([surface.positions.min(axis=0), surface.positions.max(axis=0)])
     prepared = PreparedMesh(
@@ -111,7 +115,7 @@ def prepare_mesh(
         bounds=_frozen(bounds),
         hulls=hulls,
         diagnosis=diagnosis,
-        repairs=tuple(repaired.repairs),
+        repairs=(*repaired.repairs, *raw.material_notes),
         decomposition=decomposition,
         params=pjson,
         source={
@@ -119,6 +123,7 @@ def prepare_mesh(
             "bytes": len(data),
             "sha256": source_hash,
             "artifact_format_version": FORMAT_VERSION,
+            **({"resources": dict(raw.resources)} if raw.resources else {}),
         },
         grid=grid,
     )
@@ -132,7 +137,17 @@ def _frozen(a: NDArray[Any]) -> NDArray[Any]:
     return out
 
 
-def _surface(r: Repaired) -> SurfaceMesh:
+def source_digest(data: bytes, resources: tuple[tuple[str, str], ...] = ()) -> str:
+    """The source's SHA-256: of the file alone, or — when companion files were read from
+    beside it — of the canonical JSON of the file's hash and theirs (name → SHA-256)."""
+    own = hashlib.sha256(data).hexdigest()
+    if not resources:
+        return own
+    key = canonical_json({"file": own, "resources": dict(resources)})
+    return hashlib.sha256(key).hexdigest()
+
+
+def _surface(r: Repaired, raw: RawMesh) -> SurfaceMesh:
     return SurfaceMesh(
         positions=_frozen(r.positions.astype(np.float64)),
         triangles=_frozen(r.triangles.astype(np.int32)),
@@ -141,4 +156,5 @@ def _surface(r: Repaired) -> SurfaceMesh:
         materials=_frozen(r.materials.astype(np.int32)),
         generated=_frozen(r.generated.astype(np.bool_)),
         material_names=r.material_names,
+        material_set=raw.material_set,
     )

@@ -28,6 +28,7 @@ MESH_MEDIA: dict[str, str | None] = {
     "application/ply": "ply",
     "model/gltf-binary": "glb",
     "model/gltf+json": "gltf",
+    "application/zip": "zip",  # one mesh file and its MTL, textures, glTF buffers
     "application/octet-stream": None,  # the format is sniffed (or given as ?format=)
 }
 MULTIPART = "multipart/form-data"
@@ -38,7 +39,10 @@ UPLOAD_BODY: dict[str, Any] = {
     "requestBody": {
         "required": True,
         "description": "the mesh file as the raw body (its media type), or multipart/form-data "
-        "with the file in the field `file`",
+        "with the file in the field `file`. Textures: a GLB embeds its images; an OBJ with "
+        "its MTL and images (or a glTF with its buffers and images) comes as a .zip "
+        "(`application/zip`) holding exactly one mesh file, the other files named relative "
+        "to it",
         "content": {
             **dict.fromkeys(MESH_MEDIA, _binary),
             MULTIPART: {
@@ -107,7 +111,9 @@ async def upload_mesh(
         None, max_length=100, pattern=r"^[A-Za-z0-9._-]+$", description="a label"
     ),
     format: str | None = Query(
-        None, pattern="^(obj|stl|ply|glb|gltf)$", description="the file format, if not implied"
+        None,
+        pattern="^(obj|stl|ply|glb|gltf|zip)$",
+        description="the file format, if not implied",
     ),
     max_hull_vertices: int | None = Query(
         None, ge=4, le=255, description="vertex budget per collision hull (default 64)"
