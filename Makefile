@@ -53,3 +53,11 @@ $(VALIDATOR): tools/gltf-validator/package.json tools/gltf-validator/package-loc
 	@if command -v npm >/dev/null 2>&1; then \
 		cd tools/gltf-validator && npm ci --no-audit --no-fund --silent && touch node_modules/.cleave-installed; \
 	else echo "npm not found: the glTF-Validator tests will install it or skip"; fi
+
+# The Rapier physics check for the engine's physics tests (npm, pinned by its lock file).
+PHYSICS_CHECK := tools/physics-check/node_modules/.cleave-installed
+setup: $(PHYSICS_CHECK)
+$(PHYSICS_CHECK): tools/physics-check/package.json tools/physics-check/package-lock.json
+	@if command -v npm >/dev/null 2>&1; then \
+		cd tools/physics-check && npm ci --no-audit --no-fund --silent && touch node_modules/.cleave-installed; \
+	else echo "npm not found: the physics-check tests will install it or skip"; fi

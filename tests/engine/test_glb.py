@@ -45,7 +45,9 @@ def test_glb_is_valid_and_loads_with_physics_extras(tmp_path: Path, gltf_validat
     assert issues["numErrors"] == 0, issues["messages"][:5]
 
     doc = _json_chunk(data)
-    assert len(doc["nodes"]) == len(r.fragments)  # type: ignore[arg-type]
+    # the scene is the fragment nodes (their collider children and the KHR shape-data
+    # nodes follow them; tests/engine/test_gltf_physics.py checks those)
+    assert doc["scenes"][0]["nodes"] == list(range(len(r.fragments)))  # type: ignore[index]
     scene = trimesh.load(str(path))
     roots = [n for n in scene.graph.transforms.successors("world") if n != "world"]
     children = list(scene.graph.transforms.children.get("world", []))
@@ -56,11 +58,9 @@ def test_glb_is_valid_and_loads_with_physics_extras(tmp_path: Path, gltf_validat
         meta = scene.graph.transforms.edge_data[("world", name)]["metadata"]
         f = by_id[name]
         assert meta["id"] == f.id and meta["cell"] == f.cell
-        assert np.isclose(meta["mass"], f.mass)
-        assert np.allclose(meta["center_of_mass"], f.center_of_mass)
-        assert np.allclose(np.asarray(meta["inertia"]), f.inertia)
-        assert meta["hulls"] and len(meta["hulls"][0]["vertices"]) <= 64
-        assert "linear_velocity" in meta and "bonds" in meta
+        assert np.isclose(meta["mass"], f.mass) and "bonds" in meta
+        assert {k: meta[k] for k in f.extras()} == f.extras()  # the summary
+        assert "hulls" not in meta and "inertia" not in meta  # physics: the extensions
     # the signed volume of all loaded triangles (world space) is the mesh volume
     total = 0.0
     for g in scene.dump():

@@ -1,5 +1,6 @@
 """A minimal, byte-deterministic glTF 2.0 binary (GLB) writer: one node per fragment,
-one primitive per material, physics data in node ``extras``."""
+one primitive per material, a summary in node ``extras`` and each node's rigid body as
+standard glTF physics (:mod:`cleave.engine.gltf_physics`)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from numpy.typing import NDArray
 from cleave.engine._dedupe_kernel import render_vertices
 from cleave.engine._parallel import run_parts, split_weighted
 from cleave.engine.gltf_materials import add_materials, flip_v, normal_mapped, tangents
+from cleave.engine.gltf_physics import BodyPhysics, PhysicsWriter
 from cleave.prep.materials import MaterialSet
 from cleave.prep.model import SurfaceMesh
 
@@ -28,12 +30,13 @@ _UINT = 5125
 @dataclass(frozen=True, eq=False)
 class GlbNode:
     """One node: a name, its translation, a render mesh (positions relative to the
-    translation) and JSON ``extras``."""
+    translation), JSON ``extras`` and optionally its rigid body (mesh coordinates)."""
 
     name: str
     translation: NDArray[np.float64]
     mesh: SurfaceMesh
     extras: dict[str, Any]
+    physics: BodyPhysics | None = None
 
 
 def render_arrays(
@@ -153,6 +156,7 @@ def write_glb(
     embedded: :mod:`cleave.engine.gltf_materials`), else flat, ``interior`` as a cut
     surface."""
     b = _Builder()
+    physics = PhysicsWriter(b)
     gl_nodes: list[dict[str, Any]] = []
     gl_meshes: list[dict[str, Any]] = []
     n_mats = len(material_names)
@@ -188,6 +192,7 @@ def write_glb(
                 "extras": node.extras,
             }
         )
+        physics.add(gl_nodes[-1], node.physics, node.translation)
     doc: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": "cleave"},
         "scene": 0,
@@ -198,6 +203,7 @@ def write_glb(
         "bufferViews": b.views,
     }
     add_materials(doc, b, material_names, interior, material_set)
+    physics.finish(doc)
     if b.size:
         doc["buffers"] = [{"byteLength": b.size}]
     for key in ("accessors", "bufferViews"):

@@ -11,12 +11,16 @@ from numpy.typing import NDArray
 from cleave.engine._gc import paused
 from cleave.engine.align import Alignment
 from cleave.engine.glb import GlbNode, write_glb
+from cleave.engine.gltf_physics import BodyPhysics, principal_inertia
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 
 FloatArray = NDArray[np.float64]
 
-#: Version of the fragment metadata schema (node ``extras``, streamed metadata).
-SCHEMA_VERSION = 1
+#: Version of the fragment metadata schema (node ``extras``, streamed metadata). 2: the
+#: GLB carries the rigid bodies as OMI_physics_body / OMI_physics_shape (and
+#: KHR_physics_rigid_bodies), its node ``extras`` only the summary; the metadata adds the
+#: principal inertia (``inertia_diagonal``, ``inertia_orientation``).
+SCHEMA_VERSION = 2
 
 
 def _vec(a: FloatArray) -> list[float]:
@@ -47,10 +51,9 @@ class Fragment:
     interior_material: int
     merged_cells: tuple[int, ...] = ()
 
-    def metadata(self) -> dict[str, Any]:
-        """The fragment's JSON metadata (also its GLB node ``extras``); hull vertices are
-        relative to the centre of mass, like the GLB node's mesh."""
-        com = self.center_of_mass
+    def extras(self) -> dict[str, Any]:
+        """The compact summary in the GLB node ``extras``: identity, volume, mass, areas and
+        bonds (the node's physics extensions carry the rigid body itself)."""
         return {
             "schema": SCHEMA_VERSION,
             "id": self.id,
@@ -62,13 +65,25 @@ class Fragment:
             "triangles": int(self.mesh.triangle_count),
             "volume": float(self.volume),
             "mass": float(self.mass),
-            "center_of_mass": _vec(com),
-            "inertia": np.asarray(self.inertia, dtype=np.float64).tolist(),
             "exterior_area": float(self.exterior_area),
             "interior_area": float(self.interior_area),
+            "bonds": [{"fragment": fid, "area": float(a)} for fid, a in self.bonds],
+        }
+
+    def metadata(self) -> dict[str, Any]:
+        """The fragment's JSON metadata (FRAG frames, the API): :meth:`extras` with the mass
+        properties, velocities and the convex collision shapes (``hulls``: vertices relative
+        to the centre of mass, like the GLB node's mesh; outward triangles)."""
+        com = self.center_of_mass
+        principal = principal_inertia(self.inertia) or ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+        return {
+            **self.extras(),
+            "center_of_mass": _vec(com),
+            "inertia": np.asarray(self.inertia, dtype=np.float64).tolist(),
+            "inertia_diagonal": principal[0],
+            "inertia_orientation": principal[1],
             "linear_velocity": _vec(self.linear_velocity),
             "angular_velocity": _vec(self.angular_velocity),
-            "bonds": [{"fragment": fid, "area": float(a)} for fid, a in self.bonds],
             "hulls": [
                 {
                     "vertices": (h.vertices - com).tolist(),
@@ -78,9 +93,16 @@ class Fragment:
             ],
         }
 
+    def body(self) -> BodyPhysics:
+        """This fragment as a rigid body (mesh coordinates)."""
+        return BodyPhysics(
+            self.mass, self.inertia, self.linear_velocity, self.angular_velocity, self.hulls
+        )
+
     def glb_node(self) -> GlbNode:
-        """This fragment as a GLB node placed at its centre of mass."""
-        return GlbNode(self.id, self.center_of_mass, self.mesh, self.metadata())
+        """This fragment as a GLB node placed at its centre of mass: the summary in
+        ``extras``, the rigid body as standard glTF physics."""
+        return GlbNode(self.id, self.center_of_mass, self.mesh, self.extras(), self.body())
 
     def to_glb(self) -> bytes:
         """This fragment alone as a GLB (one node)."""
@@ -129,7 +151,7 @@ class FractureResult:
         }
 
     def to_glb(self) -> bytes:
-        """The whole result as one GLB: a node per fragment, physics in node extras."""
+        """The whole result as one GLB: a node per fragment, each a rigid body."""
         if not self.fragments:
             names: tuple[str, ...] = ("default",)
             interior = 0

@@ -1,0 +1,240 @@
+"""A real physics engine loads the GLB: Rapier (``tools/physics-check``, pinned npm package)
+builds a dynamic body for every ``OMI_physics_body`` node with its convex shapes and the
+file's mass properties, and simulates it at 60 Hz.
+
+Two scenarios on several fractures (procedural shapes, and the bunny when the shared
+meshes are there), every fragment spawned with zero velocity:
+
+* no gravity, 2 s: no fragment moves more than 1 % of the mesh size. This holds only when
+  different fragments' shapes do not interpenetrate; with one covering hull per fragment
+  it fails wherever those hulls overlap (the "spawn explosion"), so those cases are
+  strict xfails until the compound shapes land (then they must pass, and the marks go).
+* gravity onto a fixed floor just below the mesh, 4 s: no fragment sinks through the floor
+  and all come to rest.
+
+The checker insets every shape by ``INSET`` of its size about its centroid: Rapier
+(0.19 to 0.21 alike) generates bogus deep contacts between convex polyhedra that touch
+exactly (face on face, as the fragments of a fracture do), so a box cut into exact
+convex pieces explodes without it and sits still with it. 0.1 % is far below the 1 %
+criterion and far below the overlap of covering hulls, which still explode.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import trimesh
+
+import cleave_patterns
+from cleave.engine import FractureOptions, fracture
+from cleave.engine.model import FractureResult
+from cleave.prep import prepare_mesh
+from cleave.prep.model import PreparedMesh
+from cleave_patterns import Pattern, PatternSpec
+from tests.conftest import REPO
+from tests.engine.conftest import prepared
+
+CHECK = REPO / "tools" / "physics-check"
+HZ = 60
+INSET = 1e-3
+#: Typical fragment size for Rapier's length-based tolerances, as a fraction of the mesh.
+LENGTH_UNIT = 0.2
+#: The floor's top lies this fraction of the mesh size below the mesh.
+FLOOR_GAP = 1e-3
+
+OVERLAP = (
+    "one covering hull per fragment: neighbouring hulls overlap and push the fragments "
+    "apart (the spawn explosion) until the compound shapes (pieces of the prepared "
+    "decomposition within each cell) land"
+)
+
+
+@dataclass(frozen=True)
+class Case:
+    """A fracture to load into the engine; ``today`` is why it fails today, if it does."""
+
+    mesh: Callable[[], PreparedMesh]
+    pattern: Callable[[], Pattern]
+    impact: tuple[float, float, float]
+    today: str | None = None
+
+
+def _uniform(cells: int) -> Callable[[], Pattern]:
+    """A uniform pattern of ``cells`` cells (few, so that the simulation stays quick)."""
+    return lambda: cleave_patterns.generate(PatternSpec.create("uniform", cells, 1, "cube"))
+
+
+def _procedural(mesh: trimesh.Trimesh, name: str) -> PreparedMesh:
+    obj = mesh.export(file_type="obj")
+    assert isinstance(obj, str)
+    return prepare_mesh(obj.encode(), f"{name}.obj")
+
+
+CASES = {
+    # convex pieces of a box: each fragment's hull is the fragment itself (exact)
+    "box": Case(
+        lambda: _procedural(trimesh.creation.box((1.0, 0.6, 0.4)), "box"),
+        _uniform(24),
+        (0.1, 0.05, 0.0),
+    ),
+    # convex too, but pieces with many sphere vertices get covering k-DOPs (up to 2.5x)
+    "sphere": Case(
+        lambda: _procedural(trimesh.creation.icosphere(subdivisions=3, radius=0.5), "sphere"),
+        _uniform(24),
+        (0.1, 0.05, 0.0),
+        OVERLAP,
+    ),
+    # concave: a fragment across the hole gets one hull over it
+    "torus": Case(
+        lambda: _procedural(trimesh.creation.torus(0.4, 0.15), "torus"),
+        _uniform(24),
+        (0.1, 0.05, 0.0),
+        OVERLAP,
+    ),
+    # the issue's case: 102 fragments, hulls 2x their fragment's volume (median)
+    "bunny": Case(
+        lambda: prepared("stanford-bunny.obj"),
+        lambda: cleave_patterns.build("uniform-200"),
+        (0.0, 0.1, 0.0),
+        OVERLAP,
+    ),
+}
+
+
+def _params(needs_shapes: bool) -> list[Any]:
+    """The cases, those that fail today as strict xfails when ``needs_shapes``."""
+    out = []
+    for name, case in CASES.items():
+        marks = []
+        if needs_shapes and case.today is not None:
+            marks.append(pytest.mark.xfail(strict=True, reason=case.today))
+        out.append(pytest.param(name, marks=marks, id=name))
+    return out
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """A fracture written as GLB, with what the engine should find in it."""
+
+    result: FractureResult
+    path: Path
+    size: float
+    bottom: float
+
+
+Runner = Callable[..., dict[str, Any]]
+
+
+@pytest.fixture(scope="session")
+def physics_check() -> Runner:
+    """A function running ``tools/physics-check`` on a GLB (installed from its lock file
+    when missing); returns the checker's JSON report."""
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if node is None or npm is None:
+        pytest.skip("node/npm not available for the physics check")
+    if not (CHECK / "node_modules" / "@dimforge" / "rapier3d-compat").is_dir():
+        subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--silent"], cwd=CHECK, check=True)
+
+    def run(path: Path, **options: object) -> dict[str, Any]:
+        # Liftoff only: V8 would spend seconds optimising Rapier's WebAssembly for runs this
+        # short (the results are the same, WebAssembly being deterministic)
+        args = [node, "--liftoff-only", str(CHECK / "check.mjs"), str(path)]
+        for key, value in options.items():
+            args += [f"--{key.replace('_', '-')}", str(value)]
+        proc = subprocess.run(args, capture_output=True, text=True, check=False)
+        assert proc.returncode == 0, proc.stderr
+        report: dict[str, Any] = json.loads(proc.stdout)
+        return report
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def loaded(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Loaded]:
+    """Case name -> its fracture (zero velocities) written as GLB, made once."""
+    made: dict[str, Loaded] = {}
+    folder = tmp_path_factory.mktemp("physics")
+
+    def get(name: str) -> Loaded:
+        if name not in made:
+            case = CASES[name]
+            pm = case.mesh()
+            pattern = case.pattern()
+            r = fracture(pm, pattern, list(case.impact), options=FractureOptions(speed=0.0))
+            path = folder / f"{name}.glb"
+            path.write_bytes(r.to_glb())
+            lo, hi = pm.bounds
+            made[name] = Loaded(r, path, float(np.max(hi - lo)), float(lo[1]))
+        return made[name]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def simulate(physics_check: Runner, loaded: Callable[[str], Loaded]) -> Callable[..., Any]:
+    """(case, scenario) -> (Loaded, report), each simulation run once."""
+    runs: dict[tuple[str, str, str], tuple[Loaded, dict[str, Any]]] = {}
+
+    def get(name: str, scenario: str, extension: str = "omi") -> tuple[Loaded, dict[str, Any]]:
+        key = (name, scenario, extension)
+        if key not in runs:
+            case = loaded(name)
+            common = {"hz": HZ, "inset": INSET, "length_unit": LENGTH_UNIT * case.size}
+            if scenario == "still":
+                options = {"gravity": 0, "seconds": 2, **common}
+            else:
+                floor = case.bottom - FLOOR_GAP * case.size
+                options = {"gravity": 9.81, "seconds": 4, "floor": floor, **common}
+            runs[key] = case, physics_check(case.path, extension=extension, **options)
+        return runs[key]
+
+    return get
+
+
+@pytest.mark.parametrize("name", _params(needs_shapes=False))
+def test_rapier_builds_every_fragment_with_its_shapes_and_mass(simulate: Any, name: str) -> None:
+    case, report = simulate(name, "still")
+    frags = case.result.fragments
+    assert report["bodies"] == len(frags)
+    assert report["colliders"] == sum(len(f.hulls) for f in frags) > 0
+    assert report["rehulled"] == 0  # every shape mesh is a valid convex mesh for Rapier
+    total = sum(f.mass for f in frags)
+    assert report["mass"] == pytest.approx(total, rel=1e-5)  # the file's mass, not density
+    # the bodies sit where the mesh was (shapes inset by INSET of their own size)
+    lo, hi = np.array(report["bounds"]["lo"]), np.array(report["bounds"]["hi"])
+    assert float(np.max(hi - lo)) == pytest.approx(case.size, rel=2 * INSET)
+
+
+@pytest.mark.parametrize("name", _params(needs_shapes=True))
+def test_without_gravity_no_fragment_moves(simulate: Any, name: str) -> None:
+    case, report = simulate(name, "still")
+    assert report["steps"] == 2 * HZ
+    assert report["max_displacement"] <= 0.01 * case.size, report
+
+
+@pytest.mark.parametrize("name", _params(needs_shapes=True))
+def test_under_gravity_fragments_land_on_the_floor_and_rest(simulate: Any, name: str) -> None:
+    case, report = simulate(name, "fall")
+    floor = case.bottom - FLOOR_GAP * case.size
+    assert report["steps"] == 4 * HZ
+    # nothing passes through: at worst a tumbling corner dips in for a step or two
+    assert report["min_height"] >= floor - 0.1 * case.size, report
+    # and nothing stays sunk in it
+    assert report["final_min_height"] >= floor - 0.01 * case.size, report
+    assert report["final_max_linear_speed"] <= 0.05 * case.size, report
+    assert report["final_max_angular_speed"] <= 1.0, report
+
+
+def test_khr_physics_rigid_bodies_gives_the_same_simulation(simulate: Any) -> None:
+    omi = dict(simulate("box", "fall")[1])
+    khr = dict(simulate("box", "fall", "khr")[1])
+    assert (omi.pop("extension"), khr.pop("extension")) == ("omi", "khr")
+    assert khr == omi
