@@ -268,3 +268,31 @@ def test_textured_spot_comes_back_textured(  # type: ignore[no-untyped-def]
     path.write_bytes(data)
     report = gltf_validate(path)
     assert report["issues"]["numErrors"] == 0, report["issues"]["messages"][:5]
+
+
+def test_cli_reads_the_mtl_beside_the_obj_and_styles_the_interior(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from cleave.cli import cli
+
+    (tmp_path / "box.obj").write_bytes(box_obj("box.mtl", "wood"))
+    (tmp_path / "box.mtl").write_bytes(b"newmtl wood\nmap_Kd wood.png\n")
+    (tmp_path / "wood.png").write_bytes(BASE)
+    (tmp_path / "inside.png").write_bytes(MR)
+    out = tmp_path / "box.glb"
+    args = ["fracture", str(tmp_path / "box.obj"), "-p", "uniform-64", "--impact", "0,0,0"]
+    style = [
+        "--interior-colour",
+        "0.1,0.2,0.3,0.5",
+        "--interior-texture",
+        str(tmp_path / "inside.png"),
+    ]
+    res = CliRunner().invoke(cli, [*args, *style, "-o", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    doc, chunk = read_glb(out.read_bytes())
+    assert _images(doc, chunk) == [BASE, MR]
+    interior = next(m for m in doc["materials"] if m["name"] == INTERIOR_NAME)
+    assert interior["pbrMetallicRoughness"]["baseColorFactor"] == [0.1, 0.2, 0.3, 0.5]
+    assert interior["alphaMode"] == "BLEND"  # a translucent colour blends
+    bad = CliRunner().invoke(cli, [*args, "--interior-colour", "1,2,3", "-o", str(out)])
+    assert bad.exit_code == 1 and "interior_colour" in bad.output

@@ -291,8 +291,8 @@ def _check_gltf_buffers(data: bytes) -> None:
         uri = buf.get("uri") if isinstance(buf, dict) else None
         if isinstance(uri, str) and not uri.startswith("data:"):
             raise MeshFormatError(
-                f"glTF references the external file '{uri[:80]}': upload a GLB, or embed "
-                "the buffers as data URIs"
+                f"glTF references the external file '{uri[:80]}': upload a GLB, a .zip "
+                "with the glTF and its files, or embed the buffers as data URIs"
             )
 
 

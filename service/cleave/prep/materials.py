@@ -338,6 +338,7 @@ def restyled(base: Material, name: str | None, colour: Any, texture: Image | Non
         changes["name"] = name
     if colour is not None:
         changes["base_color"] = tuple(colour)
+        changes["alpha_mode"] = "BLEND" if colour[3] < 1 else "OPAQUE"
     if texture is not None:
         changes["base_color_texture"] = Texture(texture)
     return replace(base, **changes) if changes else base
