@@ -361,3 +361,12 @@ def test_textured_spot_through_an_mtl_beside_it(tmp_path: Path) -> None:
         1024,
         1024,
     )
+
+
+def test_mtl_parsing_tolerates_bom_tabs_comments_and_stray_statements() -> None:
+    from cleave.prep.material_import import parse_mtl
+
+    text = "\ufeff# exported\nillum 2\nnewmtl a b\n\tKd\t0.1  0.2 0.3\nmap_Kd my tex.png\n"
+    assert parse_mtl(text.encode("utf-8")) == {
+        "a b": {"kd": "0.1  0.2 0.3", "map_kd": "my tex.png"}
+    }

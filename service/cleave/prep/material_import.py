@@ -78,7 +78,7 @@ def obj_catalogue(libraries: list[str], used: list[str], resources: Resources | 
         if data is None:
             cat.notes.append(f"material library '{lib}' not found: its materials are flat")
             continue
-        statements.update(parse_mtl(data, lib))
+        statements.update(parse_mtl(data))
     images = _ImageReader(resources, cat.notes)
     for name in used:
         st = statements.get(name)
@@ -94,25 +94,23 @@ def obj_catalogue(libraries: list[str], used: list[str], resources: Resources | 
     return cat
 
 
-def parse_mtl(data: bytes, label: str) -> dict[str, dict[str, str]]:
-    """``{material: {keyword (lower case): rest of the line}}`` of an MTL file."""
+def parse_mtl(data: bytes) -> dict[str, dict[str, str]]:
+    """``{material: {keyword (lower case): rest of the line}}`` of an MTL file (statements
+    before the first ``newmtl`` belong to no material and are ignored)."""
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         text = data.decode("latin-1")
     out: dict[str, dict[str, str]] = {}
     current: dict[str, str] | None = None
     for raw in text.splitlines():
-        line = raw.strip()
-        if not line or line.startswith("#"):
+        parts = raw.strip().split(None, 1)
+        if not parts or parts[0].startswith("#"):
             continue
-        key, _, rest = line.partition(" ") if " " in line else line.partition("\t")
-        key = key.lower()
+        key, rest = parts[0].lower(), (parts[1] if len(parts) > 1 else "")
         if key == "newmtl":
             current = out[rest.strip()] = {}
-        elif current is None:
-            raise MeshFormatError(f"malformed MTL '{label}': '{key}' before any 'newmtl'")
-        else:
+        elif current is not None:
             current[key] = rest.strip()
     return out
 
