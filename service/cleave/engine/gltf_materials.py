@@ -16,7 +16,8 @@ normal texture get a ``TANGENT`` attribute instead: per render vertex, the area-
 sum of its triangles' ``dP/du`` made orthogonal to the vertex normal, with ``w`` the sign
 of the ``dP/dv`` side (``v`` up the image, as normal maps are authored). A fragment's
 exterior triangles lie inside source triangles with the same UV mapping, so their
-``dP/du`` is the source's exactly.
+``dP/du`` is the source's exactly; only vertices the cut adds average over fewer
+triangles than the intact mesh's (docs/materials.md).
 """
 
 from __future__ import annotations
