@@ -20,6 +20,7 @@ from cleave.engine import _walk_kernel as wk
 from cleave.engine._gc import paused
 from cleave.engine._parallel import run_parts, split_even
 from cleave.engine._walk import WalkError, triangulate_regions
+from cleave.engine.cavities import CavityError, attach_cavities
 from cleave.engine.cells import AlignedCells
 from cleave.engine.inside import inside_mesh
 from cleave.engine.islands import RawIsland
@@ -122,7 +123,8 @@ def _cut(
     lab, fid, mesh_flag, tk, kpos = _soup(source, cells, broken)
     try:
         islands = islands_from_soup(lab, fid, mesh_flag, tk, kpos, source, cells, uv_scale)
-    except SoupError as exc:
+        islands = attach_cavities(islands, 1e-9 * abs(source.volume))
+    except (SoupError, CavityError) as exc:
         raise FastCutError(str(exc)) from exc
     total = sum(isl.piece.volume for isl in islands)
     if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
@@ -285,7 +287,22 @@ def _cap_regions(
     )
     if status != 0:
         raise FastCutError(wk.WALK_ERRORS[int(status)])
+    _ring_caps_inside(source, descr, inside, ref)
     return kpos, faces, owner[faces], gen_all[faces], (*descr, inside)
+
+
+def _ring_caps_inside(
+    source: Source, descr: list[NDArray[Any]], inside: NDArray[np.bool_], ref: FloatArray
+) -> None:
+    """For the caps whose chains are all closed rings off the face's boundary (a cavity
+    or tunnel crossing the face inside it), whether the face's own polygon belongs to
+    the cap (it then has holes): by the point-in-mesh test of its first corner (the
+    surface does not reach the polygon). Written into ``inside``."""
+    corner_off, _, corner_pos, edge_off, _, _, b_from, b_to = descr
+    ends = np.concatenate([[0], np.cumsum((b_from >= 0) | (b_to >= 0))])[edge_off]
+    rings = np.flatnonzero((np.diff(edge_off) > 0) & (np.diff(ends) == 0))
+    if len(rings):
+        inside[rings] = inside_mesh(source, corner_pos[corner_off[rings]] + ref)
 
 
 def _face_centres(cells: AlignedCells, faces: NDArray[np.int64]) -> FloatArray:

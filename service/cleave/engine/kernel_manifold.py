@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.engine import _manifold as mf
+from cleave.engine.cavities import attach_cavities
 from cleave.engine.cells import AlignedCells
 from cleave.engine.islands import RawIsland
 from cleave.engine.source import Source
@@ -71,9 +72,9 @@ def cut(
     if local:
         rest = mf.subtract(man, hulls)
     elif mesh_inside_region(source, cells):
-        return out
+        return attach_cavities(out, 1e-9 * abs(source.volume))
     else:
         rest = mf.subtract(man, [region_manifold(cells, n_tri)])
     for piece in mf.pieces(rest, n_tri):
         out.append(RawIsland(-1, piece))
-    return out
+    return attach_cavities(out, 1e-9 * abs(source.volume))

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.prep.model import ConvexPiece
+from cleave.prep.nesting import cavities, solid_parts
 
 #: Called with the fraction of the work done, 0.0 … 1.0.
 ProgressCallback = Callable[[float], None]
@@ -83,13 +84,13 @@ def decompose(
         else:
             heapq.heappush(heap, (-waste, counter, piece, hull))
 
-    for comp in manifold.decompose():
+    for comp in solid_parts(manifold):
         push(comp)
     reported = 0.0
     initial = max(sum(-w for w, *_ in heap), 1e-300)
     while heap and len(heap) + len(done) < params.max_pieces:
         _, _, piece, hull = heapq.heappop(heap)
-        parts = [comp for half in _best_split(piece) for comp in half.decompose()]
+        parts = [comp for half in _best_split(piece) for comp in solid_parts(half)]
         if len(heap) + len(done) + len(parts) > params.max_pieces:
             done.append((piece, hull))  # splitting would break the piece cap
         else:
@@ -113,12 +114,17 @@ def decompose(
     hulls = [manifold3d.Manifold.hull_points(c.vertices) for c in pieces]
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
     inside = float((union ^ manifold).volume())
+    n_cavities, space = cavities(manifold)
     report = {
         "method": "recursive plane splitting, hull merging, convex hulls (manifold3d)",
         "pieces": len(pieces),
         "max_piece_vertices": max(len(c.vertices) for c in pieces),
         "coverage": inside / total,
         "excess": (float(union.volume()) - inside) / total,
+        "cavities": n_cavities,
+        "cavity_covered": None
+        if space is None
+        else float((union ^ space).volume()) / float(space.volume()),
         "seconds": round(time.perf_counter() - start, 3),
     }
     if progress is not None:

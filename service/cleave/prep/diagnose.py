@@ -66,6 +66,7 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
         report["refusal"] = str(outcome)
         report["plan"] = []
         report["repaired_volume"] = None
+        report["shells"] = report["cavities"] = None
     else:
         report["preparable"] = True
         report["refusal"] = None
@@ -77,6 +78,13 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
                 "is (manifold3d accepts it), so parts that pass through each other stay so"
             )
         report["repaired_volume"] = outcome.volume
+        report["shells"] = outcome.shells  # closed shells after repair
+        report["cavities"] = outcome.cavities  # of them, inward ones bounding a cavity
+        if outcome.cavities:
+            report["plan"].append(
+                f"note: {outcome.cavities} of the {outcome.shells} closed shells bound "
+                "cavities (each inside an odd number of shells, facing inward): kept hollow"
+            )
     report["actions"] = _actions(report, outcome)
     return report
 
@@ -100,7 +108,7 @@ def _actions(report: dict[str, Any], outcome: Repaired | MeshError) -> dict[str,
             else "kept (zero area, topologically needed)"
         )
     if not report["winding_consistent"]:
-        actions["winding"] = "re-wound consistently, outward"
+        actions["winding"] = "re-wound consistently; shells face outward, cavities inward"
     if report["bodies"] > 1 or report["sheets"] > 1:
         actions["bodies"] = (
             "overlapping parts united with manifold3d" if "united" in done else "kept as parts"

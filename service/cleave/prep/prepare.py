@@ -26,8 +26,9 @@ from cleave.prep.union import to_manifold
 
 ProgressCallback = Callable[[float], None]
 
-#: Bumped when preparation would produce different output for the same input.
-PIPELINE_VERSION = 2
+#: Bumped when preparation would produce different output for the same input. 3: shells
+#: are oriented by nesting (cavities kept, not filled) and the decomposition reports them.
+PIPELINE_VERSION = 3
 
 
 @dataclass(frozen=True)

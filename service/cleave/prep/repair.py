@@ -1,4 +1,4 @@
-"""Repair policy: turn an imported mesh into a closed, outward-wound 2-manifold.
+"""Repair policy: turn an imported mesh into a closed, consistently oriented 2-manifold.
 
 1. Triangles with a repeated vertex and exact duplicate triangles are removed (no area).
 2. The mesh is split into *sheets* (triangles connected across manifold edges; boundary
@@ -7,11 +7,17 @@
    plane by manifold3d); cap triangles are marked ``generated``.
 4. A sheet that encloses no volume (flat, zero thickness) cannot be fractured: it is
    dropped and reported; if nothing is left the mesh is refused.
-5. Inside-out sheets are flipped. Sheets whose volumes overlap are united with manifold3d;
-   the surviving triangles keep their attributes (interpolated on new intersection
-   vertices), so the visible surface is kept.
+5. Each closed sheet (*shell*) is oriented by nesting (:mod:`cleave.prep.nesting`): a
+   shell inside an odd number of others bounds a cavity and faces inward, any other
+   faces outward; only shells facing the wrong way are flipped. Shells that may cross
+   (overlapping boxes, not proven nested) are united with manifold3d, each cavity
+   subtracted from the shell around it, so cavities survive; the surviving triangles
+   keep their attributes (interpolated on new intersection vertices), so the visible
+   surface is kept.
 
-A mesh that is already a closed, consistently wound 2-manifold is returned unchanged.
+A mesh that is already a closed, consistently wound 2-manifold whose shells face the way
+their nesting says (a hollow mesh with inward cavity shells included) is returned
+unchanged.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from numpy.typing import NDArray
 from cleave.errors import MeshError
 from cleave.prep import topology as topo
 from cleave.prep.load import RawMesh
+from cleave.prep.nesting import Nesting, flat, nesting
 
 #: Refuse meshes that fall apart into more sheets than this (triangle soups).
 MAX_SHEETS = 10_000
@@ -35,7 +42,8 @@ FLAT_RELATIVE = 1e-7
 
 @dataclass
 class Repaired:
-    """The repaired mesh (closed, outward) with attributes and the repairs made."""
+    """The repaired mesh (closed; shells outward, cavity shells inward) with attributes,
+    the repairs made, and how many closed shells it has and how many bound cavities."""
 
     positions: NDArray[np.float64]
     triangles: NDArray[np.int64]
@@ -47,6 +55,8 @@ class Repaired:
     volume: float
     repairs: list[str] = field(default_factory=list)
     unchanged: bool = False
+    shells: int = 1
+    cavities: int = 0
 
 
 @dataclass
@@ -70,8 +80,8 @@ def repair(mesh: RawMesh) -> Repaired:
     closed = bool(np.all(table.counts == 2))
     flips, conflicts = topo.orientation_flips(tris, table)
     if closed and keep.all() and not flips.any() and conflicts == 0:
-        volume = topo.signed_volume(mesh.positions, tris)
-        if volume > 0 and _single_or_disjoint(mesh.positions, tris):
+        valid = _valid_as_is(mesh.positions, tris, table)
+        if valid is not None:
             return Repaired(
                 positions=mesh.positions,
                 triangles=tris,
@@ -80,9 +90,11 @@ def repair(mesh: RawMesh) -> Repaired:
                 materials=mesh.materials,
                 generated=np.zeros(len(tris), bool),
                 material_names=mesh.material_names,
-                volume=volume,
+                volume=topo.signed_volume(mesh.positions, tris),
                 repairs=[],
                 unchanged=True,
+                shells=len(valid.depth),
+                cavities=int(np.count_nonzero(~valid.outward)),
             )
     source = _Source(mesh, keep)
     nm = int(np.count_nonzero(table.non_manifold))
@@ -126,16 +138,7 @@ def repair(mesh: RawMesh) -> Repaired:
             f"{100 * lost / max(total, 1e-300):.2g} % of the surface area; {reused} of them "
             "coincide with hole caps, which keep their attributes as visible surface)"
         )
-    inverted = 0
-    for s in solid:
-        if s.volume < 0:
-            s.local = s.local[:, ::-1].copy()
-            s.cap_normals = -s.cap_normals
-            s.volume = -s.volume
-            inverted += 1
-    if inverted:
-        repairs.append(f"turned {inverted} inside-out parts outward")
-    return _assemble(source, solid, repairs)
+    return _assemble(source, solid, repairs, _orient_by_nesting(solid, repairs))
 
 
 class _Source:
@@ -168,17 +171,52 @@ def _valid_triangles(tris: NDArray[np.int64], repairs: list[str]) -> NDArray[np.
     return np.asarray(keep, dtype=np.bool_)
 
 
-def _single_or_disjoint(positions: NDArray[np.float64], tris: NDArray[np.int64]) -> bool:
-    count, labels = topo.sheets(tris)
+def _valid_as_is(
+    positions: NDArray[np.float64], tris: NDArray[np.int64], table: topo.EdgeTable
+) -> Nesting | None:
+    """The nesting of a closed, consistently wound mesh's shells if every shell already
+    faces the way its nesting says and none may cross another; otherwise ``None``."""
+    count, labels = topo.sheets(tris, table)
     if count == 1:
-        return True
-    return not _overlapping_groups([positions[np.unique(tris[labels == k])] for k in range(count)])
+        return flat(1) if topo.signed_volume(positions, tris) > 0 else None
+    rows = np.argsort(labels, kind="stable")
+    ends = np.cumsum(np.bincount(labels, minlength=count))[:-1]
+    shells = [(positions, tris[r]) for r in np.split(rows, ends)]
+    nest = nesting(shells)
+    if nest is None or nest.unresolved:
+        return None
+    outward = topo.shell_volumes(positions, tris, labels, count) > 0
+    return nest if np.array_equal(outward, nest.outward) else None
 
 
-def _overlapping_groups(point_sets: list[NDArray[np.float64]]) -> bool:
-    boxes = np.array([[p.min(axis=0), p.max(axis=0)] for p in point_sets])
-    pairs = topo.box_overlap_pairs(boxes[:, 0], boxes[:, 1])
-    return pairs is None or len(pairs) > 0
+def _orient_by_nesting(sheets: list[_Sheet], repairs: list[str]) -> Nesting:
+    """Flip the sheets that face against their nesting (inward at an even depth,
+    outward at an odd one) and say so; the nesting (every sheet outward and side by
+    side when there are too many overlapping boxes to tell)."""
+    nest = nesting([(s.verts, s.local) for s in sheets])
+    if nest is None:
+        nest = flat(len(sheets))
+        repairs.append(
+            f"nesting not determined ({len(sheets)} parts with too many overlapping "
+            "boxes): every part is treated as solid, facing outward"
+        )
+    outward = nest.outward
+    turned_out = turned_in = 0
+    for s, out in zip(sheets, outward.tolist(), strict=True):
+        if (s.volume > 0) != out:
+            s.local = s.local[:, ::-1].copy()
+            s.cap_normals = -s.cap_normals
+            s.volume = -s.volume
+            turned_out += int(out)
+            turned_in += int(not out)
+    if turned_out:
+        repairs.append(f"turned {turned_out} inside-out parts outward")
+    if turned_in:
+        repairs.append(
+            f"turned {turned_in} inside-out cavity shells inward (each lies inside an "
+            "odd number of shells, so it bounds a cavity)"
+        )
+    return nest
 
 
 def _make_sheet(
@@ -341,8 +379,9 @@ def _is_flat(sheet: _Sheet) -> bool:
     return abs(sheet.volume) <= FLAT_RELATIVE * diag**3
 
 
-def _assemble(source: _Source, sheets: list[_Sheet], repairs: list[str]) -> Repaired:
-    """Concatenate sheets; unite them with manifold3d when their volumes overlap."""
+def _assemble(source: _Source, sheets: list[_Sheet], repairs: list[str], nest: Nesting) -> Repaired:
+    """Concatenate sheets; unite them with manifold3d (keeping the cavities) when they
+    may cross."""
     from cleave.prep import union
 
     offsets = np.cumsum([0] + [len(s.verts) for s in sheets])
@@ -353,11 +392,15 @@ def _assemble(source: _Source, sheets: list[_Sheet], repairs: list[str]) -> Repa
     cap_material = np.concatenate([s.cap_material for s in sheets])
     vertex_ids = np.concatenate([s.global_ids for s in sheets if s.global_ids is not None])
     attrs = _attributes(source, triangles, vertex_ids, origin, cap_normals, cap_material)
-    if len(sheets) > 1 and _overlapping_groups([s.verts for s in sheets]):
-        result = union.unite_overlapping(positions, triangles, offsets, attrs)
+    cavities = int(np.count_nonzero(~nest.outward))
+    shells = len(sheets)
+    if len(sheets) > 1 and nest.unresolved:
+        result = union.unite_overlapping(positions, triangles, offsets, attrs, nest)
         if result is not None:
             positions, triangles, attrs = result
-            repairs.append(f"united {len(sheets)} overlapping parts into one volume")
+            kept = f" (around {cavities} cavities)" if cavities else ""
+            repairs.append(f"united {len(sheets)} overlapping parts into one volume{kept}")
+            shells, cavities = _count_shells(positions, triangles)
     uvs, normals, materials, generated = attrs
     volume = topo.signed_volume(positions, triangles)
     return Repaired(
@@ -370,7 +413,16 @@ def _assemble(source: _Source, sheets: list[_Sheet], repairs: list[str]) -> Repa
         material_names=source.mesh.material_names,
         volume=volume,
         repairs=repairs,
+        shells=shells,
+        cavities=cavities,
     )
+
+
+def _count_shells(positions: NDArray[np.float64], triangles: NDArray[np.int64]) -> tuple[int, int]:
+    """Closed shells of a united surface, and how many of them face inward (cavities)."""
+    count, labels = topo.sheets(triangles)
+    inward = topo.shell_volumes(positions, triangles, labels, count) < 0
+    return count, int(np.count_nonzero(inward))
 
 
 Attributes = tuple[

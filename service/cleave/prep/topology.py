@@ -238,6 +238,17 @@ def signed_volume(positions: NDArray[np.float64], triangles: NDArray[np.integer]
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
+def shell_volumes(
+    positions: NDArray[np.float64], triangles: NDArray[np.integer], labels: IntArray, count: int
+) -> NDArray[np.float64]:
+    """Signed volume of each closed shell (triangles labelled ``0 … count-1``)."""
+    p = positions[np.asarray(triangles)]
+    centre = positions.mean(axis=0) if len(positions) else np.zeros(3)
+    a, b, c = p[:, 0] - centre, p[:, 1] - centre, p[:, 2] - centre
+    per = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
+    return np.bincount(labels, weights=per, minlength=count).astype(np.float64)
+
+
 def box_overlap_pairs(
     lo: NDArray[np.float64], hi: NDArray[np.float64], limit: int = 1_000_000
 ) -> NDArray[np.int64] | None:
