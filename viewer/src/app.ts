@@ -19,7 +19,7 @@ import type { Vec3 } from "./bodies.js";
 import { parsePreparedMesh, type PreparedMesh } from "./cmesh.js";
 import { showMessage } from "./dom.js";
 import { Physics, STEP_SECONDS, type Pose } from "./physics.js";
-import { HELPER_LAYER, Piece, childPose, edgesOf, pieceFromFrame, piecesFromGlb } from "./pieces.js";
+import { HELPER_LAYER, Piece, childPose, disposeObject, edgesOf, pieceFromFrame, piecesFromGlb } from "./pieces.js";
 import type { Hit, Stage } from "./stage.js";
 import { surfaceMesh } from "./surface.js";
 import { THREE } from "./vendor.js";
@@ -118,10 +118,11 @@ export class App {
     this.showSites(false);
     if (this.meshObject !== null) {
       this.stage.meshGroup.remove(this.meshObject);
-      this.meshObject.geometry.dispose();
+      disposeObject(this.meshObject);
     }
     this.meshObject = await surfaceMesh(prepared);
     this.stage.meshGroup.add(this.meshObject);
+    disposeObject(this.hullLines);
     this.hullLines.clear();
     for (const hull of prepared.hulls) {
       const lines = new THREE.LineSegments(
@@ -269,6 +270,7 @@ export class App {
 
   /** Show (or hide) the current set's impact sites on the mesh: a dot and its inward normal. */
   showSites(on: boolean): void {
+    disposeObject(this.sites);
     this.sites.clear();
     const set = this.currentSet();
     if (on && set !== null) {

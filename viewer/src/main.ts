@@ -11,7 +11,7 @@ import { bodyFromMeta, bodyFromNode, tensorOf, type BodySpec } from "./bodies.js
 import { byId, fillList, hideMessage, num, optionalNumber, showMessage, vec } from "./dom.js";
 import { cellsPreview, patternKinds, readFields, renderFields, type ParamField } from "./patterns.js";
 import { initPhysics, STEP_SECONDS } from "./physics.js";
-import { INTERIOR_HIGHLIGHT, type Piece } from "./pieces.js";
+import { INTERIOR_HIGHLIGHT, disposeObject, type Piece } from "./pieces.js";
 import { Stage, type Hit } from "./stage.js";
 import { THREE } from "./vendor.js";
 
@@ -139,7 +139,10 @@ class Page {
     this.previewCells = 0;
     if (this.stage.previewVisible) {
       const cells = await this.api.client.patternCells(id);
-      this.stage.preview.children.filter((c) => c.type === "Group").forEach((c) => this.stage.preview.remove(c));
+      for (const old of this.stage.preview.children.filter((c) => c.type === "Group")) {
+        this.stage.preview.remove(old);
+        disposeObject(old);
+      }
       this.stage.preview.add(cellsPreview(cells));
       this.previewCells = cells.cells.length;
     }

@@ -112,11 +112,23 @@ export class Piece {
 
   /** Release GPU resources. */
   dispose(): void {
-    this.group.traverse((object) => {
-      const mesh = object as THREE.Mesh;
-      mesh.geometry?.dispose();
-    });
+    disposeObject(this.group);
   }
+}
+
+/** Release the geometries, materials and textures under `root`. */
+export function disposeObject(root: THREE.Object3D): void {
+  root.traverse((object) => {
+    const mesh = object as THREE.Mesh;
+    mesh.geometry?.dispose();
+    const list = mesh.material === undefined ? [] : Array.isArray(mesh.material) ? mesh.material : [mesh.material];
+    for (const material of list) {
+      for (const value of Object.values(material)) {
+        if (value instanceof THREE.Texture) value.dispose();
+      }
+      material.dispose();
+    }
+  });
 }
 
 function centreOf(object: THREE.Object3D): Vec3 {
