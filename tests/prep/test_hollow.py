@@ -204,7 +204,7 @@ def test_valid_hollow_meshes_are_used_as_is(
     report = diagnose(raw)
     assert report["closed"] and report["winding_consistent"] and report["preparable"], name
     assert report["plan"][0] == "none: closed 2-manifold, used as is"
-    assert any("bound cavities" in line for line in report["plan"][1:])
+    assert any(line.startswith("note: cavities kept hollow") for line in report["plan"][1:])
     assert (report["shells"], report["cavities"]) == (shells, cavities)
     p = prepare(mesh)
     assert p.repairs == ()

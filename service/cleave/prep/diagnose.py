@@ -82,8 +82,8 @@ def diagnose(mesh: RawMesh, outcome: Repaired | MeshError | None = None) -> dict
         report["cavities"] = outcome.cavities  # of them, inward ones bounding a cavity
         if outcome.cavities:
             report["plan"].append(
-                f"note: {outcome.cavities} of the {outcome.shells} closed shells bound "
-                "cavities (each inside an odd number of shells, facing inward): kept hollow"
+                f"note: cavities kept hollow ({outcome.cavities} of the {outcome.shells} "
+                "closed shells lie inside an odd number of others and face inward)"
             )
     report["actions"] = _actions(report, outcome)
     return report
