@@ -72,6 +72,7 @@ def test_fracture_streams_fragments_as_they_arrive(live: LiveServer, bunny: dict
         assert len(fragments) == stream.trailer["fragments"] == stream.header["fragments"]
         assert len(fragments) > 20
         assert all(f.glb[:4] == b"glTF" and f.parent_id == bunny["id"] for f in fragments)
+        assert all(f.shapes and f.mass > 0 and len(f.inertia_diagonal) == 3 for f in fragments)
         assert sum(f.volume for f in fragments) == pytest.approx(bunny["volume"], rel=1e-6)
         timings = stream.trailer["timings"]
         assert timings["first_fragment"] < timings["last_fragment"]

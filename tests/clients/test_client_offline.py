@@ -181,3 +181,30 @@ def test_both_clients_have_the_same_methods() -> None:
         return {n for n in vars(cls) if not n.startswith("_")}
 
     assert public(Client) == {"close" if n == "aclose" else n for n in public(AsyncClient)}
+
+
+def test_a_fragment_exposes_its_compound_shapes_and_mass_properties() -> None:
+    tet = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]}
+    tet["triangles"] = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+    cube_half = {"vertices": [[2, 0, 0], [3, 0, 0], [2, 1, 0], [2, 0, 1]]}
+    cube_half["triangles"] = tet["triangles"]
+    meta = {"id": "frg_0", "parent_id": "mesh_a", "volume": 0.5, "mass": 2.0, "schema": 2}
+    meta |= {"center_of_mass": [1, 2, 3], "inertia_diagonal": [1, 2, 3]}
+    meta |= {"inertia_orientation": [0, 0, 0.6, 0.8], "linear_velocity": [0, -1, 0]}
+    meta |= {"angular_velocity": [0, 0, 2], "hulls": [tet, cube_half]}
+    bad = dict(meta, id="frg_1", hulls=[{"vertices": [[0, 0, 0]], "triangles": [[0, 1, 2]]}])
+    tail = frame("TAIL", {"status": "ok", "fragments": 2})
+    handler = body(frame("HEAD", HEAD), frame("FRAG", meta), frame("FRAG", bad), tail)
+    with client(handler) as c, c.fracture("mesh_a", "uniform-2", (0, 0, 0)) as stream:
+        good, broken = list(stream)
+    assert good.mass == 2.0 and good.center_of_mass == (1.0, 2.0, 3.0)
+    assert good.inertia_diagonal == (1.0, 2.0, 3.0)
+    assert good.inertia_orientation == (0.0, 0.0, 0.6, 0.8)
+    assert good.linear_velocity == (0.0, -1.0, 0.0) and good.angular_velocity == (0, 0, 2.0)
+    assert len(good.shapes) == 2  # any number of convex pieces
+    first, second = good.shapes
+    assert first.vertices[1] == (1.0, 0.0, 0.0) and isinstance(first.vertices[1][0], float)
+    assert first.triangles == ((0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3))
+    assert second.vertices[0] == (2.0, 0.0, 0.0)
+    with pytest.raises(StreamError, match="names a vertex"):
+        broken.shapes  # noqa: B018

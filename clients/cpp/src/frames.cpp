@@ -137,6 +137,89 @@ std::optional<int> Fragment::cell() const {
   return it->get<int>();
 }
 
+namespace {
+
+template <std::size_t N>
+std::array<double, N> numbers(const nlohmann::json& meta, const char* key) {
+  auto it = meta.find(key);
+  if (it == meta.end() || !it->is_array() || it->size() != N) {
+    throw StreamError(std::string("fragment metadata: ") + key + " is not " + std::to_string(N) +
+                      " numbers");
+  }
+  std::array<double, N> out{};
+  for (std::size_t i = 0; i < N; ++i) {
+    if (!(*it)[i].is_number()) {
+      throw StreamError(std::string("fragment metadata: ") + key + " is not numeric");
+    }
+    out[i] = (*it)[i].get<double>();
+  }
+  return out;
+}
+
+ConvexShape convexShape(const nlohmann::json& hull) {
+  const auto& vertices = hull.at("vertices");
+  const auto& triangles = hull.at("triangles");
+  ConvexShape shape;
+  for (const auto& v : vertices) {
+    if (!v.is_array() || v.size() != 3) {
+      throw StreamError("fragment metadata: a shape vertex is not 3 numbers");
+    }
+    shape.vertices.push_back({v[0].get<double>(), v[1].get<double>(), v[2].get<double>()});
+  }
+  for (const auto& t : triangles) {
+    if (!t.is_array() || t.size() != 3) {
+      throw StreamError("fragment metadata: a shape triangle is not 3 indices");
+    }
+    std::array<std::uint32_t, 3> tri{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      auto i = t[k].get<std::int64_t>();
+      if (i < 0 || static_cast<std::size_t>(i) >= shape.vertices.size()) {
+        throw StreamError("fragment metadata: a shape triangle names a vertex it does not have");
+      }
+      tri[k] = static_cast<std::uint32_t>(i);
+    }
+    shape.triangles.push_back(tri);
+  }
+  return shape;
+}
+
+}  // namespace
+
+double Fragment::mass() const {
+  auto it = meta.find("mass");
+  if (it == meta.end() || !it->is_number()) throw StreamError("fragment metadata: no mass");
+  return it->get<double>();
+}
+
+std::array<double, 3> Fragment::centerOfMass() const {
+  return numbers<3>(meta, "center_of_mass");
+}
+std::array<double, 3> Fragment::inertiaDiagonal() const {
+  return numbers<3>(meta, "inertia_diagonal");
+}
+std::array<double, 4> Fragment::inertiaOrientation() const {
+  return numbers<4>(meta, "inertia_orientation");
+}
+std::array<double, 3> Fragment::linearVelocity() const {
+  return numbers<3>(meta, "linear_velocity");
+}
+std::array<double, 3> Fragment::angularVelocity() const {
+  return numbers<3>(meta, "angular_velocity");
+}
+
+std::vector<ConvexShape> Fragment::shapes() const {
+  std::vector<ConvexShape> out;
+  auto it = meta.find("hulls");
+  if (it == meta.end() || it->is_null()) return out;
+  if (!it->is_array()) throw StreamError("fragment metadata: hulls is not a list");
+  try {
+    for (const auto& hull : *it) out.push_back(convexShape(hull));
+  } catch (const nlohmann::json::exception& err) {
+    throw StreamError(std::string("fragment metadata: malformed collision shape: ") + err.what());
+  }
+  return out;
+}
+
 std::optional<Fragment> StreamState::accept(Frame&& frame) {
   if (frame.kind == FrameKind::Head) {
     if (hasHeader()) throw StreamError("second HEAD frame in the stream");

@@ -1,6 +1,7 @@
 // The frame parser and stream state on synthetic bytes (no server).
 #include <curl/curl.h>
 
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <random>
@@ -197,6 +198,34 @@ TEST(complete_stream_finishes) {
   CHECK(fragments[0].cell() == 0);
   CHECK(!fragments[1].cell().has_value());
   CHECK_EQ(fragments[2].volume(), 0.125);
+}
+
+TEST(fragment_exposes_its_compound_shapes_and_mass_properties) {
+  const std::string tet =
+      R"({"vertices":[[0,0,0],[1,0,0],[0,1,0],[0,0,1]],)"
+      R"("triangles":[[0,2,1],[0,1,3],[0,3,2],[1,2,3]]})";
+  cleave::Fragment f{json::parse(R"({"id":"frg_a","mass":2.0,"center_of_mass":[1,2,3],)"
+                                 R"("inertia_diagonal":[1,2,3],"inertia_orientation":[0,0,0.6,0.8],)"
+                                 R"("linear_velocity":[0,-1,0],"angular_velocity":[0,0,2],)"
+                                 R"("hulls":[)" + tet + "," + tet + "]}"),
+                     {}};
+  CHECK_EQ(f.mass(), 2.0);
+  CHECK(f.centerOfMass() == (std::array<double, 3>{1, 2, 3}));
+  CHECK(f.inertiaDiagonal() == (std::array<double, 3>{1, 2, 3}));
+  CHECK(f.inertiaOrientation() == (std::array<double, 4>{0, 0, 0.6, 0.8}));
+  CHECK(f.linearVelocity() == (std::array<double, 3>{0, -1, 0}));
+  CHECK(f.angularVelocity() == (std::array<double, 3>{0, 0, 2}));
+  auto shapes = f.shapes();
+  CHECK_EQ(shapes.size(), 2u);  // any number of convex pieces
+  CHECK_EQ(shapes[0].vertices.size(), 4u);
+  CHECK(shapes[0].vertices[1] == (std::array<double, 3>{1, 0, 0}));
+  CHECK(shapes[1].triangles[3] == (std::array<std::uint32_t, 3>{1, 2, 3}));
+
+  cleave::Fragment bad{json::parse(R"({"hulls":[{"vertices":[[0,0,0]],"triangles":[[0,1,2]]}]})"), {}};
+  CHECK_THROWS(bad.shapes(), StreamError);
+  CHECK_THROWS(bad.centerOfMass(), StreamError);
+  cleave::Fragment none{json::parse(R"({"id":"x"})"), {}};
+  CHECK(none.shapes().empty());
 }
 
 TEST(fail_frame_raises_with_the_problem) {

@@ -32,7 +32,7 @@ from cleave_client._errors import (
     TooLargeError,
 )
 from cleave_client._frames import Frame, FrameDecoder
-from cleave_client._models import Fragment
+from cleave_client._models import ConvexShape, Fragment
 from cleave_client._sync import Client, FractureStream
 
 __all__ = [
@@ -43,6 +43,7 @@ __all__ = [
     "BadRequestError",
     "CleaveClientError",
     "Client",
+    "ConvexShape",
     "FractureStream",
     "Fragment",
     "Frame",

@@ -22,10 +22,32 @@ class Bond(TypedDict):
 
 
 class Hull(TypedDict):
-    """A convex collision hull: vertices relative to the centre of mass, triangles."""
+    """One convex collision shape of a fragment's compound: vertices relative to the
+    centre of mass, outward triangles (indices into ``vertices``)."""
 
     vertices: list[list[float]]
     triangles: list[list[int]]
+
+
+@dataclass(frozen=True)
+class ConvexShape:
+    """One convex collision shape, typed: vertices relative to the centre of mass (mesh
+    axes and units) and outward triangles."""
+
+    vertices: tuple[tuple[float, float, float], ...]
+    triangles: tuple[tuple[int, int, int], ...]
+
+    @classmethod
+    def from_json(cls, hull: Hull) -> ConvexShape:
+        """A shape from its metadata JSON (refusing a malformed one)."""
+        try:
+            vertices = tuple((float(x), float(y), float(z)) for x, y, z in hull["vertices"])
+            triangles = tuple((int(a), int(b), int(c)) for a, b, c in hull["triangles"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise StreamError(f"malformed collision shape in fragment metadata: {exc}") from exc
+        if any(not 0 <= i < len(vertices) for t in triangles for i in t):
+            raise StreamError("a collision shape's triangle names a vertex it does not have")
+        return cls(vertices, triangles)
 
 
 class FragmentMeta(TypedDict):
@@ -44,13 +66,19 @@ class FragmentMeta(TypedDict):
     volume: float
     mass: float
     center_of_mass: list[float]
+    #: about the centre of mass, mesh axes
     inertia: list[list[float]]
+    #: principal moments and the quaternion [x, y, z, w] rotating the principal axes into
+    #: the mesh axes (inertia = R diag(moments) R^T), as OMI_physics_body writes them
+    inertia_diagonal: list[float]
+    inertia_orientation: list[float]
     exterior_area: float
     interior_area: float
     interior_material: int
     linear_velocity: list[float]
     angular_velocity: list[float]
     bonds: list[Bond]
+    #: the compound collision shape: any number of convex pieces
     hulls: list[Hull]
     #: the stored result it belongs to (``GET /v1/fragments/{id}`` only)
     result_id: NotRequired[str]
@@ -116,6 +144,47 @@ class Fragment:
     def volume(self) -> float:
         """Its volume."""
         return float(self.meta["volume"])
+
+    @property
+    def mass(self) -> float:
+        """Its mass."""
+        return float(self.meta["mass"])
+
+    @property
+    def center_of_mass(self) -> tuple[float, float, float]:
+        """Its centre of mass (mesh coordinates): the origin of its shapes and GLB node."""
+        x, y, z = self.meta["center_of_mass"]
+        return float(x), float(y), float(z)
+
+    @property
+    def inertia_diagonal(self) -> tuple[float, float, float]:
+        """Its principal moments of inertia (about the centre of mass)."""
+        a, b, c = self.meta["inertia_diagonal"]
+        return float(a), float(b), float(c)
+
+    @property
+    def inertia_orientation(self) -> tuple[float, float, float, float]:
+        """The quaternion ``(x, y, z, w)`` of its principal axes in the mesh axes."""
+        x, y, z, w = self.meta["inertia_orientation"]
+        return float(x), float(y), float(z), float(w)
+
+    @property
+    def linear_velocity(self) -> tuple[float, float, float]:
+        """Its suggested initial velocity."""
+        x, y, z = self.meta["linear_velocity"]
+        return float(x), float(y), float(z)
+
+    @property
+    def angular_velocity(self) -> tuple[float, float, float]:
+        """Its suggested initial angular velocity (radians per second, mesh axes)."""
+        x, y, z = self.meta["angular_velocity"]
+        return float(x), float(y), float(z)
+
+    @property
+    def shapes(self) -> tuple[ConvexShape, ...]:
+        """Its compound collision shape: the convex pieces, vertices relative to the
+        centre of mass."""
+        return tuple(ConvexShape.from_json(h) for h in self.meta.get("hulls", []))
 
 
 @dataclass

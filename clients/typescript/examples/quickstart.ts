@@ -31,6 +31,12 @@ for await (const fragment of stream) {
 }
 console.log("trailer", stream.trailer);
 
+// A fragment's rigid body, typed for a physics engine (e.g. Rapier): its compound shape
+// is any number of convex pieces, points relative to the centre of mass.
+const body = fragments[0]!;
+console.log("body", body.mass, body.centerOfMass, body.inertiaDiagonal, body.inertiaOrientation);
+for (const { points, indices } of body.shapes) console.log("  shape", points.length / 3, indices.length / 3);
+
 // The stored result and its fragments.
 const glb = await cleave.downloadResult(stream.resultId!);
 const first = await cleave.downloadFragment(fragments[0]!.id);

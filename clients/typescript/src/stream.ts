@@ -2,7 +2,38 @@
 
 import { RequestTimeoutError, StreamError } from "./errors.js";
 import { FRAMES_MEDIA_TYPE, FrameDecoder, type Frame } from "./frames.js";
-import type { FragmentMeta, StreamHeader, StreamTrailer } from "./types.js";
+import type { ConvexShape, FragmentMeta, Hull, StreamHeader, StreamTrailer, Vec3 } from "./types.js";
+
+type Quat = readonly [number, number, number, number];
+
+function numbers(value: unknown, count: number, what: string): number[] {
+  if (!Array.isArray(value) || value.length !== count || !value.every((x) => Number.isFinite(x))) {
+    throw new StreamError(`fragment metadata: ${what} is not ${count} numbers`);
+  }
+  return value.map(Number);
+}
+
+function vec3(value: unknown, what: string): Vec3 {
+  const [x, y, z] = numbers(value, 3, what) as [number, number, number];
+  return [x, y, z];
+}
+
+function quat(value: unknown, what: string): Quat {
+  const [x, y, z, w] = numbers(value, 4, what) as [number, number, number, number];
+  return [x, y, z, w];
+}
+
+/** A metadata hull as typed arrays (a malformed one throws a `StreamError`). */
+function convexShape(hull: Hull): ConvexShape {
+  const vertices = Array.isArray(hull?.vertices) ? hull.vertices : [];
+  const triangles = Array.isArray(hull?.triangles) ? hull.triangles : [];
+  const points = new Float32Array(vertices.flatMap((v) => numbers(v, 3, "a shape vertex")));
+  const indices = new Uint32Array(triangles.flatMap((t) => numbers(t, 3, "a shape triangle")));
+  if (indices.some((i) => !Number.isInteger(i) || i >= vertices.length)) {
+    throw new StreamError("fragment metadata: a shape triangle names a vertex it does not have");
+  }
+  return { points, indices };
+}
 
 /** One fragment: its metadata (ID, cell, mass properties, hulls, bonds, velocities) and GLB. */
 export class Fragment {
@@ -30,6 +61,41 @@ export class Fragment {
   /** Its volume. */
   get volume(): number {
     return Number(this.meta.volume);
+  }
+
+  /** Its mass. */
+  get mass(): number {
+    return Number(this.meta.mass);
+  }
+
+  /** Its centre of mass (mesh coordinates): the origin of its shapes and GLB node. */
+  get centerOfMass(): Vec3 {
+    return vec3(this.meta.center_of_mass, "center_of_mass");
+  }
+
+  /** Its principal moments of inertia (about the centre of mass). */
+  get inertiaDiagonal(): Vec3 {
+    return vec3(this.meta.inertia_diagonal, "inertia_diagonal");
+  }
+
+  /** The quaternion `[x, y, z, w]` of its principal axes in the mesh axes. */
+  get inertiaOrientation(): Quat {
+    return quat(this.meta.inertia_orientation, "inertia_orientation");
+  }
+
+  /** Its suggested initial velocity. */
+  get linearVelocity(): Vec3 {
+    return vec3(this.meta.linear_velocity, "linear_velocity");
+  }
+
+  /** Its suggested initial angular velocity (radians per second, mesh axes). */
+  get angularVelocity(): Vec3 {
+    return vec3(this.meta.angular_velocity, "angular_velocity");
+  }
+
+  /** Its compound collision shape: the convex pieces, relative to the centre of mass. */
+  get shapes(): ConvexShape[] {
+    return (Array.isArray(this.meta.hulls) ? this.meta.hulls : []).map(convexShape);
   }
 }
 

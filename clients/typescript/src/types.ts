@@ -36,8 +36,26 @@ export type PatternRef = FractureRequest["pattern"];
 /** A point or direction in mesh coordinates. */
 export type Vec3 = readonly [number, number, number];
 
+/** One convex piece of a fragment's compound collision shape, as the metadata has it. */
+export interface Hull {
+  /** Vertices relative to the centre of mass (mesh axes and units). */
+  vertices: number[][];
+  /** Outward triangles: indices into `vertices`. */
+  triangles: number[][];
+}
+
+/** One convex collision shape, typed for physics engines (e.g. Rapier's `convexMesh`). */
+export interface ConvexShape {
+  /** Vertices relative to the centre of mass, flat `x, y, z, x, y, z, …`. */
+  points: Float32Array;
+  /** Outward triangles, flat: three indices into `points` (by vertex) each. */
+  indices: Uint32Array;
+}
+
 /** One fragment's metadata: a FRAG frame's JSON, or `GET /v1/fragments/{id}`. */
 export interface FragmentMeta {
+  /** The metadata schema version (2: principal inertia, compound shapes). */
+  schema: number;
   id: string;
   /** The pattern cell it came from (-1 for a piece outside every cell: see `remainder`). */
   cell: number;
@@ -47,11 +65,17 @@ export interface FragmentMeta {
   volume: number;
   mass: number;
   center_of_mass: number[];
+  /** About the centre of mass, mesh axes. */
   inertia: number[][];
+  /** Principal moments of inertia. */
+  inertia_diagonal: number[];
+  /** Quaternion `[x, y, z, w]` of the principal axes in the mesh axes (I = R diag Rᵀ). */
+  inertia_orientation: number[];
   linear_velocity: number[];
   angular_velocity: number[];
   bonds: { fragment: string; area: number }[];
-  hulls: unknown[];
+  /** The compound collision shape: any number of convex pieces. */
+  hulls: Hull[];
   remainder: boolean;
   [key: string]: unknown;
 }

@@ -19,6 +19,7 @@ test("examples/quickstart runs", { skip: liveSkip() }, async () => {
   });
   assert.match(stdout, /^mesh mesh_[0-9a-f]{32} 5856 triangles$/m);
   assert.match(stdout, /^result res_[0-9a-f]+ of 24 cells$/m);
+  assert.match(stdout, /^ {2}shape \d+ \d+$/m); // a fragment's convex shapes, typed
   assert.match(stdout, /^set vset_[0-9a-f]{32} swap var_[0-9a-f]+ \d+ bytes$/m);
   assert.match(stdout, /^error 404 urn:cleave:problem:not-found /m);
 });

@@ -319,3 +319,76 @@ describe("errors", () => {
     await assert.rejects(call, (error) => error === reason);
   });
 });
+
+describe("Fragment physics", () => {
+  const tet = {
+    vertices: [
+      [0, 0, 0],
+      [1, 0, 0],
+      [0, 1, 0],
+      [0, 0, 1],
+    ],
+    triangles: [
+      [0, 2, 1],
+      [0, 1, 3],
+      [0, 3, 2],
+      [1, 2, 3],
+    ],
+  };
+  const moved = { ...tet, vertices: tet.vertices.map(([x, y, z]) => [x! + 2, y!, z!]) };
+  const meta = {
+    id: "frg_0",
+    schema: 2,
+    mass: 2,
+    center_of_mass: [1, 2, 3],
+    inertia_diagonal: [1, 2, 3],
+    inertia_orientation: [0, 0, 0.6, 0.8],
+    linear_velocity: [0, -1, 0],
+    angular_velocity: [0, 0, 2],
+    hulls: [tet, moved],
+  };
+
+  function fragmentOf(fragMeta: Record<string, unknown>): Promise<import("../src/index.js").Fragment[]> {
+    const body = concat([
+      encodeFrame("HEAD", {
+        schema: "cleave.fragments",
+        version: 1,
+        mesh: "m",
+        pattern: "p",
+        result: "r",
+        cells: 1,
+      }),
+      encodeFrame("FRAG", fragMeta, new Uint8Array(4)),
+      encodeFrame("TAIL", { status: "ok", fragments: 1 }),
+    ]);
+    return streamingClient(() => body)
+      .fracture("m", "p", [0, 0, 0])
+      .then((stream) => stream.toArray());
+  }
+
+  test("exposes the compound shapes as typed arrays and the mass properties", async () => {
+    const [fragment] = await fragmentOf(meta);
+    assert.equal(fragment!.mass, 2);
+    assert.deepEqual(fragment!.centerOfMass, [1, 2, 3]);
+    assert.deepEqual(fragment!.inertiaDiagonal, [1, 2, 3]);
+    assert.deepEqual(fragment!.inertiaOrientation, [0, 0, 0.6, 0.8]);
+    assert.deepEqual(fragment!.linearVelocity, [0, -1, 0]);
+    assert.deepEqual(fragment!.angularVelocity, [0, 0, 2]);
+    const shapes = fragment!.shapes;
+    assert.equal(shapes.length, 2); // any number of convex pieces
+    assert.ok(shapes[0]!.points instanceof Float32Array && shapes[0]!.indices instanceof Uint32Array);
+    assert.deepEqual(Array.from(shapes[0]!.points), tet.vertices.flat());
+    assert.deepEqual(Array.from(shapes[0]!.indices), tet.triangles.flat());
+    assert.deepEqual(Array.from(shapes[1]!.points.subarray(0, 3)), [2, 0, 0]);
+  });
+
+  test("a shape naming a vertex it lacks is a StreamError", async () => {
+    const [fragment] = await fragmentOf({
+      ...meta,
+      hulls: [{ vertices: [[0, 0, 0]], triangles: [[0, 1, 2]] }],
+    });
+    assert.throws(() => fragment!.shapes, StreamError);
+    const [none] = await fragmentOf({ ...meta, center_of_mass: [1, 2] });
+    assert.throws(() => none!.centerOfMass, /center_of_mass is not 3 numbers/);
+  });
+});

@@ -11,9 +11,13 @@ A response body is a sequence of frames, each::
 
 Order: exactly one ``HEAD`` first (``schema``, ``version``, the mesh, pattern and result
 IDs, ``cells`` in the pattern, and ``fragments`` when already known), then one ``FRAG``
-per fragment in a deterministic order (JSON: the fragment's metadata — ID, cell, parent,
-volume, mass properties, hulls, bonds, velocity), then either one ``TAIL`` (``status``
-``"ok"``, the fragment count, ``timings`` in seconds) or, if the fracture fails after
+per fragment in a deterministic order (JSON: the fragment's metadata, ``schema`` 2 — ID,
+cell, parent, volume, mass, centre of mass, inertia tensor and its principal form
+``inertia_diagonal`` + ``inertia_orientation`` (quaternion x, y, z, w), velocities, bonds,
+and ``hulls``: the compound collision shape, any number of convex pieces, each
+``vertices`` relative to the centre of mass and outward ``triangles``; the GLB carries the
+same body as ``OMI_physics_body`` / ``OMI_physics_shape``), then either one ``TAIL``
+(``status`` ``"ok"``, the fragment count, ``timings`` in seconds) or, if the fracture fails after
 the response started, one ``FAIL`` whose JSON is an RFC 9457 problem object. Nothing
 follows ``TAIL`` or ``FAIL``; a stream that ends without either was cut off.
 """

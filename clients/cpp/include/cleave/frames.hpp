@@ -16,6 +16,7 @@
 // any event loop. StreamState checks the frame order on top of it.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <deque>
@@ -95,8 +96,16 @@ class FrameParser {
   bool failed_ = false;
 };
 
+/// One convex piece of a fragment's compound collision shape: vertices relative to the
+/// centre of mass (mesh axes and units) and outward triangles (indices into `vertices`).
+struct ConvexShape {
+  std::vector<std::array<double, 3>> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
+
 /// One fragment: its metadata (ID, cell, parent, volume, mass properties, hulls, bonds,
-/// velocity) and its GLB bytes.
+/// velocity) and its GLB bytes. The typed accessors below throw StreamError when the
+/// metadata lacks the field or has it malformed.
 struct Fragment {
   nlohmann::json meta;
   std::vector<std::uint8_t> glb;
@@ -105,6 +114,18 @@ struct Fragment {
   /// The pattern cell it came from; empty for a remainder piece.
   std::optional<int> cell() const;
   double volume() const { return meta.at("volume").get<double>(); }
+  double mass() const;
+  /// The centre of mass (mesh coordinates): the origin of the shapes and the GLB node.
+  std::array<double, 3> centerOfMass() const;
+  /// The principal moments of inertia (about the centre of mass).
+  std::array<double, 3> inertiaDiagonal() const;
+  /// The quaternion {x, y, z, w} rotating the principal axes into the mesh axes.
+  std::array<double, 4> inertiaOrientation() const;
+  std::array<double, 3> linearVelocity() const;
+  /// Radians per second, mesh axes.
+  std::array<double, 3> angularVelocity() const;
+  /// The compound collision shape: any number of convex pieces (the metadata's `hulls`).
+  std::vector<ConvexShape> shapes() const;
 };
 
 /// The order of a fracture stream: HEAD, FRAG*, then TAIL (FAIL throws StreamError).
