@@ -220,8 +220,11 @@ export class App {
     let snapshot: Piece | null = null;
     const onFragment = (fragment: Fragment): void => {
       this.pending += 1;
+      // Parse at once (image decoding runs in parallel); add in stream order.
+      const parsed = pieceFromFrame(fragment.meta, fragment.glb);
+      parsed.catch(() => {});
       chain = chain.then(async () => {
-        const piece = await pieceFromFrame(fragment.meta, fragment.glb);
+        const piece = await parsed;
         if (parent === null) {
           if (!removed) this.clearPieces();
           removed = true;
