@@ -321,9 +321,17 @@ def test_a_fragments_glb_physics_and_its_frame_metadata_agree(viewer: Viewer) ->
         both = viewer.page.evaluate("(id) => window.cleaveViewer.bodies(id)", fragment["id"])
         frame, glb = both["frame"], both["glb"]
         assert frame is not None and glb is not None
+        # The metadata's tensor, and the page's own eigen-decomposition of it (used when
+        # a body comes without the principal form), agree with the principal form.
+        tensor = np.array(both["tensor"])
+        scale = np.abs(tensor).max()
+        assert np.allclose(frame["inertia"], tensor, atol=1e-9 * scale)
+        assert np.allclose(both["eigen"]["inertia"], tensor, atol=1e-9 * scale)
+        assert sorted(both["eigen"]["moments"]) == pytest.approx(
+            sorted(np.linalg.eigvalsh(tensor)), rel=1e-9, abs=1e-12 * scale
+        )
         assert glb["mass"] == pytest.approx(frame["mass"], rel=1e-9)
         assert glb["com"] == pytest.approx(frame["com"], abs=1e-6)
-        scale = np.abs(np.array(frame["inertia"])).max()
         assert np.allclose(glb["inertia"], frame["inertia"], atol=1e-6 * scale)
         assert glb["linearVelocity"] == pytest.approx(frame["linearVelocity"], abs=1e-6)
         assert glb["angularVelocity"] == pytest.approx(frame["angularVelocity"], abs=1e-6)

@@ -10,19 +10,20 @@ import {
   ApiError,
   CleaveClient,
   FRAMES_MEDIA_TYPE,
+  Fragment,
   FrameDecoder,
   JobFailedError,
   StreamError,
   StreamState,
   problemOf,
-  type Fragment,
   type JobInfo,
   type StreamHeader,
   type StreamTrailer,
 } from "cleave-client";
 
-export { ApiError, JobFailedError, StreamError, type Fragment };
+export { ApiError, Fragment, JobFailedError, StreamError };
 export type {
+  ConvexShape,
   JobInfo,
   MeshInfo,
   PatternCells,

@@ -11,16 +11,14 @@
  * Everything is in the mesh's own frame and units.
  */
 
+import { Fragment, type ConvexShape } from "./api.js";
 import { THREE, type GLTF } from "./vendor.js";
+
+export type { ConvexShape };
 
 export type Vec3 = [number, number, number];
 export type Quat = [number, number, number, number];
 
-/** One convex collision shape: points relative to the centre of mass (and triangles). */
-export interface ConvexShape {
-  points: Float32Array;
-  triangles: Uint32Array | null;
-}
 
 export interface BodySpec {
   mass: number;
@@ -107,39 +105,36 @@ export function principal(tensor: number[][]): { moments: Vec3; frame: Quat } {
   return { moments: [a[0]![0]!, a[1]![1]!, a[2]![2]!], frame: [q.x, q.y, q.z, q.w] };
 }
 
-function hullShapes(hulls: unknown): ConvexShape[] {
-  if (!Array.isArray(hulls)) return [];
-  const shapes: ConvexShape[] = [];
-  for (const hull of hulls as Json[]) {
-    const vertices = hull?.["vertices"];
-    if (!Array.isArray(vertices) || vertices.length < 4) continue;
-    const points = new Float32Array((vertices as number[][]).flat().map(Number));
-    const tris = hull["triangles"];
-    const triangles = Array.isArray(tris) ? new Uint32Array((tris as number[][]).flat().map(Number)) : null;
-    shapes.push({ points, triangles });
+/** The principal form the metadata gives, else the eigen-decomposition of `inertia`. */
+function principalOf(fragment: Fragment): { moments: Vec3; frame: Quat } {
+  try {
+    return { moments: [...fragment.inertiaDiagonal], frame: [...fragment.inertiaOrientation] };
+  } catch {
+    return principal((fragment.meta.inertia as number[][] | undefined) ?? []);
   }
-  return shapes;
 }
 
-/** The body described by FRAG metadata or same-keyed GLB extras; `null` without a mass. */
+/**
+ * The body described by FRAG metadata or same-keyed GLB extras (read through the
+ * TypeScript client's `Fragment`); `null` without a mass or a centre of mass.
+ */
 export function bodyFromMeta(meta: Json): BodySpec | null {
-  const mass = Number(meta["mass"]);
-  if (!(mass > 0) || !Array.isArray(meta["center_of_mass"])) return null;
-  const diagonal = meta["inertia_diagonal"];
-  const orientation = quat(meta["inertia_orientation"]);
-  const inertia =
-    Array.isArray(diagonal) && orientation !== null
-      ? { moments: vec3(diagonal), frame: orientation }
-      : principal((meta["inertia"] as number[][] | undefined) ?? []);
-  return {
-    mass,
-    com: vec3(meta["center_of_mass"]),
-    moments: inertia.moments,
-    frame: inertia.frame,
-    linearVelocity: vec3(meta["linear_velocity"]),
-    angularVelocity: vec3(meta["angular_velocity"]),
-    shapes: hullShapes(meta["hulls"]),
-  };
+  const fragment = new Fragment(meta as unknown as Fragment["meta"], new Uint8Array(0));
+  try {
+    if (!(fragment.mass > 0)) return null;
+    const inertia = principalOf(fragment);
+    return {
+      mass: fragment.mass,
+      com: [...fragment.centerOfMass],
+      moments: inertia.moments,
+      frame: inertia.frame,
+      linearVelocity: vec3(meta["linear_velocity"]),
+      angularVelocity: vec3(meta["angular_velocity"]),
+      shapes: fragment.shapes,
+    };
+  } catch {
+    return null; // no centre of mass, or malformed shapes: no body
+  }
 }
 
 function extension(object: THREE.Object3D, name: string): Json | null {
@@ -166,7 +161,7 @@ async function omiShape(gltf: GLTF, index: number, offset: THREE.Vector3): Promi
       points[3 * i + 2] = position.getZ(i) + offset.z;
     }
     const index = geometry!.getIndex();
-    found = { points, triangles: index === null ? null : new Uint32Array(index.array) };
+    found = { points, indices: index === null ? new Uint32Array(0) : new Uint32Array(index.array) };
   });
   return found;
 }

@@ -7,7 +7,7 @@
 import "./viewer.css";
 import { Api, describe, type PatternInfo, type PatternParams } from "./api.js";
 import { App, type FractureControls } from "./app.js";
-import { bodyFromMeta, bodyFromNode, tensorOf, type BodySpec } from "./bodies.js";
+import { bodyFromMeta, bodyFromNode, principal, tensorOf, type BodySpec } from "./bodies.js";
 import { byId, fillList, hideMessage, num, optionalNumber, showMessage, vec } from "./dom.js";
 import { cellsPreview, patternKinds, readFields, renderFields, type ParamField } from "./patterns.js";
 import { initPhysics, STEP_SECONDS } from "./physics.js";
@@ -467,7 +467,13 @@ function installHook(page: Page): void {
               angularVelocity: spec.angularVelocity,
               shapes: spec.shapes.map((shape) => Array.from(shape.points)),
             };
-      return { frame: describeBody(bodyFromMeta(piece.meta)), glb: describeBody(await bodyFromNode(piece.gltf, node)) };
+      const eigen = principal((piece.meta["inertia"] as number[][] | undefined) ?? []);
+      return {
+        frame: describeBody(bodyFromMeta(piece.meta)),
+        glb: describeBody(await bodyFromNode(piece.gltf, node)),
+        tensor: piece.meta["inertia"] ?? null,
+        eigen: { moments: eigen.moments, inertia: tensorOf({ ...piece.spec!, ...eigen }) },
+      };
     },
     render: () => page.stage.render(),
     /** Hide (or show again) the mesh, the fragments and their helpers: what is left is the

@@ -151,7 +151,8 @@ function shapeWireframes(spec: BodySpec): THREE.Group {
   group.position.set(...spec.com);
   spec.shapes.forEach((shape, index) => {
     const color = new THREE.Color().setHSL((0.5 + index * 0.618) % 1, 0.9, 0.55);
-    const lines = new THREE.LineSegments(edgesOf(shape.points, shape.triangles), new THREE.LineBasicMaterial({ color }));
+    const indices = shape.indices.length > 0 ? shape.indices : null;
+    const lines = new THREE.LineSegments(edgesOf(shape.points, indices), new THREE.LineBasicMaterial({ color }));
     lines.layers.set(HELPER_LAYER);
     group.add(lines);
   });
