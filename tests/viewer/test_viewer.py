@@ -9,6 +9,7 @@ import base64
 import io
 import json
 import textwrap
+import zipfile
 from typing import Any
 
 import httpx
@@ -17,6 +18,7 @@ import pytest
 import trimesh
 from PIL import Image
 
+from tests.conftest import mesh_path
 from tests.viewer.conftest import Viewer
 from tests.viewer.images import check_picture
 
@@ -65,7 +67,6 @@ def test_click_fractures_the_sample_and_the_fragments_fall(viewer: Viewer) -> No
     lowest = min(f["minY"] for f in after.values())
     assert lowest >= state["floorY"] - FLOOR_TOLERANCE * state["size"], (lowest, state["floorY"])
     check_picture(*viewer.pictures("fallen"))
-    # The README's picture (docs/viewer.png is a copy): the page with the fallen fragments.
     viewer.screenshot("page.png", whole_page=True)
     assert viewer.console.unexpected() == []
 
@@ -339,3 +340,32 @@ def test_a_fragments_glb_physics_and_its_frame_metadata_agree(viewer: Viewer) ->
         for a, b in zip(glb["shapes"], frame["shapes"], strict=True):
             pa, pb = np.array(a).reshape(-1, 3), np.array(b).reshape(-1, 3)
             assert pa.shape == pb.shape and np.allclose(pa, pb, atol=1e-5), "same hull points"
+
+
+def spot_zip() -> bytes:
+    """Spot (shared test mesh) with its texture through an MTL, zipped as an artist would."""
+    obj = mesh_path("spot.obj").read_text(encoding="utf-8")
+    texture = mesh_path("spot_texture.png").read_bytes()
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as archive:
+        archive.writestr("spot.obj", "mtllib spot.mtl\nusemtl spot\n" + obj)
+        archive.writestr("spot.mtl", "newmtl spot\nKd 1 1 1\nmap_Kd spot_texture.png\n")
+        archive.writestr("spot_texture.png", texture)
+    return out.getvalue()
+
+
+def test_spot_with_its_texture_breaks_into_textured_fragments(viewer: Viewer) -> None:
+    data = spot_zip()
+    sample = viewer.state()["mesh"]
+    drop_file(viewer, "spot.zip", data)
+    viewer.wait(f"s.mesh !== {json.dumps(sample)} || s.error !== null", timeout_ms=300_000)
+    state = viewer.state()
+    assert state["error"] is None, state["error"]
+    assert state["textured"]["mesh"] == 1, "the whole mesh shows its texture"
+    state = fracture_sample(viewer)
+    assert state["textured"]["fragments"] >= state["fragments"] // 2
+    viewer.page.locator("#explode").fill("0.4")
+    check_picture(*viewer.pictures("spot"))
+    # The README's picture (docs/viewer.png is a copy): Spot's fragments, exploded.
+    viewer.screenshot("page-spot.png", whole_page=True)
+    assert viewer.console.unexpected() == []
