@@ -378,6 +378,25 @@ function count(root: THREE.Object3D, test: (mesh: THREE.Mesh) => boolean): numbe
   return n;
 }
 
+/** The centres of the triangles of the meshes under `root` (world frame). */
+function surfacePoints(root: THREE.Object3D): THREE.Vector3[] {
+  root.updateMatrixWorld(true);
+  const points: THREE.Vector3[] = [];
+  root.traverse((o) => {
+    const mesh = o as THREE.Mesh;
+    if (!mesh.isMesh || !mesh.layers.isEnabled(0)) return;
+    const position = mesh.geometry.getAttribute("position");
+    const index = mesh.geometry.getIndex();
+    const count = index === null ? position.count : index.count;
+    const corner = (k: number): THREE.Vector3 =>
+      new THREE.Vector3().fromBufferAttribute(position, index === null ? k : index.getX(k));
+    for (let k = 0; k + 2 < count; k += 3) {
+      points.push(corner(k).add(corner(k + 1)).add(corner(k + 2)).divideScalar(3).applyMatrix4(mesh.matrixWorld));
+    }
+  });
+  return points;
+}
+
 function isHighlighted(mesh: THREE.Mesh): boolean {
   return materials(mesh).every((m) => m.color.getHex() === INTERIOR_HIGHLIGHT.getHex());
 }
@@ -439,11 +458,22 @@ function installHook(page: Page): void {
           shapes: piece.spec?.shapes.length ?? 0,
         };
       }),
-    /** The page point of the mesh's centre, or of fragment `id`'s centre of mass. */
+    /**
+     * A page point where a click hits the whole mesh (`id` omitted: its centre when that
+     * hits, as on a convex mesh) or fragment `id`: the centre of its box, else the first
+     * of its triangles' centres that a click there would hit.
+     */
     pagePoint: (id?: string) => {
       const piece = id === undefined ? undefined : page.app.pieces.find((p) => p.id === id);
-      const point = piece === undefined ? page.app.bounds.getCenter(new THREE.Vector3()) : world(piece).getCenter(new THREE.Vector3());
-      return page.stage.toPage(point);
+      const root = piece === undefined ? page.stage.meshGroup : piece.group;
+      const hits = (at: { x: number; y: number }): boolean => {
+        const hit = page.stage.pick(at.x, at.y);
+        return hit !== null && (piece === undefined ? hit.piece === null : hit.piece === piece);
+      };
+      const centre = piece === undefined ? page.app.bounds.getCenter(new THREE.Vector3()) : world(piece).getCenter(new THREE.Vector3());
+      const first = page.stage.toPage(centre);
+      if (hits(first)) return first;
+      return surfacePoints(root).map((p) => page.stage.toPage(p)).find(hits) ?? first;
     },
     setMode: (mode: Mode) => {
       const radio = document.querySelector<HTMLInputElement>(`input[name="mode"][value="${mode}"]`);
