@@ -519,6 +519,11 @@ function installHook(page: Page): void {
   (window as unknown as { cleaveViewer: typeof hook }).cleaveViewer = hook;
 }
 
-const page = new Page();
-installHook(page);
-void page.boot();
+try {
+  const page = new Page();
+  installHook(page);
+  void page.boot();
+} catch (error) {
+  // No WebGL, say: the page still says what went wrong.
+  showMessage(describe(error));
+}
