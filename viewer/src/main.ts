@@ -525,5 +525,5 @@ try {
   void page.boot();
 } catch (error) {
   // No WebGL, say: the page still says what went wrong.
-  showMessage(describe(error));
+  showMessage({ title: "The 3D view cannot start", detail: describe(error).detail });
 }
