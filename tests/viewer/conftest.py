@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import socket
 import subprocess
-import tempfile
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -92,24 +91,35 @@ def _wait_ready(proc: subprocess.Popen[bytes], url: str, log_path: Path) -> None
 
 
 @pytest.fixture(scope="session")
-def browser_context() -> Iterator[Any]:
-    """Debian's Chromium, headless, with a fresh profile."""
+def pw() -> Iterator[Any]:
+    """Playwright (its driver only: the browser is Debian's)."""
     if not CHROMIUM.exists():
         pytest.fail(f"{CHROMIUM} is missing: run `make test-setup` (installs Debian's chromium)")
     from playwright.sync_api import sync_playwright
 
-    with tempfile.TemporaryDirectory(prefix="cleave-chromium-") as profile, sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(
-            profile,
-            executable_path=str(CHROMIUM),
-            args=CHROMIUM_FLAGS,
-            headless=True,
-            viewport={"width": 1280, "height": 800},
-        )
-        try:
-            yield context
-        finally:
-            context.close()
+    with sync_playwright() as playwright:
+        yield playwright
+
+
+def launch(pw: Any, profile: Path, *extra_flags: str) -> Any:
+    """Debian's Chromium, headless, with the fresh profile ``profile``."""
+    return pw.chromium.launch_persistent_context(
+        str(profile),
+        executable_path=str(CHROMIUM),
+        args=[*CHROMIUM_FLAGS, *extra_flags],
+        headless=True,
+        viewport={"width": 1280, "height": 800},
+    )
+
+
+@pytest.fixture(scope="session")
+def browser_context(pw: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    """The session's browser."""
+    context = launch(pw, tmp_path_factory.mktemp("chromium-profile"))
+    try:
+        yield context
+    finally:
+        context.close()
 
 
 @dataclass

@@ -10,6 +10,7 @@ import io
 import json
 import textwrap
 import zipfile
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -19,7 +20,7 @@ import trimesh
 from PIL import Image
 
 from tests.conftest import mesh_path
-from tests.viewer.conftest import Viewer
+from tests.viewer.conftest import Server, Viewer, launch
 from tests.viewer.images import check_picture
 
 #: A contact solver lets resting bodies sink by a sliver: below the floor means more.
@@ -369,3 +370,16 @@ def test_spot_with_its_texture_breaks_into_textured_fragments(viewer: Viewer) ->
     # The README's picture (docs/viewer.png is a copy): Spot's fragments, exploded.
     viewer.screenshot("page-spot.png", whole_page=True)
     assert viewer.console.unexpected() == []
+
+
+def test_without_webgl_the_page_says_why(server: Server, pw: Any, tmp_path: Path) -> None:
+    """Never a blank page: a browser without WebGL gets a message naming the failure."""
+    context = launch(pw, tmp_path / "profile", "--disable-3d-apis")
+    try:
+        page = context.new_page()
+        page.goto(f"{server.url}/viewer")
+        page.wait_for_selector("#error:not([hidden])")
+        assert page.locator("#error-title").inner_text() == "The 3D view cannot start"
+        assert "WebGL" in page.locator("#error-detail").inner_text()
+    finally:
+        context.close()
