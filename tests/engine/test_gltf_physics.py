@@ -78,7 +78,8 @@ def _accessor(doc: dict[str, Any], binary: bytes, index: int) -> np.ndarray:
     view = doc["bufferViews"][acc["bufferView"]]
     dtype = {5126: np.float32, 5125: np.uint32}[acc["componentType"]]
     width = {"SCALAR": 1, "VEC3": 3}[acc["type"]]
-    out = np.frombuffer(binary, dtype, acc["count"] * width, view["byteOffset"])
+    at = view["byteOffset"] + acc.get("byteOffset", 0)
+    out = np.frombuffer(binary, dtype, acc["count"] * width, at)
     return out.reshape(-1, width) if width > 1 else out
 
 

@@ -21,10 +21,12 @@ reads them as +Y up, right-handed, metres); mass is ``density`` × volume in tho
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -62,98 +64,157 @@ class BodyPhysics:
 
 
 class Builder(Protocol):
-    """The GLB writer's binary chunk: blocks of bytes with views and accessors."""
+    """The GLB writer's binary chunk: blocks of bytes, and its views and accessors."""
+
+    views: list[dict[str, Any]]
+    accessors: list[dict[str, Any]]
 
     def block(self, data: NDArray[np.uint8]) -> int: ...
 
-    def accessor(
-        self,
-        offset: int,
-        count: int,
-        kind: str,
-        ctype: int,
-        target: int,
-        bounds: FloatArray | None = None,
-    ) -> int: ...
 
-
-def _quaternion(r: FloatArray) -> list[float]:
-    """The unit quaternion ``[x, y, z, w]`` of rotation matrix ``r`` (``w ≥ 0``)."""
-    t = float(np.trace(r))
-    if t > 0:
-        s = 2.0 * np.sqrt(t + 1.0)
-        q = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1], 0.25 * s * s])
+@nb.njit(cache=True, nogil=True)
+def _quaternion(r: np.ndarray, out: np.ndarray) -> None:
+    """The unit quaternion ``[x, y, z, w]`` (``w ≥ 0``) of rotation matrix ``r`` into
+    ``out``. Row k of the symmetric matrix ``K`` (``K_kk = 1 + 2 r_kk - trace`` for x, y,
+    z, ``1 + trace`` for w) is ``4 q_k q``; the row with the largest diagonal entry (the
+    largest ``|q_k|``) is the best conditioned."""
+    t = r[0, 0] + r[1, 1] + r[2, 2]
+    a, b, c = r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]
+    d, e, f = r[0, 1] + r[1, 0], r[0, 2] + r[2, 0], r[1, 2] + r[2, 1]
+    kx, ky, kz, kw = 1 + 2 * r[0, 0] - t, 1 + 2 * r[1, 1] - t, 1 + 2 * r[2, 2] - t, 1 + t
+    if kx >= ky and kx >= kz and kx >= kw:
+        x, y, z, w = kx, d, e, a
+    elif ky >= kz and ky >= kw:
+        x, y, z, w = d, ky, f, b
+    elif kz >= kw:
+        x, y, z, w = e, f, kz, c
     else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(max(1.0 + r[i, i] - r[j, j] - r[k, k], 0.0))
-        q = np.zeros(4)
-        q[i] = 0.25 * s * s
-        q[j] = r[j, i] + r[i, j]
-        q[k] = r[k, i] + r[i, k]
-        q[3] = r[k, j] - r[j, k]
-    q /= np.linalg.norm(q)
-    if q[3] < 0:
-        q = -q
-    out: list[float] = q.tolist()
-    return out
+        x, y, z, w = a, b, c, kw
+    scale = (-1.0 if w < 0 else 1.0) / np.sqrt(x * x + y * y + z * z + w * w)
+    out[0], out[1], out[2], out[3] = x * scale, y * scale, z * scale, w * scale
+
+
+@nb.njit(cache=True, nogil=True)
+def _jacobi(a: np.ndarray, v: np.ndarray) -> None:
+    """Diagonalise the symmetric 3×3 ``a`` in place by cyclic Jacobi rotations,
+    accumulating them in ``v`` (starting from the identity): ``a₀ = v diag(a) vᵀ``."""
+    for _sweep in range(64):
+        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+        if off == 0.0 or off <= 1e-36 * (a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2):
+            return
+        for pair in range(3):
+            p, q = (0, 0, 1)[pair], (1, 2, 2)[pair]
+            if a[p, q] == 0.0:
+                continue
+            theta = (a[q, q] - a[p, p]) / (2.0 * a[p, q])
+            t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+            if theta < 0:
+                t = -t
+            c = 1.0 / np.sqrt(t * t + 1.0)
+            s = t * c
+            for k in range(3):  # a <- a J (columns p, q)
+                akp, akq = a[k, p], a[k, q]
+                a[k, p], a[k, q] = c * akp - s * akq, s * akp + c * akq
+            for k in range(3):  # a <- Jᵀ a (rows p, q)
+                apk, aqk = a[p, k], a[q, k]
+                a[p, k], a[q, k] = c * apk - s * aqk, s * apk + c * aqk
+            for k in range(3):
+                vkp, vkq = v[k, p], v[k, q]
+                v[k, p], v[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
+
+
+@nb.njit(cache=True, nogil=True)
+def _axes(m: np.ndarray, moments: np.ndarray, axes: np.ndarray) -> None:
+    """Eigen-decomposition of the symmetric ``m`` into ascending ``moments`` and the
+    columns of ``axes``: the first two with their largest-magnitude component positive,
+    the third their cross product (a proper rotation)."""
+    a = m.copy()
+    v = np.eye(3)
+    _jacobi(a, v)
+    order = [0, 1, 2]  # ascending moments (a stable sort of three)
+    for i in range(1, 3):
+        j = i
+        while j > 0 and a[order[j], order[j]] < a[order[j - 1], order[j - 1]]:
+            order[j], order[j - 1] = order[j - 1], order[j]
+            j -= 1
+    for c in range(2):
+        src = order[c]
+        big = 0
+        for j in range(1, 3):
+            if abs(v[j, src]) > abs(v[big, src]):
+                big = j
+        sign = -1.0 if v[big, src] < 0 else 1.0
+        for j in range(3):
+            axes[j, c] = sign * v[j, src]
+    axes[0, 2] = axes[1, 0] * axes[2, 1] - axes[2, 0] * axes[1, 1]
+    axes[1, 2] = axes[2, 0] * axes[0, 1] - axes[0, 0] * axes[2, 1]
+    axes[2, 2] = axes[0, 0] * axes[1, 1] - axes[1, 0] * axes[0, 1]
+    for j in range(3):
+        moments[j] = a[order[j], order[j]]
+
+
+@nb.njit(cache=True, nogil=True)
+def _principal_kernel(tensors: np.ndarray) -> Any:
+    """:func:`principal_many` of ``tensors`` (n, 3, 3)."""
+    n = tensors.shape[0]
+    moments = np.zeros((n, 3))
+    quats = np.zeros((n, 4))
+    ok = np.zeros(n, dtype=np.bool_)
+    axes = np.zeros((3, 3))
+    for i in range(n):
+        m = np.empty((3, 3))
+        scale = 0.0
+        finite = True
+        for j in range(3):
+            for k in range(3):
+                m[j, k] = 0.5 * (tensors[i, j, k] + tensors[i, k, j])
+                finite = finite and np.isfinite(m[j, k])
+                scale = max(scale, abs(m[j, k]))
+        if not finite:
+            quats[i, 3] = 1.0
+            continue
+        off = max(abs(m[0, 1]), abs(m[0, 2]), abs(m[1, 2]))
+        if off <= _DIAGONAL * scale:
+            for j in range(3):
+                moments[i, j] = m[j, j]
+                for k in range(3):
+                    axes[j, k] = 1.0 if j == k else 0.0
+        else:
+            _axes(m, moments[i], axes)
+        top = moments[i].max()
+        ok[i] = scale > 0 and top > 0
+        for j in range(3):
+            moments[i, j] = max(moments[i, j], _MIN_MOMENT * top)
+        _quaternion(axes, quats[i])
+    return moments, quats, ok
+
+
+def principal_many(inertia: FloatArray) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Principal moments (n, 3), the quaternions ``[x, y, z, w]`` (n, 4) rotating the
+    principal axes into the node's axes (``I = R diag(d) Rᵀ``) of tensors (n, 3, 3), and
+    which of them have any (a zero or non-finite tensor has none). Conventions
+    (deterministic): an axis-aligned tensor keeps its axes (identity); otherwise the
+    moments ascend, the first two axes have their largest-magnitude component positive,
+    the third is their cross product, and the quaternion has ``w ≥ 0``. A moment below
+    ``1e-12`` of the largest (a sliver's numerical zero) is raised to that."""
+    tensors = np.ascontiguousarray(inertia, dtype=np.float64).reshape(-1, 3, 3)
+    moments, quats, ok = _principal_kernel(tensors)
+    return moments, quats, ok
 
 
 def principal_inertia(inertia: FloatArray) -> tuple[list[float], list[float]] | None:
-    """The principal moments and the quaternion ``[x, y, z, w]`` rotating the principal
-    axes into the node's axes (``I = R diag(d) Rᵀ``), or ``None`` when the tensor is zero
-    or not finite. Conventions (deterministic): an axis-aligned tensor keeps its axes
-    (identity); otherwise the moments ascend, the first two axes have their
-    largest-magnitude component positive, the third is their cross product, and the
-    quaternion has ``w ≥ 0``."""
-    t = np.asarray(inertia, dtype=np.float64).reshape(3, 3)
-    t = 0.5 * (t + t.T)
-    scale = float(np.abs(t).max())
-    if not (np.isfinite(t).all() and scale > 0):
+    """:func:`principal_many` of one tensor: ``(moments, quaternion)`` or ``None``."""
+    moments, quats, ok = principal_many(np.asarray(inertia, dtype=np.float64)[None])
+    if not ok[0]:
         return None
-    off = t - np.diag(np.diag(t))
-    if float(np.abs(off).max()) <= _DIAGONAL * scale:
-        moments, axes = np.diag(t).copy(), np.eye(3)
-    else:
-        moments, axes = np.linalg.eigh(t)
-        for c in range(2):
-            col = axes[:, c]
-            if col[int(np.argmax(np.abs(col)))] < 0:
-                axes[:, c] = -col
-        axes[:, 2] = np.cross(axes[:, 0], axes[:, 1])
-    top = float(moments.max())
-    if not top > 0:
-        return None
-    diag: list[float] = np.maximum(moments, _MIN_MOMENT * top).tolist()
-    return diag, _quaternion(axes)
-
-
-def motion(body: BodyPhysics) -> dict[str, Any]:
-    """The rigid body's motion properties (shared by OMI and KHR, without ``type``)."""
-    out: dict[str, Any] = {
-        "centerOfMass": [0.0, 0.0, 0.0],
-        "linearVelocity": [float(x) for x in body.linear_velocity],
-        "angularVelocity": [float(x) for x in body.angular_velocity],
-    }
-    principal = principal_inertia(body.inertia)
-    if np.isfinite(body.mass) and body.mass > 0 and principal is not None:
-        out["mass"] = float(body.mass)
-        out["inertiaDiagonal"], out["inertiaOrientation"] = principal
-    return out
+    diag: list[float] = moments[0].tolist()
+    quat: list[float] = quats[0].tolist()
+    return diag, quat
 
 
 def usable(shapes: Sequence[ConvexPiece]) -> list[ConvexPiece]:
     """The shapes with at least one triangle (an empty one cannot be a convex shape)."""
     return [s for s in shapes if len(s.vertices) >= 3 and len(s.triangles) >= 1]
-
-
-def shape_arrays(
-    shape: ConvexPiece, origin: FloatArray
-) -> tuple[NDArray[np.float32], NDArray[np.uint32]]:
-    """A shape's vertices relative to ``origin`` (float32) and triangles (uint32)."""
-    pos = (np.asarray(shape.vertices, dtype=np.float64) - origin).astype(np.float32)
-    tri = np.ascontiguousarray(shape.triangles, dtype=np.uint32).reshape(-1, 3)
-    return np.ascontiguousarray(pos), tri
 
 
 @dataclass
@@ -183,38 +244,104 @@ class PhysicsWriter:
             return
         nodes: list[dict[str, Any]] = doc.setdefault("nodes", [])
         meshes: list[dict[str, Any]] = doc.setdefault("meshes", [])
-        shapes: list[dict[str, Any]] = []
-        data_nodes: list[dict[str, Any]] = []
-        colliders: list[dict[str, Any]] = []
-        n_colliders = sum(len(usable(body.physics.shapes)) for body in self._bodies)
-        first_collider, first_data = len(nodes), len(nodes) + n_colliders
-        for body in self._bodies:
+        shapes = [usable(body.physics.shapes) for body in self._bodies]
+        accessors = self._shape_accessors(shapes)
+        n_shapes = len(accessors)
+        first_collider, first_data, first_mesh = len(nodes), len(nodes) + n_shapes, len(meshes)
+        props = _motions([body.physics for body in self._bodies])
+        colliders, data_nodes, omi_shapes = [], [], []
+        s = 0
+        for body, pieces, motion in zip(self._bodies, shapes, props, strict=True):
             name = str(body.node.get("name", "body"))
-            children = []
-            for k, shape in enumerate(usable(body.physics.shapes)):
-                s = len(shapes)
-                meshes.append(self._shape_mesh(f"{name}_shape_{k}", shape, body.origin))
-                shapes.append({"type": "convex", "convex": {"mesh": len(meshes) - 1}})
-                data_nodes.append({"name": f"{name}_shape_{k}", "mesh": len(meshes) - 1})
-                children.append(first_collider + s)
+            for k in range(len(pieces)):
+                a_pos, a_idx = accessors[s]
+                primitive = {"attributes": {"POSITION": a_pos}, "indices": a_idx, "mode": TRIANGLES}
+                meshes.append({"name": f"{name}_shape_{k}", "primitives": [primitive]})
+                omi_shapes.append({"type": "convex", "convex": {"mesh": first_mesh + s}})
+                data_nodes.append({"name": f"{name}_shape_{k}", "mesh": first_mesh + s})
                 colliders.append(_collider(f"{name}_collider_{k}", s, first_data + s))
-            _make_body(body.node, motion(body.physics), children)
+                s += 1
+            children = range(first_collider + s - len(pieces), first_collider + s)
+            _make_body(body.node, motion, children)
         nodes += colliders + data_nodes
-        used = [KHR_BODIES, OMI_BODY] + ([OMI_SHAPE] if shapes else [])
+        used = [KHR_BODIES, OMI_BODY] + ([OMI_SHAPE] if omi_shapes else [])
         doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), *used})
-        if shapes:
-            doc.setdefault("extensions", {})[OMI_SHAPE] = {"shapes": shapes}
+        if omi_shapes:
+            doc.setdefault("extensions", {})[OMI_SHAPE] = {"shapes": omi_shapes}
 
-    def _shape_mesh(self, name: str, shape: ConvexPiece, origin: FloatArray) -> dict[str, Any]:
-        """The glTF mesh of one convex shape: one triangle primitive, no material."""
-        pos, tri = shape_arrays(shape, origin)
-        bounds = np.stack([pos.min(axis=0), pos.max(axis=0)]).astype(np.float64)
-        at = self._b.block(pos.reshape(-1).view(np.uint8))
-        a_pos = self._b.accessor(at, len(pos), "VEC3", FLOAT, ARRAY_BUFFER, bounds)
-        at = self._b.block(tri.reshape(-1).view(np.uint8))
-        a_idx = self._b.accessor(at, tri.size, "SCALAR", UNSIGNED_INT, ELEMENT_ARRAY_BUFFER)
-        primitive = {"attributes": {"POSITION": a_pos}, "indices": a_idx, "mode": TRIANGLES}
-        return {"name": name, "primitives": [primitive]}
+    def _shape_accessors(self, shapes: list[list[ConvexPiece]]) -> list[tuple[int, int]]:
+        """Every shape's positions (relative to its body's origin, float32, with bounds)
+        and triangle indices as accessors into two shared views; their indices."""
+        flat = [
+            (np.asarray(p.vertices, dtype=np.float64) - body.origin, p.triangles)
+            for body, pieces in zip(self._bodies, shapes, strict=True)
+            for p in pieces
+        ]
+        if not flat:
+            return []
+        counts = np.array([len(v) for v, _ in flat])
+        sizes = np.array([3 * len(t) for _, t in flat])
+        pos = np.concatenate([v for v, _ in flat]).astype(np.float32)
+        idx = np.concatenate([np.asarray(t, dtype=np.uint32).reshape(-1) for _, t in flat])
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        lo = np.minimum.reduceat(pos, starts).tolist()
+        hi = np.maximum.reduceat(pos, starts).tolist()
+        v_pos = self._view(pos.reshape(-1).view(np.uint8), ARRAY_BUFFER, 12)
+        v_idx = self._view(idx.view(np.uint8), ELEMENT_ARRAY_BUFFER)
+        i_starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).tolist()
+        out = []
+        acc = self._b.accessors
+        for k, (count, size) in enumerate(zip(counts.tolist(), sizes.tolist(), strict=True)):
+            acc.append(
+                {
+                    "bufferView": v_pos,
+                    "byteOffset": 12 * int(starts[k]),
+                    "componentType": FLOAT,
+                    "count": count,
+                    "type": "VEC3",
+                    "min": lo[k],
+                    "max": hi[k],
+                }
+            )
+            acc.append(
+                {
+                    "bufferView": v_idx,
+                    "byteOffset": 4 * i_starts[k],
+                    "componentType": UNSIGNED_INT,
+                    "count": size,
+                    "type": "SCALAR",
+                }
+            )
+            out.append((len(acc) - 2, len(acc) - 1))
+        return out
+
+    def _view(self, data: NDArray[np.uint8], target: int, stride: int = 0) -> int:
+        """A buffer view over ``data`` (appended to the binary chunk), shared by several
+        accessors (vertex attributes then need their ``stride``); its index."""
+        at = self._b.block(data)
+        view = {"buffer": 0, "byteOffset": at, "byteLength": int(data.nbytes), "target": target}
+        if stride:
+            view["byteStride"] = stride
+        self._b.views.append(view)
+        return len(self._b.views) - 1
+
+
+def _motions(bodies: Sequence[BodyPhysics]) -> list[dict[str, Any]]:
+    """Each body's motion properties (shared by OMI and KHR, without ``type``): mass and
+    principal inertia (left out, for the engine to compute, when not positive), zero
+    centre of mass (the node is at it), velocities."""
+    moments, quats, ok = principal_many(np.array([b.inertia for b in bodies]).reshape(-1, 3, 3))
+    out = []
+    for body, d, q, good in zip(bodies, moments.tolist(), quats.tolist(), ok.tolist(), strict=True):
+        props: dict[str, Any] = {
+            "centerOfMass": [0.0, 0.0, 0.0],
+            "linearVelocity": [float(x) for x in body.linear_velocity],
+            "angularVelocity": [float(x) for x in body.angular_velocity],
+        }
+        if good and math.isfinite(body.mass) and body.mass > 0:
+            props |= {"mass": float(body.mass), "inertiaDiagonal": d, "inertiaOrientation": q}
+        out.append(props)
+    return out
 
 
 def _collider(name: str, shape: int, data_node: int) -> dict[str, Any]:
