@@ -12,6 +12,8 @@ meshes are there), every fragment spawned with zero velocity:
 * gravity onto a fixed floor just below the mesh, 4 s: no fragment sinks through the floor
   and all come to rest.
 
+And compound bodies (two exact convex shapes per fragment) stay put as well.
+
 The checker insets every shape by ``INSET`` of its size about its centroid: Rapier
 (0.19 to 0.21 alike) generates bogus deep contacts between convex polyhedra that touch
 exactly (face on face, as the fragments of a fracture do), so a box cut into exact
@@ -21,6 +23,7 @@ criterion and far below the overlap of covering hulls, which still explode.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import subprocess
@@ -37,7 +40,7 @@ import cleave_patterns
 from cleave.engine import FractureOptions, fracture
 from cleave.engine.model import FractureResult
 from cleave.prep import prepare_mesh
-from cleave.prep.model import PreparedMesh
+from cleave.prep.model import ConvexPiece, PreparedMesh
 from cleave_patterns import Pattern, PatternSpec
 from tests.conftest import REPO
 from tests.engine.conftest import prepared
@@ -238,3 +241,41 @@ def test_khr_physics_rigid_bodies_gives_the_same_simulation(simulate: Any) -> No
     khr = dict(simulate("box", "fall", "khr")[1])
     assert (omi.pop("extension"), khr.pop("extension")) == ("omi", "khr")
     assert khr == omi
+
+
+def _hull(points: np.ndarray) -> ConvexPiece:
+    h = trimesh.convex.convex_hull(points)
+    return ConvexPiece(np.asarray(h.vertices, dtype=np.float64), np.asarray(h.faces, np.int32))
+
+
+def _halves(piece: ConvexPiece, point: np.ndarray, normal: np.ndarray) -> list[ConvexPiece]:
+    """The two convex halves of ``piece`` on either side of a plane through ``point``."""
+    v = piece.vertices
+    side = (v - point) @ normal
+    edges = np.unique(np.sort(piece.triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), 1), axis=0)
+    a, b = edges[side[edges[:, 0]] * side[edges[:, 1]] < 0].T
+    cut = v[a] + (v[b] - v[a]) * (side[a] / (side[a] - side[b]))[:, None]
+    return [_hull(np.vstack([v[side <= 0], cut])), _hull(np.vstack([v[side >= 0], cut]))]
+
+
+def test_compound_bodies_of_exact_pieces_stay_put(
+    loaded: Callable[[str], Loaded], physics_check: Runner, tmp_path: Path
+) -> None:
+    """Two convex shapes per fragment (each box fragment's exact hull cut in half through
+    its centre of mass): Rapier builds them as one body each, and nothing moves."""
+    case = loaded("box")
+    frags = []
+    for f in case.result.fragments:
+        (piece,) = f.hulls
+        halves = _halves(piece, f.center_of_mass, np.array([0.6, 0.0, 0.8]))
+        whole = sum(trimesh.Trimesh(h.vertices, h.triangles).volume for h in halves)
+        assert whole == pytest.approx(f.volume, rel=1e-9)
+        frags.append(dataclasses.replace(f, hulls=tuple(halves)))
+    path = tmp_path / "halves.glb"
+    path.write_bytes(dataclasses.replace(case.result, fragments=frags).to_glb())
+    options = {"gravity": 0, "seconds": 2, "hz": HZ, "inset": INSET}
+    report = physics_check(path, length_unit=LENGTH_UNIT * case.size, **options)
+    assert report["bodies"] == len(frags) and report["colliders"] == 2 * len(frags)
+    assert report["rehulled"] == 0
+    assert report["mass"] == pytest.approx(sum(f.mass for f in frags), rel=1e-5)
+    assert report["max_displacement"] <= 0.01 * case.size, report
