@@ -1,5 +1,5 @@
-"""Standard glTF physics in the GLB: OMI_physics_body / OMI_physics_shape (and
-KHR_physics_rigid_bodies) carry each fragment's rigid body and compound convex shapes."""
+"""Standard glTF physics in the GLB: OMI_physics_body / OMI_physics_shape carry each
+fragment's rigid body and compound convex shapes."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from cleave.engine.model import SCHEMA_VERSION, FractureResult
 from cleave.prep import prepare_mesh
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
 
-OMI_BODY, OMI_SHAPE, KHR = "OMI_physics_body", "OMI_physics_shape", "KHR_physics_rigid_bodies"
+OMI_BODY, OMI_SHAPE = "OMI_physics_body", "OMI_physics_shape"
 
 
 def _rotation(q: list[float]) -> np.ndarray:
@@ -64,7 +64,7 @@ def test_an_axis_aligned_tensor_keeps_its_axes_and_degenerate_ones_give_none() -
     assert principal_inertia(np.zeros((3, 3))) is None
     assert principal_inertia(np.full((3, 3), np.nan)) is None
     sliver = principal_inertia(np.diag([1.0, 1.0, 0.0]))  # a flat body's zero moment
-    assert sliver is not None and sliver[0][2] > 0  # KHR reads 0 as infinite
+    assert sliver is not None and sliver[0][2] > 0  # a zero reads as "compute it"
 
 
 def _chunks(data: bytes) -> tuple[dict[str, Any], bytes]:
@@ -115,7 +115,7 @@ def _scene_nodes(doc: dict[str, Any]) -> set[int]:
 
 
 def _check_body(doc: dict[str, Any], binary: bytes, index: int, body: BodyPhysics) -> None:
-    """Node ``index`` is ``body`` as OMI and KHR rigid body with its shapes as children."""
+    """Node ``index`` is ``body`` as an OMI rigid body with its shapes as children."""
     node = doc["nodes"][index]
     motion = node["extensions"][OMI_BODY]["motion"]
     assert motion["type"] == "dynamic" and motion["centerOfMass"] == [0.0, 0.0, 0.0]
@@ -124,12 +124,10 @@ def _check_body(doc: dict[str, Any], binary: bytes, index: int, body: BodyPhysic
     assert motion["angularVelocity"] == body.angular_velocity.tolist()
     tensor = _tensor(motion["inertiaDiagonal"], motion["inertiaOrientation"])
     np.testing.assert_allclose(tensor, body.inertia, atol=1e-10 * np.abs(body.inertia).max())
-    assert node["extensions"][KHR]["motion"] == {k: v for k, v in motion.items() if k != "type"}
     children = node.get("children", [])
     assert len(children) == len(body.shapes)
     shapes = doc.get("extensions", {}).get(OMI_SHAPE, {}).get("shapes", [])
     origin = np.asarray(node["translation"])
-    scene = _scene_nodes(doc)
     for child, piece in zip(children, body.shapes, strict=True):
         collider = doc["nodes"][child]
         assert not {"mesh", "translation", "rotation", "scale", "matrix"} & set(collider)
@@ -138,23 +136,21 @@ def _check_body(doc: dict[str, Any], binary: bytes, index: int, body: BodyPhysic
         pos, tri = _shape_mesh(doc, binary, shape["convex"]["mesh"])
         np.testing.assert_allclose(pos + origin, piece.vertices, atol=1e-6)  # float32
         assert np.array_equal(tri, piece.triangles)
-        geometry = collider["extensions"][KHR]["collider"]["geometry"]
-        assert geometry["convexHull"] is True and geometry["node"] not in scene
-        data = doc["nodes"][geometry["node"]]
-        assert data["mesh"] == shape["convex"]["mesh"] and set(data) == {"name", "mesh"}
 
 
-def test_every_fragment_node_is_an_omi_and_khr_rigid_body_with_its_shapes() -> None:
+def test_every_fragment_node_is_an_omi_rigid_body_with_its_shapes() -> None:
     r = _box_result()
     data = r.to_glb()
     assert data == r.to_glb()  # byte-deterministic
     doc, binary = _chunks(data)
     assert doc["scenes"][0]["nodes"] == list(range(len(r.fragments)))
-    assert {KHR, OMI_BODY, OMI_SHAPE} <= set(doc["extensionsUsed"])
+    assert {OMI_BODY, OMI_SHAPE} <= set(doc["extensionsUsed"])
     assert "extensionsRequired" not in doc  # optional: plain viewers ignore them
-    rendered = {
-        n["mesh"] for i, n in enumerate(doc["nodes"]) if i in _scene_nodes(doc) and "mesh" in n
-    }
+    # every node is in the scene (importers that take orphan nodes as roots show nothing
+    # extra), and only fragment nodes have a mesh: the collision meshes are never drawn
+    assert _scene_nodes(doc) == set(range(len(doc["nodes"])))
+    rendered = {n["mesh"] for n in doc["nodes"] if "mesh" in n}
+    assert len(rendered) == len(r.fragments)
     shape_meshes = {s["convex"]["mesh"] for s in doc["extensions"][OMI_SHAPE]["shapes"]}
     assert not rendered & shape_meshes  # collision meshes are never drawn
     for i, f in enumerate(r.fragments):
@@ -205,7 +201,8 @@ def test_any_number_of_shapes_per_body(count: int, tmp_path: Path, gltf_validate
     doc, binary = _chunks(data)
     _check_body(doc, binary, 0, body)
     assert "extensions" not in doc["nodes"][1] and "children" not in doc["nodes"][1]
-    assert doc["scenes"][0]["nodes"] == [0, 1] and len(doc["nodes"]) == 2 + 2 * count
+    assert doc["scenes"][0]["nodes"] == [0, 1] and len(doc["nodes"]) == 2 + count
+    assert _scene_nodes(doc) == set(range(len(doc["nodes"])))
     assert (OMI_SHAPE in doc["extensionsUsed"]) == (count > 0)
     assert (OMI_SHAPE in doc.get("extensions", {})) == (count > 0)  # shapes: minItems 1
     path = tmp_path / "n.glb"
@@ -222,7 +219,7 @@ def test_the_validator_reports_only_infos_on_a_fracture(tmp_path: Path, gltf_val
     issues = gltf_validate(path)["issues"]
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
     unsupported = {m["pointer"] for m in issues["messages"] if m["code"] == "UNSUPPORTED_EXTENSION"}
-    assert len(unsupported) == 3  # the three physics extensions, reported as infos
+    assert len(unsupported) == 2  # the two physics extensions, reported as infos
 
 
 def test_frag_metadata_exposes_the_shapes_and_principal_inertia() -> None:

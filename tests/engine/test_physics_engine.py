@@ -10,7 +10,9 @@ meshes are there), every fragment spawned with zero velocity:
   it fails wherever those hulls overlap (the "spawn explosion"), so those cases are
   strict xfails until the compound shapes land (then they must pass, and the marks go).
 * gravity onto a fixed floor just below the mesh, 4 s: no fragment sinks through the floor
-  and all come to rest.
+  and all come to rest. Overlapping hulls make this fail too (the explosion pushes
+  fragments into the floor and keeps the pile moving), but not surely, so those cases
+  are non-strict xfails.
 
 And compound bodies (two exact convex shapes per fragment) stay put as well.
 
@@ -68,6 +70,8 @@ class Case:
     pattern: Callable[[], Pattern]
     impact: tuple[float, float, float]
     today: str | None = None
+    #: tiny islands merge into a neighbour (a non-convex fragment) unless this is zero
+    min_volume: float = 1e-5
 
 
 def _uniform(cells: int) -> Callable[[], Pattern]:
@@ -82,11 +86,12 @@ def _procedural(mesh: trimesh.Trimesh, name: str) -> PreparedMesh:
 
 
 CASES = {
-    # convex pieces of a box: each fragment's hull is the fragment itself (exact)
+    # convex pieces of a box, none merged: each fragment's hull is the fragment (exact)
     "box": Case(
         lambda: _procedural(trimesh.creation.box((1.0, 0.6, 0.4)), "box"),
         _uniform(24),
         (0.1, 0.05, 0.0),
+        min_volume=0.0,
     ),
     # convex too, but pieces with many sphere vertices get covering k-DOPs (up to 2.5x)
     "sphere": Case(
@@ -112,13 +117,13 @@ CASES = {
 }
 
 
-def _params(needs_shapes: bool) -> list[Any]:
-    """The cases, those that fail today as strict xfails when ``needs_shapes``."""
+def _params(needs_shapes: bool, strict: bool = True) -> list[Any]:
+    """The cases; when ``needs_shapes``, those that fail today are xfails."""
     out = []
     for name, case in CASES.items():
         marks = []
         if needs_shapes and case.today is not None:
-            marks.append(pytest.mark.xfail(strict=True, reason=case.today))
+            marks.append(pytest.mark.xfail(strict=strict, reason=case.today))
         out.append(pytest.param(name, marks=marks, id=name))
     return out
 
@@ -171,7 +176,8 @@ def loaded(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Loaded]:
             case = CASES[name]
             pm = case.mesh()
             pattern = case.pattern()
-            r = fracture(pm, pattern, list(case.impact), options=FractureOptions(speed=0.0))
+            options = FractureOptions(speed=0.0, min_volume=case.min_volume)
+            r = fracture(pm, pattern, list(case.impact), options=options)
             path = folder / f"{name}.glb"
             path.write_bytes(r.to_glb())
             lo, hi = pm.bounds
@@ -184,10 +190,10 @@ def loaded(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Loaded]:
 @pytest.fixture(scope="session")
 def simulate(physics_check: Runner, loaded: Callable[[str], Loaded]) -> Callable[..., Any]:
     """(case, scenario) -> (Loaded, report), each simulation run once."""
-    runs: dict[tuple[str, str, str], tuple[Loaded, dict[str, Any]]] = {}
+    runs: dict[tuple[str, str], tuple[Loaded, dict[str, Any]]] = {}
 
-    def get(name: str, scenario: str, extension: str = "omi") -> tuple[Loaded, dict[str, Any]]:
-        key = (name, scenario, extension)
+    def get(name: str, scenario: str) -> tuple[Loaded, dict[str, Any]]:
+        key = (name, scenario)
         if key not in runs:
             case = loaded(name)
             common = {"hz": HZ, "inset": INSET, "length_unit": LENGTH_UNIT * case.size}
@@ -196,7 +202,7 @@ def simulate(physics_check: Runner, loaded: Callable[[str], Loaded]) -> Callable
             else:
                 floor = case.bottom - FLOOR_GAP * case.size
                 options = {"gravity": 9.81, "seconds": 4, "floor": floor, **common}
-            runs[key] = case, physics_check(case.path, extension=extension, **options)
+            runs[key] = case, physics_check(case.path, **options)
         return runs[key]
 
     return get
@@ -223,7 +229,9 @@ def test_without_gravity_no_fragment_moves(simulate: Any, name: str) -> None:
     assert report["max_displacement"] <= 0.01 * case.size, report
 
 
-@pytest.mark.parametrize("name", _params(needs_shapes=True))
+# not strict: a pile that exploded may still settle by chance (the sphere's nearly does);
+# the strict signal is the test without gravity
+@pytest.mark.parametrize("name", _params(needs_shapes=True, strict=False))
 def test_under_gravity_fragments_land_on_the_floor_and_rest(simulate: Any, name: str) -> None:
     case, report = simulate(name, "fall")
     floor = case.bottom - FLOOR_GAP * case.size
@@ -232,15 +240,9 @@ def test_under_gravity_fragments_land_on_the_floor_and_rest(simulate: Any, name:
     assert report["min_height"] >= floor - 0.1 * case.size, report
     # and nothing stays sunk in it
     assert report["final_min_height"] >= floor - 0.01 * case.size, report
-    assert report["final_max_linear_speed"] <= 0.05 * case.size, report
-    assert report["final_max_angular_speed"] <= 1.0, report
-
-
-def test_khr_physics_rigid_bodies_gives_the_same_simulation(simulate: Any) -> None:
-    omi = dict(simulate("box", "fall")[1])
-    khr = dict(simulate("box", "fall", "khr")[1])
-    assert (omi.pop("extension"), khr.pop("extension")) == ("omi", "khr")
-    assert khr == omi
+    # at rest: below 1 % of the mesh size per second and Rapier's sleep threshold
+    assert report["final_max_linear_speed"] <= 0.01 * case.size, report
+    assert report["final_max_angular_speed"] <= 0.5, report
 
 
 def _hull(points: np.ndarray) -> ConvexPiece:

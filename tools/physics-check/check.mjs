@@ -1,17 +1,24 @@
 // Load a GLB's rigid bodies into the Rapier physics engine and simulate them.
 //
-// Usage: node check.mjs FILE.glb [--extension omi|khr] [--gravity G] [--seconds S]
-//                                [--hz N] [--floor Y] [--length-unit L]
+// Usage: node [--liftoff-only] check.mjs FILE.glb [--gravity G] [--seconds S] [--hz N]
+//          [--floor Y] [--length-unit L] [--inset F] [--iterations N]
 //
-// Every node with a motion (OMI_physics_body, or KHR_physics_rigid_bodies with
-// `--extension khr`) becomes a dynamic body with the extension's mass, centre of mass,
-// principal inertia and orientation, and initial velocities; every collider node below
-// it (before the next body) adds its convex shape (the shape mesh's vertices, through
-// Rapier's convex hull) with density 0, so the body's mass properties are exactly the
-// file's. `--floor Y` adds a fixed cuboid whose top face is at height Y. Gravity pulls
-// along -Y (glTF's up is +Y). Prints one JSON object: counts, the largest displacement
-// of any body's origin, the lowest collider vertex over the run, and the speeds at the
-// end. Exit 0, or 2 with a message on bad input.
+// Every scene node with an OMI_physics_body `motion` of type dynamic becomes a Rapier
+// dynamic body at the node's world pose, with the file's mass, centre of mass, principal
+// inertia and its orientation (setAdditionalMassProperties) and initial velocities;
+// every node below it (before the next body) with an OMI_physics_body `collider` adds
+// its OMI_physics_shape `convex` shape: the shape mesh as given (Rapier's convexMesh;
+// its own hull of the points if Rapier refuses the mesh, counted as `rehulled`), with
+// density 0, so the body's mass properties are exactly the file's. `--inset F` scales
+// each shape by 1 - F about its centroid (Rapier makes bogus deep contacts between
+// convex shapes that touch exactly, face on face). `--floor Y` adds a fixed cuboid whose
+// top face is at height Y; gravity pulls along -Y (glTF's up is +Y); `--length-unit` is
+// Rapier's typical object size (its tolerances scale with it); `--iterations` its solver
+// iterations. Steps at `--hz` for `--seconds` and prints one JSON object: counts, the
+// largest displacement of any body's origin, the lowest collider point over the run and
+// at the end, the speeds at the end, how many bodies sleep. Exit 0, or 2 with a message
+// on bad input. (`--liftoff-only` spares V8 optimising Rapier's WebAssembly: same
+// results, seconds less CPU for short runs.)
 import { readFile } from "node:fs/promises";
 import RAPIER from "@dimforge/rapier3d-compat";
 
@@ -27,7 +34,7 @@ function fail(message) {
 }
 
 function parseArgs(argv) {
-  const opts = { extension: "omi", gravity: 0, seconds: 2, hz: 60, floor: null, lengthUnit: 1, inset: 0, iterations: 4 };
+  const opts = { gravity: 0, seconds: 2, hz: 60, floor: null, lengthUnit: 1, inset: 0, iterations: 4 };
   const names = {
     "--gravity": "gravity",
     "--seconds": "seconds",
@@ -40,10 +47,7 @@ function parseArgs(argv) {
   let file = null;
   for (let i = 0; i < argv.length; i++) {
     const arg = argv[i];
-    if (arg === "--extension") {
-      opts.extension = argv[++i];
-      if (opts.extension !== "omi" && opts.extension !== "khr") fail("--extension is omi or khr");
-    } else if (arg in names) {
+    if (arg in names) {
       const value = Number(argv[++i]);
       if (!Number.isFinite(value)) fail(`${arg} needs a number`);
       opts[names[arg]] = value;
@@ -148,29 +152,17 @@ function localTransform(node) {
 }
 
 /** The collision mesh ({points, indices}, in the collider node's frame) of a collider node, or null. */
-function colliderShape(glb, node, extension) {
-  if (extension === "omi") {
-    const shapeIndex = node.extensions?.OMI_physics_body?.collider?.shape ?? -1;
-    if (shapeIndex < 0) return null;
-    const shape = glb.doc.extensions?.OMI_physics_shape?.shapes?.[shapeIndex];
-    if (!shape) fail(`no OMI shape ${shapeIndex}`);
-    if (shape.type !== "convex") fail(`OMI shape type ${shape.type} is not supported here`);
-    return meshTriangles(glb, shape.convex.mesh);
-  }
-  const geometry = node.extensions?.KHR_physics_rigid_bodies?.collider?.geometry;
-  if (!geometry) return null;
-  if (geometry.node === undefined || geometry.convexHull !== true) fail("only KHR convex-hull node geometry is supported");
-  const source = glb.doc.nodes[geometry.node];
-  if (source?.mesh === undefined) fail(`KHR geometry node ${geometry.node} has no mesh`);
-  return meshTriangles(glb, source.mesh);
-}
-
-function motionOf(node, extension) {
-  return extension === "omi" ? node.extensions?.OMI_physics_body?.motion : node.extensions?.KHR_physics_rigid_bodies?.motion;
+function colliderShape(glb, node) {
+  const shapeIndex = node.extensions?.OMI_physics_body?.collider?.shape ?? -1;
+  if (shapeIndex < 0) return null;
+  const shape = glb.doc.extensions?.OMI_physics_shape?.shapes?.[shapeIndex];
+  if (!shape) fail(`no OMI shape ${shapeIndex}`);
+  if (shape.type !== "convex") fail(`OMI shape type ${shape.type} is not supported here`);
+  return meshTriangles(glb, shape.convex.mesh);
 }
 
 /** Bodies: {name, pose (world), motion, colliders: [{pose (relative to the body), points}]}. */
-function collectBodies(glb, extension) {
+function collectBodies(glb) {
   const nodes = glb.doc.nodes ?? [];
   const scene = glb.doc.scenes?.[glb.doc.scene ?? 0];
   const bodies = [];
@@ -179,13 +171,13 @@ function collectBodies(glb, extension) {
     const local = localTransform(node);
     const pose = compose(world, local);
     let relative = compose(inBody, local);
-    const motion = motionOf(node, extension);
-    if (motion && (motion.type ?? "dynamic") === "dynamic") {
+    const motion = node.extensions?.OMI_physics_body?.motion;
+    if (motion?.type === "dynamic") {
       body = { name: node.name ?? `node${index}`, pose, motion, colliders: [] };
       bodies.push(body);
       relative = IDENTITY;
     }
-    const shape = colliderShape(glb, node, extension);
+    const shape = colliderShape(glb, node);
     if (shape !== null && body !== null) body.colliders.push({ pose: relative, ...shape });
     for (const child of node.children ?? []) walk(child, pose, body, relative);
   };
@@ -284,7 +276,7 @@ async function main() {
   world.timestep = 1 / opts.hz;
   world.lengthUnit = opts.lengthUnit;
   world.numSolverIterations = opts.iterations;
-  const bodies = collectBodies(glb, opts.extension);
+  const bodies = collectBodies(glb);
   const counts = { rehulled: 0 };
   const sims = bodies.map((b) => createBody(world, b, counts, opts.inset));
   const box = extent(sims);
@@ -323,7 +315,6 @@ async function main() {
     });
   }
   const report = {
-    extension: opts.extension,
     inset: opts.inset,
     iterations: opts.iterations,
     bodies: bodies.length,

@@ -1,17 +1,19 @@
-"""Standard glTF physics for fragment nodes.
+"""Standard glTF physics for fragment nodes: ``OMI_physics_body`` and ``OMI_physics_shape``.
 
 Every fragment node becomes a dynamic rigid body that an engine builds without glue code:
+the fragment node carries ``OMI_physics_body.motion`` (``dynamic``; mass, centre of mass,
+principal inertia and its orientation, linear and angular velocity); each of its convex
+collision shapes is a child node carrying ``OMI_physics_body.collider.shape``, an index
+into the document-level ``OMI_physics_shape`` list, whose ``convex`` entries name a glTF
+mesh (``POSITION`` + ``indices``, one primitive, no node draws it) holding the shape's
+hull. Godot 4 imports this as a ``RigidBody3D`` with one ``CollisionShape3D`` per shape
+(it reads ``inertiaDiagonal`` but not ``inertiaOrientation``).
 
-* ``OMI_physics_body`` (canonical): the fragment node carries ``motion`` (``dynamic``; mass,
-  centre of mass, principal inertia and its orientation, linear and angular velocity);
-  each collision shape is a child node carrying ``collider.shape``, an index into the
-  document-level ``OMI_physics_shape`` list, whose ``convex`` entries name a glTF mesh
-  (``POSITION`` + ``indices``, one primitive) holding the shape's hull. Godot 4 imports
-  this as a ``RigidBody3D`` with one ``CollisionShape3D`` per shape.
-* ``KHR_physics_rigid_bodies`` (the Khronos draft, release candidate): the same numbers
-  as ``motion`` on the fragment node, and ``collider.geometry`` (``convexHull: true``) on
-  the same child nodes, naming a node outside the scene whose ``mesh`` is the shape's
-  mesh (as the draft's samples do; no ``KHR_implicit_shapes`` shape is used).
+``KHR_physics_rigid_bodies`` (the Khronos draft) is not written: its convex geometry must
+name a *node* with a ``mesh``; in the scene that mesh would be drawn over the fragment,
+and outside it (as the draft's samples do) Godot before 4.5 and Blender import such
+orphan nodes anyway, drawing every hull. The draft's shape representation has also
+changed twice, and no mainstream engine reads it yet.
 
 Frame: the fragment node is translated to the centre of mass (no rotation, no scale), so
 ``centerOfMass`` is zero and the shapes' vertices, like the render mesh's, are relative
@@ -36,7 +38,6 @@ FloatArray = NDArray[np.float64]
 
 OMI_BODY = "OMI_physics_body"
 OMI_SHAPE = "OMI_physics_shape"
-KHR_BODIES = "KHR_physics_rigid_bodies"
 
 #: glTF constants used by the shape meshes.
 FLOAT, UNSIGNED_INT = 5126, 5125
@@ -44,7 +45,7 @@ ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 TRIANGLES = 4
 
 #: Eigenvalues below this fraction of the largest are raised to it (a sliver's numerical
-#: zero), since KHR_physics_rigid_bodies reads a zero moment as infinite.
+#: zero: OMI reads a zero moment as "compute it", other formats as infinite).
 _MIN_MOMENT = 1e-12
 #: Off-diagonal entries below this fraction of the largest entry count as zero, so an
 #: axis-aligned tensor keeps its axes (identity orientation, moments in x, y, z order).
@@ -238,18 +239,17 @@ class PhysicsWriter:
             self._bodies.append(_Body(gl_node, physics, np.asarray(origin, dtype=np.float64)))
 
     def finish(self, doc: dict[str, Any]) -> None:
-        """Append shape meshes and collider / shape-data nodes to ``doc`` (after its
-        existing nodes and meshes) and declare the extensions."""
+        """Append shape meshes and collider nodes to ``doc`` (after its existing nodes and
+        meshes) and declare the extensions."""
         if not self._bodies:
             return
         nodes: list[dict[str, Any]] = doc.setdefault("nodes", [])
         meshes: list[dict[str, Any]] = doc.setdefault("meshes", [])
         shapes = [usable(body.physics.shapes) for body in self._bodies]
         accessors = self._shape_accessors(shapes)
-        n_shapes = len(accessors)
-        first_collider, first_data, first_mesh = len(nodes), len(nodes) + n_shapes, len(meshes)
+        first_collider, first_mesh = len(nodes), len(meshes)
         props = _motions([body.physics for body in self._bodies])
-        colliders, data_nodes, omi_shapes = [], [], []
+        colliders, omi_shapes = [], []
         s = 0
         for body, pieces, motion in zip(self._bodies, shapes, props, strict=True):
             name = str(body.node.get("name", "body"))
@@ -258,13 +258,17 @@ class PhysicsWriter:
                 primitive = {"attributes": {"POSITION": a_pos}, "indices": a_idx, "mode": TRIANGLES}
                 meshes.append({"name": f"{name}_shape_{k}", "primitives": [primitive]})
                 omi_shapes.append({"type": "convex", "convex": {"mesh": first_mesh + s}})
-                data_nodes.append({"name": f"{name}_shape_{k}", "mesh": first_mesh + s})
-                colliders.append(_collider(f"{name}_collider_{k}", s, first_data + s))
+                colliders.append(
+                    {
+                        "name": f"{name}_collider_{k}",
+                        "extensions": {OMI_BODY: {"collider": {"shape": s}}},
+                    }
+                )
                 s += 1
             children = range(first_collider + s - len(pieces), first_collider + s)
             _make_body(body.node, motion, children)
-        nodes += colliders + data_nodes
-        used = [KHR_BODIES, OMI_BODY] + ([OMI_SHAPE] if omi_shapes else [])
+        nodes += colliders
+        used = [OMI_BODY] + ([OMI_SHAPE] if omi_shapes else [])
         doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), *used})
         if omi_shapes:
             doc.setdefault("extensions", {})[OMI_SHAPE] = {"shapes": omi_shapes}
@@ -327,13 +331,14 @@ class PhysicsWriter:
 
 
 def _motions(bodies: Sequence[BodyPhysics]) -> list[dict[str, Any]]:
-    """Each body's motion properties (shared by OMI and KHR, without ``type``): mass and
-    principal inertia (left out, for the engine to compute, when not positive), zero
-    centre of mass (the node is at it), velocities."""
+    """Each body's ``motion``: dynamic, mass and principal inertia (left out, for the
+    engine to compute, when not positive), zero centre of mass (the node is at it),
+    velocities."""
     moments, quats, ok = principal_many(np.array([b.inertia for b in bodies]).reshape(-1, 3, 3))
     out = []
     for body, d, q, good in zip(bodies, moments.tolist(), quats.tolist(), ok.tolist(), strict=True):
         props: dict[str, Any] = {
+            "type": "dynamic",
             "centerOfMass": [0.0, 0.0, 0.0],
             "linearVelocity": [float(x) for x in body.linear_velocity],
             "angularVelocity": [float(x) for x in body.angular_velocity],
@@ -344,21 +349,8 @@ def _motions(bodies: Sequence[BodyPhysics]) -> list[dict[str, Any]]:
     return out
 
 
-def _collider(name: str, shape: int, data_node: int) -> dict[str, Any]:
-    """A collider child node: OMI shape index and KHR convex-hull geometry node."""
-    return {
-        "name": name,
-        "extensions": {
-            OMI_BODY: {"collider": {"shape": shape}},
-            KHR_BODIES: {"collider": {"geometry": {"node": data_node, "convexHull": True}}},
-        },
-    }
-
-
-def _make_body(gl_node: dict[str, Any], props: dict[str, Any], children: Sequence[int]) -> None:
-    """Give ``gl_node`` its motion (OMI and KHR) and collider children."""
+def _make_body(gl_node: dict[str, Any], motion: dict[str, Any], children: Sequence[int]) -> None:
+    """Give ``gl_node`` its motion and collider children."""
     if children:
         gl_node["children"] = [*gl_node.get("children", []), *children]
-    ext = gl_node.setdefault("extensions", {})
-    ext[OMI_BODY] = {"motion": {"type": "dynamic", **props}}
-    ext[KHR_BODIES] = {"motion": dict(props)}
+    gl_node.setdefault("extensions", {})[OMI_BODY] = {"motion": motion}

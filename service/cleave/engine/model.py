@@ -17,9 +17,9 @@ from cleave.prep.model import ConvexPiece, SurfaceMesh
 FloatArray = NDArray[np.float64]
 
 #: Version of the fragment metadata schema (node ``extras``, streamed metadata). 2: the
-#: GLB carries the rigid bodies as OMI_physics_body / OMI_physics_shape (and
-#: KHR_physics_rigid_bodies), its node ``extras`` only the summary; the metadata adds the
-#: principal inertia (``inertia_diagonal``, ``inertia_orientation``).
+#: GLB carries the rigid bodies as OMI_physics_body / OMI_physics_shape, its node
+#: ``extras`` only the summary; the metadata adds the principal inertia
+#: (``inertia_diagonal``, ``inertia_orientation``).
 SCHEMA_VERSION = 2
 
 
