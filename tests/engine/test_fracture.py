@@ -284,8 +284,11 @@ def test_a_pattern_that_misses_the_mesh_leaves_it_whole(cells: int) -> None:
     pm = prepare_mesh(sample_obj(), "sample.obj")
     pat = generate(PatternSpec.create("uniform", cells, 0))
     # the sample rock spans about ±1; the pattern is small and far away
-    _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5]), pm)
     _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5], scale=0.1), pm)
+    _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5], scale=1.0), pm)
+    # by default the pattern is scaled to reach the whole mesh from the impact: no remainder
+    covered = fracture(pm, pat, [0, 0, 5])
+    assert covered.fragments and not any(f.remainder for f in covered.fragments)
 
 
 def test_small_pattern_beside_a_real_mesh_leaves_it_whole() -> None:

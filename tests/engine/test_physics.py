@@ -100,20 +100,13 @@ def test_batched_physics_equals_one_fragment_at_a_time() -> None:
     pat = cleave_patterns.build("uniform-64")
     r = fracture(pm, pat, centre(pm), None, None, covering_scale(pm), 3)
     meshes = [f.mesh for f in r.fragments]
-    for budget in (64, 200, 16):  # 26-DOPs, some exact hulls (few points), Fibonacci
-        batch = piece_physics(meshes, 1000.0, budget)
-        assert len(batch) == len(meshes) > 10
-        for mesh, ph in zip(meshes, batch, strict=True):  # bit for bit
-            one = mass_properties(mesh.positions, mesh.triangles, 1000.0)
-            assert ph.mass.volume == one.volume and ph.mass.mass == one.mass
-            assert ph.mass.center_of_mass.tobytes() == one.center_of_mass.tobytes()
-            assert ph.mass.inertia.tobytes() == one.inertia.tobytes()
-            hull = collision_hull(mesh.positions, budget)
-            assert hull is not None and ph.hull is not None
-            assert ph.hull.vertices.tobytes() == hull.vertices.tobytes()
-            assert ph.hull.triangles.dtype == hull.triangles.dtype == np.int32
-            assert ph.hull.triangles.tobytes() == hull.triangles.tobytes()
-    batch = piece_physics(meshes, 1000.0, 64)
+    batch = piece_physics(meshes, 1000.0)
+    assert len(batch) == len(meshes) > 10
+    for mesh, ph in zip(meshes, batch, strict=True):  # bit for bit
+        one = mass_properties(mesh.positions, mesh.triangles, 1000.0)
+        assert ph.mass.volume == one.volume and ph.mass.mass == one.mass
+        assert ph.mass.center_of_mass.tobytes() == one.center_of_mass.tobytes()
+        assert ph.mass.inertia.tobytes() == one.inertia.tobytes()
     for mesh, ph in zip(meshes, batch, strict=True):
         c = mesh.positions[mesh.triangles]
         area = 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)

@@ -1,10 +1,11 @@
 // Load a GLB's rigid bodies into the Rapier physics engine and simulate them.
 //
 // Usage: node [--liftoff-only] check.mjs FILE.glb [--gravity G] [--seconds S] [--hz N]
-//          [--floor Y] [--length-unit L] [--inset F] [--iterations N]
+//          [--floor Y] [--length-unit L] [--inset F] [--iterations N] [--scale K]
 //
 // Every scene node with an OMI_physics_body `motion` of type dynamic becomes a Rapier
-// dynamic body at the node's world pose, with the file's mass, centre of mass, principal
+// dynamic body (continuous collision detection on: small fast fragments would tunnel
+// through the floor at 60 Hz) at the node's world pose, with the file's mass, centre of mass, principal
 // inertia and its orientation (setAdditionalMassProperties) and initial velocities;
 // every node below it (before the next body) with an OMI_physics_body `collider` adds
 // its OMI_physics_shape `convex` shape: the shape mesh as given (Rapier's convexMesh;
@@ -17,8 +18,13 @@
 // iterations. Steps at `--hz` for `--seconds` and prints one JSON object: counts, the
 // largest displacement of any body's origin, the lowest collider point over the run and
 // at the end, the speeds at the end, how many bodies sleep. Exit 0, or 2 with a message
-// on bad input. (`--liftoff-only` spares V8 optimising Rapier's WebAssembly: same
-// results, seconds less CPU for short runs.)
+// on bad input. `--scale K` loads the file scaled by K (positions, shapes, velocities;
+// mass by K^3, inertia by K^5; the floor height and length unit are given in the
+// file's units, the gravity in the scaled world's) and reports lengths in the file's
+// units: Rapier's collision tolerances are absolute (about a millimetre), so its contacts
+// between convex shapes of a few centimetres are wrong (deep bogus penetrations between
+// shapes a gap apart); objects should be about a metre. (`--liftoff-only` spares V8
+// optimising Rapier's WebAssembly: same results, seconds less CPU for short runs.)
 import { readFile } from "node:fs/promises";
 import RAPIER from "@dimforge/rapier3d-compat";
 
@@ -34,7 +40,7 @@ function fail(message) {
 }
 
 function parseArgs(argv) {
-  const opts = { gravity: 0, seconds: 2, hz: 60, floor: null, lengthUnit: 1, inset: 0, iterations: 4 };
+  const opts = { gravity: 0, seconds: 2, hz: 60, floor: null, lengthUnit: 1, inset: 0, iterations: 4, scale: 1 };
   const names = {
     "--gravity": "gravity",
     "--seconds": "seconds",
@@ -43,6 +49,7 @@ function parseArgs(argv) {
     "--length-unit": "lengthUnit",
     "--inset": "inset",
     "--iterations": "iterations",
+    "--scale": "scale",
   };
   let file = null;
   for (let i = 0; i < argv.length; i++) {
@@ -58,8 +65,8 @@ function parseArgs(argv) {
     }
   }
   if (file === null) fail("usage: node check.mjs FILE.glb [options]");
-  if (!(opts.hz > 0 && opts.seconds >= 0 && opts.lengthUnit > 0 && opts.inset >= 0 && opts.inset < 1 && opts.iterations >= 1)) {
-    fail("bad --hz, --seconds, --length-unit or --inset");
+  if (!(opts.hz > 0 && opts.seconds >= 0 && opts.lengthUnit > 0 && opts.inset >= 0 && opts.inset < 1 && opts.iterations >= 1 && opts.scale > 0)) {
+    fail("bad --hz, --seconds, --length-unit, --inset or --scale");
   }
   return { file, opts };
 }
@@ -211,6 +218,7 @@ function createBody(world, body, counts, fraction) {
   const lin = rotate(body.pose.q, m.linearVelocity ?? [0, 0, 0]);
   const ang = rotate(body.pose.q, m.angularVelocity ?? [0, 0, 0]);
   let desc = RAPIER.RigidBodyDesc.dynamic()
+    .setCcdEnabled(true)
     .setTranslation(...body.pose.t)
     .setRotation(quat(body.pose.q))
     .setLinvel(...lin)
@@ -236,7 +244,29 @@ function createBody(world, body, counts, fraction) {
       local.push(rotate(c.pose.q, [points[i], points[i + 1], points[i + 2]]).map((x, k) => x + c.pose.t[k]));
     }
   }
-  return { rb, local, start: body.pose.t };
+  const principal = given ? m.inertiaDiagonal : [0, 0, 0];
+  const frame = given ? m.inertiaOrientation ?? [0, 0, 0, 1] : [0, 0, 0, 1];
+  return { rb, local, start: body.pose.t, principal, frame };
+}
+
+/** The bodies scaled by k (lengths k, mass k^3, inertia k^5), in place. */
+function scaleBodies(bodies, k) {
+  if (k === 1) return bodies;
+  const times = (v, f) => (v === undefined ? v : v.map((x) => x * f));
+  for (const b of bodies) {
+    b.pose = { t: times(b.pose.t, k), q: b.pose.q };
+    const m = { ...b.motion };
+    if (m.mass !== undefined) m.mass *= k ** 3;
+    m.inertiaDiagonal = times(m.inertiaDiagonal, k ** 5);
+    m.centerOfMass = times(m.centerOfMass, k);
+    m.linearVelocity = times(m.linearVelocity, k);
+    b.motion = m;
+    for (const c of b.colliders) {
+      c.pose = { t: times(c.pose.t, k), q: c.pose.q };
+      c.points = c.points.map((x) => x * k);
+    }
+  }
+  return bodies;
 }
 
 /** The lowest world height of a body's collision points at its current pose. */
@@ -268,22 +298,42 @@ function extent(sims) {
 
 const norm = (v) => Math.hypot(v.x, v.y, v.z);
 
+/** Kinetic energy of the bodies (translation and rotation), in the world's units. */
+function kineticEnergy(sims) {
+  let e = 0;
+  for (const s of sims) {
+    const v = s.rb.linvel();
+    const w = s.rb.angvel();
+    e += 0.5 * s.rb.mass() * (v.x * v.x + v.y * v.y + v.z * v.z);
+    // rotational: 1/2 w . I w with the principal inertia in the body frame
+    const q = s.rb.rotation();
+    const inv = [-q.x, -q.y, -q.z, q.w];
+    const local = rotate(inv, [w.x, w.y, w.z]);
+    const f = s.frame;
+    const p = rotate([-f[0], -f[1], -f[2], f[3]], local);
+    const d = s.principal;
+    e += 0.5 * (d[0] * p[0] * p[0] + d[1] * p[1] * p[1] + d[2] * p[2] * p[2]);
+  }
+  return e;
+}
+
 async function main() {
   const { file, opts } = parseArgs(process.argv.slice(2));
   const glb = parseGlb(new Uint8Array(await readFile(file)));
   await RAPIER.init();
   const world = new RAPIER.World(vec([0, -opts.gravity, 0]));
   world.timestep = 1 / opts.hz;
-  world.lengthUnit = opts.lengthUnit;
+  const k = opts.scale;
+  world.lengthUnit = opts.lengthUnit * k;
   world.numSolverIterations = opts.iterations;
-  const bodies = collectBodies(glb);
+  const bodies = scaleBodies(collectBodies(glb), k);
   const counts = { rehulled: 0 };
   const sims = bodies.map((b) => createBody(world, b, counts, opts.inset));
   const box = extent(sims);
   if (opts.floor !== null) {
-    const size = Math.max(...box.hi.map((h, k) => h - box.lo[k]), opts.lengthUnit);
+    const size = Math.max(...box.hi.map((h, i) => h - box.lo[i]), opts.lengthUnit * k);
     const half = 100 * size;
-    const centre = [(box.lo[0] + box.hi[0]) / 2, opts.floor - half, (box.lo[2] + box.hi[2]) / 2];
+    const centre = [(box.lo[0] + box.hi[0]) / 2, opts.floor * k - half, (box.lo[2] + box.hi[2]) / 2];
     world.createCollider(RAPIER.ColliderDesc.cuboid(half, half, half).setTranslation(...centre));
   }
   const steps = Math.round(opts.seconds * opts.hz);
@@ -314,27 +364,37 @@ async function main() {
       }
     });
   }
+  // lengths, speeds and masses back in the file's units
   const report = {
     inset: opts.inset,
     iterations: opts.iterations,
+    scale: k,
     bodies: bodies.length,
     colliders: bodies.reduce((n, b) => n + b.colliders.length, 0),
     rehulled: counts.rehulled,
     steps,
     seconds: steps / opts.hz,
-    bounds: box,
-    max_displacement: maxDisplacement,
+    bounds: { lo: box.lo.map((x) => x / k), hi: box.hi.map((x) => x / k) },
+    max_displacement: maxDisplacement / k,
     max_displacement_body: worst,
-    initial_min_height: initialMinHeight,
-    min_height: minHeight,
+    initial_min_height: initialMinHeight / k,
+    min_height: minHeight / k,
     min_height_step: minStep,
     min_height_body: lowestBody,
-    final_min_height: Math.min(...sims.map(lowest)),
-    final_max_linear_speed: Math.max(0, ...sims.map((s) => norm(s.rb.linvel()))),
+    final_min_height: Math.min(...sims.map(lowest)) / k,
+    final_min_centre_height: Math.min(...sims.map((s) => s.rb.translation().y)) / k,
+    final_max_linear_speed: Math.max(0, ...sims.map((s) => norm(s.rb.linvel()))) / k,
     final_max_angular_speed: Math.max(0, ...sims.map((s) => norm(s.rb.angvel()))),
+    // the bodies' kinetic energy at the end over their total weight times the mesh size
+    // (dimensionless: 1 would be the pile dropped from its own height)
+    final_energy_ratio:
+      opts.gravity > 0
+        ? kineticEnergy(sims) /
+          (sims.reduce((w, s) => w + s.rb.mass(), 0) * opts.gravity * Math.max(...box.hi.map((h, i) => h - box.lo[i])))
+        : 0,
     sleeping: sims.filter((s) => s.rb.isSleeping()).length,
     all_asleep_since: asleepAt,
-    mass: sims.reduce((m, s) => m + s.rb.mass(), 0),
+    mass: sims.reduce((m, s) => m + s.rb.mass(), 0) / k ** 3,
   };
   process.stdout.write(JSON.stringify(report) + "\n");
 }

@@ -22,7 +22,20 @@ from cleave.cli._base import emit_json, parse_vec3
 @click.option("--scale", type=float, default=None, help="pattern half-size (mesh units)")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option("--density", type=float, default=1000.0, show_default=True)
-@click.option("--hull-vertices", type=click.IntRange(4, 255), default=64, show_default=True)
+@click.option(
+    "--hull-vertices",
+    type=click.IntRange(4, 255),
+    default=64,
+    show_default=True,
+    help="vertex budget of each collision shape",
+)
+@click.option(
+    "--max-hulls",
+    type=click.IntRange(1, 256),
+    default=128,
+    show_default=True,
+    help="most collision shapes per fragment",
+)
 @click.option("--uv-scale", type=float, default=1.0, show_default=True, help="interior UV scale")
 @click.option("--interior-name", default=None, help="name of the cut faces' material")
 @click.option(
@@ -48,6 +61,7 @@ def fracture(
     seed: int,
     density: float,
     hull_vertices: int,
+    max_hulls: int,
     uv_scale: float,
     interior_name: str | None,
     interior_colour: str | None,
@@ -67,6 +81,7 @@ def fracture(
     opts = FractureOptions(
         density=density,
         hull_vertices=hull_vertices,
+        max_hulls=max_hulls,
         interior_uv_scale=uv_scale,
         interior_name=interior_name,
         interior_colour=_colour(interior_colour),
@@ -99,6 +114,9 @@ def fracture(
     summary["timings_ms"]["load_or_prepare"] = round(t_prep * 1e3, 3)
     summary["timings_ms"]["fracture_and_glb"] = round(t_frac * 1e3, 3)
     if as_json:
+        from cleave.engine.collision_report import collision_report
+
+        summary["collision_check"] = collision_report(result.fragments, float(prepared.volume))
         emit_json(summary)
     else:
         click.echo(

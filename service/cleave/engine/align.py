@@ -8,8 +8,9 @@ A pattern point ``p`` (origin = impact, ``+z`` = impact direction into the objec
   of the surface nearest the impact point), its first column a fixed perpendicular
   (the world axis least aligned with the direction, orthogonalised) turned about the
   axis by the *spin* ``2π·u``, ``u`` drawn from ``numpy.random.PCG64(seed)``;
-* ``scale`` is the pattern half-size in mesh units (default: half the largest extent of
-  the mesh's bounding box, so the pattern is about as large as the object).
+* ``scale`` is the pattern half-size in mesh units (default: the least scale at which the
+  aligned region contains the whole mesh, so a full fracture leaves no straight seam
+  where the pattern would end; an explicit scale may make the pattern smaller).
 
 The same (mesh, impact, direction, scale, seed) always gives the same transform.
 """
@@ -72,9 +73,30 @@ def _vec3(value: object, what: str) -> FloatArray:
 
 
 def default_scale(surface: SurfaceMesh) -> float:
-    """Half the largest extent of the mesh's bounding box."""
+    """Half the largest extent of the mesh's bounding box (when no region is known)."""
     ext = surface.positions.max(axis=0) - surface.positions.min(axis=0)
     return float(0.5 * np.max(ext))
+
+
+@dataclass(frozen=True, eq=False)
+class Cover:
+    """What the default scale must cover: points whose convex hull holds the mesh, and
+    the pattern region ``{p : normals · p <= offsets}`` (pattern frame, origin inside)."""
+
+    points: FloatArray
+    normals: FloatArray
+    offsets: FloatArray
+
+
+def covering_scale(cover: Cover, origin: FloatArray, rotation: FloatArray) -> float:
+    """The least scale at which the region, placed at ``origin`` with ``rotation``,
+    contains every point of ``cover`` (the region's gauge of the farthest point), with a
+    margin of one part in a million."""
+    local = (np.asarray(cover.points, dtype=np.float64) - origin) @ rotation
+    gauge = float(np.max(local @ cover.normals.T / cover.offsets)) if len(local) else 0.0
+    if not (math.isfinite(gauge) and gauge > 0):
+        raise FractureError("the mesh has no extent around the impact point")
+    return gauge * (1.0 + 1e-6)
 
 
 def inward_normal(surface: SurfaceMesh, point: FloatArray) -> FloatArray:
@@ -139,8 +161,10 @@ def align(
     direction: object | None = None,
     scale: float | None = None,
     seed: int = 0,
+    cover: Cover | None = None,
 ) -> Alignment:
-    """The pattern → mesh transform for one request (see the module docs)."""
+    """The pattern → mesh transform for one request (see the module docs); ``cover``
+    sets the default scale (without it: :func:`default_scale`)."""
     origin = _vec3(impact, "impact")
     if direction is None:
         z = inward_normal(surface, origin)
@@ -150,9 +174,9 @@ def align(
         if length == 0.0:
             raise FractureError("direction must not be the zero vector")
         z = d / length
-    if scale is None:
-        scale = default_scale(surface)
-    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
+    if scale is not None and not (
+        isinstance(scale, int | float) and math.isfinite(scale) and scale > 0
+    ):
         raise FractureError(f"scale must be a positive finite number, got {scale!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise FractureError(f"seed must be a non-negative integer, got {seed!r}")
@@ -166,4 +190,6 @@ def align(
     x = ca * x0 + sa * y0
     y = np.cross(z, x)
     rot = np.column_stack([x, y, z])
+    if scale is None:
+        scale = default_scale(surface) if cover is None else covering_scale(cover, origin, rot)
     return Alignment(origin=origin, rotation=rot, scale=float(scale), spin=angle)

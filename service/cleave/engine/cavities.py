@@ -37,7 +37,10 @@ def attach_cavities(islands: list[RawIsland], tolerance: float) -> list[RawIslan
             raise CavityError(f"a cavity of cell {int(cells[j])} lies in no piece of it")
         if k >= 0:
             host, hole = islands[k], islands[j]
+            cells_of = np.concatenate([host.cells_of_triangles(), hole.cells_of_triangles()])
             host.piece, rows_kept = merge_rows(host.piece, hole.piece)
+            if host.triangle_cells is not None or hole.cell != host.cell:
+                host.triangle_cells = cells_of if rows_kept is None else cells_of[rows_kept]
             host.attrs = _merged_attrs(host.attrs, hole.attrs, rows_kept)
             host.mean = host.box = None
     return [isl for i, isl in enumerate(islands) if volumes[i] >= 0 or home[i] < 0]

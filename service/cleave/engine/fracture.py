@@ -14,10 +14,11 @@ import numpy as np
 from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine._gc import paused
 from cleave.engine._parallel import run_parts
-from cleave.engine.align import Alignment, align
+from cleave.engine.align import Alignment, Cover, align
 from cleave.engine.assemble import Assembled, assemble
 from cleave.engine.bonds import bond_graph
 from cleave.engine.cells import AlignedCells, align_cells
+from cleave.engine.collision import FragmentPart, compound_shapes
 from cleave.engine.islands import RawIsland, merge_tiny, order
 from cleave.engine.kernel_fast import FastCutError
 from cleave.engine.model import FractureResult, Fragment
@@ -30,7 +31,8 @@ from cleave_patterns import Pattern
 
 #: Version of the cutting pipeline; part of every result's identity. 2: the source is
 #: cut in spatial order and faces in several loops are ear-clipped (other bytes than 1).
-ENGINE_VERSION = 2
+#: 3: compound collision shapes, the default scale covers the mesh, hollow shells.
+ENGINE_VERSION = 3
 
 Target = PreparedMesh | Fragment | Source
 
@@ -56,6 +58,15 @@ def _fragment_id(result_id: str, cell: int, island: int) -> str:
     result ID is ``frc_`` and hex digits: nothing to escape)."""
     raw = f'["{result_id}",{int(cell)},{int(island)}]'.encode()
     return "frg_" + hashlib.sha256(raw).hexdigest()[:24]
+
+
+def _part(isl: RawIsland, assembled: Assembled) -> FragmentPart:
+    """What the collision shapes need of an island: its cells, mesh and each triangle's
+    source triangle (-1: a cut face)."""
+    piece = isl.piece
+    src = np.where(piece.from_mesh, piece.face_id, -1).astype(np.int64)
+    cells = isl.cells_of_triangles()
+    return FragmentPart(isl.cell, tuple(isl.merged), assembled.mesh, src, piece.volume, cells)
 
 
 def _opt_vec(v: object | None) -> list[float] | None:
@@ -106,7 +117,9 @@ class FractureStream:
             isinstance(radius, int | float) and math.isfinite(radius) and radius > 0
         ):
             raise FractureError(f"radius must be a positive number, got {radius!r}")
-        self.alignment: Alignment = align(src.surface, impact, direction, scale, seed)
+        region = pattern.spec.region.polytope
+        cover = Cover(src.hull_points(), region.normals, region.offsets)
+        self.alignment: Alignment = align(src.surface, impact, direction, scale, seed, cover)
         self.pattern_id = pattern.id
         self.request: dict[str, Any] = {
             "source": src.id,
@@ -154,8 +167,7 @@ class FractureStream:
         # the physics here, the bond graph on another of the engine's threads meanwhile
         def step(which: int) -> Any:
             if which == 0:
-                meshes = [a.mesh for a in self._parts]
-                return piece_physics(meshes, opts.density, opts.hull_vertices)
+                return piece_physics([a.mesh for a in self._parts], opts.density)
             return bond_graph(self._parts, self.cells, self.broken, 1e3 * tol)
 
         physics, bonds = run_parts(step, [(0,), (1,)])
@@ -174,6 +186,16 @@ class FractureStream:
             opts.spin,
         )
         self.timings["physics"] = time.perf_counter() - t3  # and the bonds
+        t4 = time.perf_counter()
+        self._shapes = compound_shapes(
+            src,
+            self.cells,
+            self.broken,
+            [_part(isl, a) for isl, a in zip(raw, self._parts, strict=True)],
+            opts.hull_vertices,
+            opts.max_hulls,
+        )
+        self.timings["shapes"] = time.perf_counter() - t4
         self.fragments_done: list[Fragment] = []
 
     def _cut(self) -> list[RawIsland]:
@@ -227,7 +249,7 @@ class FractureStream:
             mass=mp.mass,
             center_of_mass=mp.center_of_mass,
             inertia=mp.inertia,
-            hulls=() if ph.hull is None else (ph.hull,),
+            hulls=self._shapes[i],
             bonds=bonds,
             linear_velocity=self._velocities[0][i],
             angular_velocity=self._velocities[1][i],

@@ -77,8 +77,15 @@ def _grid(
     cached = source._cache.get("yz_grid")
     if cached is not None:
         return cached  # type: ignore[no-any-return]
-    p = source.surface.positions
-    tris = np.asarray(source.surface.triangles, dtype=np.int64)
+    out = _yz_grid(source.surface.positions, np.asarray(source.surface.triangles, dtype=np.int64))
+    source._cache["yz_grid"] = out
+    return out
+
+
+def _yz_grid(
+    p: FloatArray, tris: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray, FloatArray, NDArray[np.int64]]:
+    """A (y, z) grid of the triangles' boxes: CSR ``(starts, items)``, origin, cell, dims."""
     c = p[tris][:, :, 1:]
     tlo, thi = c.min(axis=1), c.max(axis=1)
     lo, hi = p[:, 1:].min(axis=0), p[:, 1:].max(axis=0)
@@ -98,9 +105,7 @@ def _grid(
     order = np.argsort(flat, kind="stable")
     items = tri[order]
     starts = np.searchsorted(flat[order], np.arange(g * g + 1)).astype(np.int64)
-    out = (starts, items, lo.astype(np.float64), cell.astype(np.float64), dims)
-    source._cache["yz_grid"] = out
-    return out
+    return starts, items, lo.astype(np.float64), cell.astype(np.float64), dims
 
 
 def inside_mesh(source: Source, points: FloatArray) -> NDArray[np.bool_]:
@@ -109,4 +114,17 @@ def inside_mesh(source: Source, points: FloatArray) -> NDArray[np.bool_]:
     p = np.ascontiguousarray(source.surface.positions, dtype=np.float64)
     tris = np.ascontiguousarray(source.surface.triangles, dtype=np.int64)
     q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    return np.asarray(_count(p, tris, starts, items, origin, cell, dims, q))
+
+
+def inside_surface(
+    positions: FloatArray, triangles: NDArray[np.integer], points: FloatArray
+) -> NDArray[np.bool_]:
+    """Whether each point (n, 3) lies inside the closed surface ``positions, triangles``."""
+    p = np.ascontiguousarray(positions, dtype=np.float64)
+    tris = np.ascontiguousarray(triangles, dtype=np.int64)
+    q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(tris) == 0 or len(q) == 0:
+        return np.zeros(len(q), dtype=bool)
+    starts, items, origin, cell, dims = _yz_grid(p, tris)
     return np.asarray(_count(p, tris, starts, items, origin, cell, dims, q))

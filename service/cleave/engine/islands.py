@@ -41,11 +41,20 @@ class RawIsland:
     #: already knows them.
     mean: NDArray[np.float64] | None = None
     box: NDArray[np.float64] | None = None
+    #: Per triangle, the cell of the island it came from (``None``: all ``cell``); set
+    #: once a tiny island of another cell is merged in.
+    triangle_cells: NDArray[np.int64] | None = None
 
     @property
     def remainder(self) -> bool:
         """Whether this island is (part of) the unbroken remainder."""
         return self.cell < 0
+
+    def cells_of_triangles(self) -> NDArray[np.int64]:
+        """Per triangle, the cell of the island it came from (-1: the remainder)."""
+        if self.triangle_cells is not None:
+            return self.triangle_cells
+        return np.full(len(self.piece.triangles), self.cell, dtype=np.int64)
 
 
 def order(islands: list[RawIsland]) -> list[RawIsland]:
@@ -77,7 +86,9 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
             if target is None:
                 continue
             keep = live[target]
+            cells = np.concatenate([keep.cells_of_triangles(), live[i].cells_of_triangles()])
             keep.piece, rows = merge_rows(keep.piece, live[i].piece)
+            keep.triangle_cells = cells if rows is None else cells[rows]
             keep.attrs = _merged_attrs(keep.attrs, live[i].attrs, rows)
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
             keep.mean = keep.box = None

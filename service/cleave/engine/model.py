@@ -119,6 +119,32 @@ class Fragment:
         )
 
 
+def _piece_volume(piece: ConvexPiece) -> float:
+    c = piece.vertices[np.asarray(piece.triangles, dtype=np.int64)]
+    return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+
+
+def shape_summary(fragments: list[Fragment]) -> dict[str, Any]:
+    """The collision shapes in numbers: how many (in all, at most per fragment), the most
+    vertices of one, and the shapes' summed volume over their fragment's (median, p90,
+    max less one: an upper bound of the excess, as shapes of one fragment may overlap).
+    ``cleave fracture --json`` adds the exact figures (``collision_check``)."""
+    ratios = sorted(
+        sum(_piece_volume(h) for h in f.hulls) / f.volume - 1.0 for f in fragments if f.volume > 0
+    )
+    counts = [len(f.hulls) for f in fragments]
+
+    def pick(q: float) -> float | None:
+        return round(float(np.percentile(ratios, q)), 6) if ratios else None
+
+    return {
+        "shapes": int(sum(counts)),
+        "max_shapes_per_fragment": max(counts, default=0),
+        "max_shape_vertices": max((len(h.vertices) for f in fragments for h in f.hulls), default=0),
+        "shape_volume_excess": {"median": pick(50), "p90": pick(90), "max": pick(100)},
+    }
+
+
 @dataclass(eq=False)
 class FractureResult:
     """All fragments of one fracture request, with the request's identity and timings."""
@@ -147,6 +173,7 @@ class FractureResult:
             "volume": float(sum(f.volume for f in self.fragments)),
             "mass": float(sum(f.mass for f in self.fragments)),
             "kernel": "manifold" if self.fallback else self.request["options"]["kernel"],
+            "collision": shape_summary(self.fragments),
             "timings_ms": {k: round(v * 1e3, 3) for k, v in self.timings.items()},
         }
 

@@ -25,7 +25,10 @@ class FractureOptions:
       the neighbouring fragment they touch most (never dropped);
     * ``interior_uv_scale`` — mesh units per UV unit of the planar-projected UVs of cut
       faces (NVIDIA Blast style);
-    * ``hull_vertices`` — vertex budget of every collision hull (4..255);
+    * ``hull_vertices`` — vertex budget of every collision shape (4..255);
+    * ``max_hulls`` — most convex collision shapes per fragment (1..256): a fragment's
+      shapes are its cell ∩ the source's convex pieces; more than this and neighbouring
+      shapes merge, cheapest first;
     * ``speed`` — initial speed (mesh units/s) of a fragment at the impact point;
       ``falloff`` — distance (mesh units; default: the pattern scale) at which it halves
       (``w = 1 / (1 + (d / falloff)^2)``); ``spread`` — 0: every fragment moves along the
@@ -43,6 +46,7 @@ class FractureOptions:
     min_volume: float = 1e-5
     interior_uv_scale: float = 1.0
     hull_vertices: int = 64
+    max_hulls: int = 128
     speed: float = 5.0
     falloff: float | None = None
     spread: float = 0.5
@@ -69,6 +73,12 @@ class FractureOptions:
             raise FractureError(f"falloff must be a positive number, got {self.falloff!r}")
         if not isinstance(self.hull_vertices, int) or not 4 <= self.hull_vertices <= 255:
             raise FractureError(f"hull_vertices must be 4..255, got {self.hull_vertices!r}")
+        if (
+            not isinstance(self.max_hulls, int)
+            or isinstance(self.max_hulls, bool)
+            or not 1 <= self.max_hulls <= 256
+        ):
+            raise FractureError(f"max_hulls must be 1..256, got {self.max_hulls!r}")
         if self.kernel not in ("auto", "manifold"):
             raise FractureError(f"kernel must be 'auto' or 'manifold', got {self.kernel!r}")
 

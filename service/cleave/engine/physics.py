@@ -1,4 +1,4 @@
-"""Physics data of fragments: mass properties, collision hulls, initial velocities."""
+"""Physics data of fragments: mass properties, covering hulls, initial velocities."""
 
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ from cleave.engine._kdop_kernel import (
     hull_normals,
     kdop,
     kdop_corners,
-    kdop_many,
     mass_many,
     piece_sums,
     polyhedral_integrals,
@@ -72,27 +71,24 @@ def from_integrals(raw: FloatArray, ref: FloatArray, density: float) -> MassProp
 
 @dataclass(frozen=True)
 class PiecePhysics:
-    """Mass properties, collision hull and surface areas of one fragment's mesh."""
+    """Mass properties and surface areas of one fragment's mesh."""
 
     mass: MassProperties
-    hull: ConvexPiece | None
     exterior_area: float
     interior_area: float
 
 
-def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) -> list[PiecePhysics]:
-    """:func:`mass_properties`, :func:`collision_hull` and the exterior and cut
-    (``generated``) areas of many closed meshes, bit-identical to those functions but
-    computed in few compiled passes: the sums of all meshes in one, their mass
-    properties in one, the k-DOP hulls of all meshes with more than ``budget`` vertices
-    in one (the exact hulls of the others, and any k-DOP out of budget, one by one)."""
+def piece_physics(meshes: Sequence[SurfaceMesh], density: float) -> list[PiecePhysics]:
+    """:func:`mass_properties` and the exterior and cut (``generated``) areas of many
+    closed meshes, bit-identical to :func:`mass_properties` but computed in two compiled
+    passes: the sums of all meshes in one, their mass properties in one. (The collision
+    shapes are :mod:`cleave.engine.collision`'s.)"""
     if not meshes:
         return []
     k = len(meshes)
-    nverts = np.array([len(m.positions) for m in meshes], dtype=np.int64)
     voff = np.zeros(k + 1, dtype=np.int64)
     toff = np.zeros(k + 1, dtype=np.int64)
-    np.cumsum(nverts, out=voff[1:])
+    np.cumsum([len(m.positions) for m in meshes], out=voff[1:])
     np.cumsum([len(m.triangles) for m in meshes], out=toff[1:])
     pos = np.ascontiguousarray(np.concatenate([m.positions for m in meshes]), dtype=np.float64)
     tri = np.concatenate([m.triangles for m in meshes])
@@ -100,31 +96,18 @@ def piece_physics(meshes: Sequence[SurfaceMesh], density: float, budget: int) ->
         tri = tri.astype(np.int64)
     tri = np.ascontiguousarray(tri)
     cut = np.ascontiguousarray(np.concatenate([m.generated for m in meshes]), dtype=np.bool_)
-    dirs = hull_directions(budget)
-    raw, ref, areas, support, size = _piece_sums(pos, tri, cut, voff, toff, dirs)
+    raw, ref, areas, _, _ = _piece_sums(pos, tri, cut, voff, toff, _NO_DIRS)
     # ``x ** 2`` of a NumPy scalar is libm's pow (not always ``x * x``): the kernel calls
     # pow with this run-time exponent, so it matches :func:`from_integrals` bit for bit
     vol, com, inertia = mass_many(raw, ref, _MULT, float(density), 2.0)
-    small = nverts <= budget
-    tol = 1e-9 * np.maximum(size, 1e-300)  # as collision_hull's ``1e-9 * max(size, 1e-300)``
-    hv, ht, hvo, hto = kdop_many(dirs, support, tol, ~small, *_kdop_corners(len(dirs)))
     vols = vol.tolist()
     ext = areas[:, 0].tolist()
     inner = areas[:, 1].tolist()
-    small_l = small.tolist()
-    hvo_l = hvo.tolist()
-    hto_l = hto.tolist()
     out = []
-    for i, m in enumerate(meshes):
-        hull: ConvexPiece | None
-        v0, v1, t0, t1 = hvo_l[i], hvo_l[i + 1], hto_l[i], hto_l[i + 1]
-        if not small_l[i] and 4 <= v1 - v0 <= budget and t1 - t0 >= 4:
-            hull = ConvexPiece(vertices=hv[v0:v1], triangles=ht[t0:t1])
-        else:  # few points, or a k-DOP out of budget: the exact hull
-            hull = _hull_piece(np.asarray(m.positions, dtype=np.float64))
+    for i in range(k):
         v = vols[i]
         mp = MassProperties(v, v * density, com[i], inertia[i])
-        out.append(PiecePhysics(mp, hull, ext[i], inner[i]))
+        out.append(PiecePhysics(mp, ext[i], inner[i]))
     return out
 
 
@@ -214,6 +197,11 @@ def _kdop_corners(count: int) -> tuple[NDArray[np.int64], FloatArray, NDArray[np
     coef[np.arange(len(triples))[:, None], triples] = -np.inf
     first = np.ascontiguousarray(np.argmax(coef, axis=1), dtype=np.int64)
     return triples, inverse, first
+
+
+def kdop_directions(count: int) -> FloatArray:
+    """``count`` fixed unit directions (see :func:`_kdop_directions`; computed once)."""
+    return _kdop_directions(count)
 
 
 @cache

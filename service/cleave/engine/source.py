@@ -14,6 +14,7 @@ from cleave.engine.uv import planar_uvs
 from cleave.errors import FractureError
 from cleave.prep.materials import INTERIOR_NAME, InteriorStyle, MaterialSet
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
+from cleave_geometry.hull import HULL_OK, convex_hull
 
 FloatArray = NDArray[np.float64]
 
@@ -107,6 +108,19 @@ class Source:
             t = np.ascontiguousarray(self.surface.triangles, dtype=np.int64)
             self._cache["tris64"] = t
         return t
+
+    def hull_points(self) -> FloatArray:
+        """The vertices of the convex hull of the surface (computed once; all vertices
+        when the hull cannot be made): what any convex region must hold to hold the
+        mesh."""
+        out: FloatArray | None = self._cache.get("hull_points")
+        if out is None:
+            pos = np.ascontiguousarray(self.surface.positions, dtype=np.float64)
+            status, used, _ = convex_hull(pos - self.centre, 1e-12 * max(self.size, 1e-300))
+            out = pos[used] if status == HULL_OK else pos
+            out.flags.writeable = False
+            self._cache["hull_points"] = out
+        return out
 
     @property
     def bounds(self) -> FloatArray:

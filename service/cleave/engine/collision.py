@@ -1,0 +1,804 @@
+"""Compound collision shapes: the prepared convex decomposition ∩ each fragment's cell
+(Müller, Chentanez & Kim 2013, volumetric approximate convex decompositions).
+
+For every fragment and every hull ``H`` of the source's decomposition, the shape is the
+convex polytope ``K ∩ D`` where ``K = H ∩ region`` and ``D`` is the k-DOP (26 fixed
+directions) of the part of the fragment inside ``K``:
+
+* the *region* of a broken cell's fragment is its cell, so fragments of different cells
+  never interpenetrate (neighbours share the cell's face plane exactly);
+* a remainder fragment's regions are the unbroken cells and the pieces of the outside of
+  the aligned pattern region (each convex) for the hulls a broken cell may touch; a hull
+  no broken cell touches stays whole;
+* ``D`` trims ``K`` to what the fragment reaches (and keeps the islands of one cell
+  apart); its support covers the fragment's triangles that may meet ``K`` and the
+  vertices of ``K`` inside the fragment, so every shape covers its part of the fragment
+  and the shapes together cover it.
+
+A shape over the vertex budget becomes the intersection of its largest faces' planes
+(a superset: still covering). A fragment with more than ``max_hulls`` shapes has its
+neighbouring shapes merged, cheapest first (the merged hull adds the least volume).
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.engine import _collision_kernel as kern
+from cleave.engine._parallel import run_parts, split_weighted
+from cleave.engine.cells import AlignedCells
+from cleave.engine.inside import inside_mesh, inside_surface
+from cleave.engine.kernel_fast import canonical_planes
+from cleave.engine.source import Source
+from cleave.prep.model import ConvexPiece, SurfaceMesh
+from cleave_geometry import _clip_kernel as clipk
+from cleave_geometry import _hull_kernel as hullk
+from cleave_geometry.clip import clip_box
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Shapes below this fraction of their fragment's volume are dropped (slivers).
+MIN_SHAPE_FRACTION = 1e-7
+#: A fragment within one cell keeps a single shape when that shape exceeds it by at
+#: most this fraction of its volume; a more concave one is split by the hulls.
+SINGLE_SHAPE_EXCESS = 0.1
+
+
+def _fibonacci(count: int) -> FloatArray:
+    i = np.arange(count) + 0.5
+    phi = np.arccos(1.0 - 2.0 * i / count)
+    theta = np.pi * (1.0 + 5.0**0.5) * i
+    return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
+
+
+#: The directions whose farthest points approximate a shape's hull (which of its faces
+#: bound the shape): near-uniform on the sphere.
+GUIDE_DIRECTIONS = np.ascontiguousarray(_fibonacci(96))
+_HUGE = 1e300
+
+
+@dataclass(frozen=True, eq=False)
+class HullSet:
+    """A source's convex decomposition as polytopes (face lists with exact planes),
+    relative to ``ref``, with per-source-triangle candidate hulls."""
+
+    ref: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    poly: tuple[
+        Any, ...
+    ]  # vertices, vertex offsets, face starts, face vertices, planes, face offsets
+    tri_off: IntArray
+    tri_hulls: IntArray
+    tri_inside: NDArray[np.bool_]
+    #: The hulls' vertices inside the source: ``(hull, point)`` rows (they can be corners
+    #: of a shape that no triangle reaches).
+    inner_hull: IntArray
+    inner_points: FloatArray
+    eps: float
+
+    @property
+    def count(self) -> int:
+        """Number of hulls."""
+        return len(self.lo)
+
+    def kernel_args(self) -> tuple[Any, ...]:
+        """What the kernels read: ``(tri_off, tri_hulls, tri_inside, lo, hi,
+        plane_offsets, planes)``."""
+        return (
+            self.tri_off,
+            self.tri_hulls,
+            self.tri_inside,
+            self.lo,
+            self.hi,
+            self.poly[5],
+            self.poly[4],
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class FragmentPart:
+    """What the shapes need of one fragment: its cell (-1: remainder), the cells whose
+    tiny islands it absorbed, its closed mesh, each triangle's source triangle (-1 for
+    cut faces) and the cell of the island each triangle came from (-1: remainder)."""
+
+    cell: int
+    merged: tuple[int, ...]
+    mesh: SurfaceMesh
+    source_triangles: IntArray
+    volume: float
+    triangle_cells: IntArray
+
+
+def hull_set(source: Source) -> HullSet:
+    """The source's hulls as polytopes (computed once per source). A source without a
+    decomposition gets one hull: its bounding box."""
+    cached: HullSet | None = source._cache.get("hull_set")
+    if cached is not None:
+        return cached
+    ref = np.asarray(source.centre, dtype=np.float64)
+    eps = 1e-10 * max(source.size, 1e-300)
+    pieces = list(source.hulls)
+    if not pieces:
+        lo, hi = source.bounds[0] - ref, source.bounds[1] - ref
+        pad = 1e-6 * max(source.size, 1e-300)
+        pieces = [_box_piece(lo - pad + ref, hi + pad + ref)]
+    polys = [_hull_polytope(h.vertices - ref, h.triangles, eps) for h in pieces]
+    polys = [p for p in polys if p is not None]
+    if not polys:
+        lo, hi = source.bounds[0] - ref, source.bounds[1] - ref
+        polys = [_hull_polytope(*_box_arrays(lo, hi), eps)]
+    poly = _concat_polytopes([p for p in polys if p is not None])
+    lo = np.array([p[0].min(axis=0) for p in polys if p is not None])
+    hi = np.array([p[0].max(axis=0) for p in polys if p is not None])
+    pos = source.centred_positions()
+    tris = np.ascontiguousarray(source.surface.triangles, dtype=np.int64)
+    tri_off, tri_hulls, tri_in = kern.triangle_hulls(pos, tris, lo, hi, poly[5], poly[4], eps)
+    owner = np.repeat(np.arange(len(polys)), np.diff(poly[1]))
+    inner = inside_mesh(source, poly[0] + ref)
+    out = HullSet(ref, lo, hi, poly, tri_off, tri_hulls, tri_in, owner[inner], poly[0][inner], eps)
+    source._cache["hull_set"] = out
+    return out
+
+
+def _box_arrays(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, NDArray[np.int32]]:
+    piece = _box_piece(lo, hi)
+    return piece.vertices, piece.triangles
+
+
+def _box_piece(lo: FloatArray, hi: FloatArray) -> ConvexPiece:
+    """The box ``[lo, hi]`` as a convex piece (outward triangles)."""
+    P = clipk.poly_buffers(16, 16)
+    nv, nf = clipk.box_into(P, np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
+    verts, tris = clipk.triangulate(P, nv, nf)
+    return ConvexPiece(vertices=verts, triangles=tris)
+
+
+def _hull_polytope(
+    verts: FloatArray, tris: NDArray[np.integer], eps: float
+) -> tuple[FloatArray, IntArray, IntArray, FloatArray] | None:
+    """The polytope bounded by a hull's triangle planes (its box clipped by them)."""
+    verts = np.ascontiguousarray(verts, dtype=np.float64)
+    if len(verts) < 4 or len(tris) < 4:
+        return None
+    c = verts[np.asarray(tris, dtype=np.int64)]
+    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    length = np.linalg.norm(n, axis=1)
+    ok = length > 1e-12 * max(float(np.max(length)), 1e-300)
+    n = n[ok] / length[ok, None]
+    d = np.einsum("ij,ij->i", n, c[ok, 0])
+    # the support of the hull's own vertices along each normal (covers them exactly)
+    d = np.maximum(d, (verts @ n.T).max(axis=0))
+    planes = np.ascontiguousarray(np.column_stack([n, d]))
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    pad = 1e-9 * max(float(np.max(hi - lo)), 1e-300)
+    P = clipk.poly_buffers()
+    Q = clipk.poly_buffers()
+    W = clipk.work_buffers()
+    nv, nf = clipk.box_into(P, lo - pad, hi + pad)
+    status, nv, nf = clipk.clip_all(P, nv, nf, Q, W, planes, eps)
+    if status == clipk.EMPTY or nv < 4:
+        return None
+    out: tuple[FloatArray, IntArray, IntArray, FloatArray] = clipk.compact(P, nv, nf)
+    return out
+
+
+def _concat_polytopes(
+    polys: list[tuple[FloatArray, IntArray, IntArray, FloatArray]],
+) -> tuple[Any, ...]:
+    """Stored polytopes as one CSR: ``(vertices, vertex_offsets, face_starts,
+    face_vertices, planes, face_offsets)`` (face vertices relative to their polytope)."""
+    vo = np.zeros(len(polys) + 1, dtype=np.int64)
+    fo = np.zeros(len(polys) + 1, dtype=np.int64)
+    np.cumsum([len(p[0]) for p in polys], out=vo[1:])
+    np.cumsum([len(p[3]) for p in polys], out=fo[1:])
+    starts = [np.zeros(1, dtype=np.int64)]
+    total = 0
+    for p in polys:
+        starts.append(p[1][1:] + total)
+        total += int(p[1][-1])
+    return (
+        np.ascontiguousarray(np.concatenate([p[0] for p in polys])),
+        vo,
+        np.concatenate(starts),
+        np.concatenate([p[2] for p in polys]).astype(np.int64),
+        np.ascontiguousarray(np.concatenate([p[3] for p in polys])),
+        fo,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Regions:
+    """The convex regions shapes are cut to, relative to the hull set's ``ref``: the
+    cells (``0..n-1``), the outside pieces, then the whole space (last). Per region: its
+    kind (:data:`kern.OWN` for broken cells, :data:`kern.SPLIT` for unbroken cells and
+    outside pieces, :data:`kern.WHOLE`), box, planes (CSR) and cell (-1: none)."""
+
+    kind: IntArray
+    lo: FloatArray
+    hi: FloatArray
+    plane_off: IntArray
+    planes: FloatArray
+    cell: IntArray
+    cell_poly: tuple[Any, ...]
+    outside: IntArray  # the outside pieces' region ids
+
+    @property
+    def whole(self) -> int:
+        """The id of the whole-space region."""
+        return len(self.kind) - 1
+
+
+def regions(
+    cells: AlignedCells, broken: NDArray[np.bool_], hs: HullSet, box: FloatArray
+) -> Regions:
+    """The regions of one request (``box``: the source's bounds, relative to ``ref``)."""
+    ref = hs.ref
+    n = cells.count
+    rn = np.ascontiguousarray(cells.region_normals)
+    rd = np.ascontiguousarray(cells.region_offsets - rn @ ref)
+    pn, pd, _ = canonical_planes(cells, rn, rd, ref)
+    cell_planes = np.ascontiguousarray(np.column_stack([pn, pd]))
+    cfo = np.ascontiguousarray(cells.cell_face_offsets, dtype=np.int64)
+    cell_poly = (
+        np.ascontiguousarray(cells.vertices - ref),
+        np.ascontiguousarray(cells.cell_vertex_offsets, dtype=np.int64),
+        np.ascontiguousarray(cells.face_vertex_offsets, dtype=np.int64),
+        np.ascontiguousarray(cells.face_vertices, dtype=np.int64),
+        cell_planes,
+        cfo,
+    )
+    pieces = _outside_pieces(rn, rd, box)
+    kinds = np.concatenate(
+        [np.where(broken, kern.OWN, kern.SPLIT), np.full(len(pieces), kern.SPLIT), [kern.WHOLE]]
+    ).astype(np.int64)
+    lo = np.vstack([cells.lo - ref, np.full((len(pieces) + 1, 3), -_HUGE)])
+    hi = np.vstack([cells.hi - ref, np.full((len(pieces) + 1, 3), _HUGE)])
+    counts = [len(p) for p in pieces]
+    # region r's planes are rows plane_off[r]..plane_off[r + 1]: the cells', the outside
+    # pieces' after them, none for the whole space
+    ends = cfo[-1] + np.cumsum(np.asarray(counts, dtype=np.int64))
+    plane_off = np.concatenate([cfo, ends, ends[-1:] if len(ends) else cfo[-1:]])
+    plane_off = plane_off.astype(np.int64)
+    planes = np.vstack([cell_planes, *pieces]) if pieces else cell_planes
+    cell = np.concatenate([np.arange(n), np.full(len(pieces) + 1, -1)]).astype(np.int64)
+    outside = np.arange(n, n + len(pieces), dtype=np.int64)
+    return Regions(kinds, lo, hi, plane_off, np.ascontiguousarray(planes), cell, cell_poly, outside)
+
+
+def _outside_pieces(rn: FloatArray, rd: FloatArray, box: FloatArray) -> list[FloatArray]:
+    """The outside of the region ``{x : rn · x <= rd}`` as convex pieces (piece ``k``:
+    beyond plane ``k``, inside the planes before it), those the box reaches."""
+    corners = np.array(
+        [[box[i & 1, 0], box[(i >> 1) & 1, 1], box[(i >> 2) & 1, 2]] for i in range(8)]
+    )
+    beyond = (corners @ rn.T - rd).max(axis=0) > 0
+    out = []
+    for k in np.flatnonzero(beyond).tolist():
+        # only the earlier planes the box reaches: the others hold wherever the mesh is
+        rows = [np.append(-rn[k], -rd[k])]
+        rows += [np.append(rn[i], rd[i]) for i in range(k) if beyond[i]]
+        out.append(np.asarray(rows, dtype=np.float64))
+    return out
+
+
+def _fragment_regions(part: FragmentPart, reg: Regions, remainder_cells: IntArray) -> IntArray:
+    """The regions a fragment's shapes are cut to: its cell and the cells it absorbed
+    islands of; for remainder parts the whole space, the unbroken cells and the outside
+    pieces."""
+    own = [c for c in (part.cell, *part.merged) if c >= 0]
+    ids = list(dict.fromkeys(own))
+    if part.cell < 0 or -1 in part.merged:
+        ids = [*ids, reg.whole, *remainder_cells.tolist(), *reg.outside.tolist()]
+    return np.asarray(ids, dtype=np.int64)
+
+
+def compound_shapes(
+    source: Source,
+    cells: AlignedCells,
+    broken: NDArray[np.bool_],
+    parts: list[FragmentPart],
+    budget: int,
+    max_hulls: int,
+    skin: float = 1e-4,
+) -> list[tuple[ConvexPiece, ...]]:
+    """The collision shapes of every fragment (mesh coordinates), at most ``max_hulls``
+    each, each with at most ``budget`` vertices. Shapes of fragments that share a cell
+    (its islands) are kept apart by a plane where their hulls would overlap; every shape
+    is then scaled by ``1 - skin`` about its centroid, so that no two fragments' shapes
+    touch exactly (physics engines make bogus deep contacts between convex shapes that
+    touch face on face)."""
+    if not parts:
+        return []
+    hs = hull_set(source)
+    box = np.asarray(source.bounds - hs.ref)
+    reg = regions(cells, broken, hs, box)
+    touched = _touched(hs, reg, broken)
+    n = cells.count
+    unbroken = np.flatnonzero(~broken & _boxes_overlap(reg.lo[:n], reg.hi[:n], box))
+    fregs = [_fragment_regions(p, reg, unbroken) for p in parts]
+    # with one remainder island, a hull no broken cell touches holds nothing else: the
+    # prepared hull itself is its shape
+    rest = [f for f, ids in enumerate(fregs) if reg.whole in ids.tolist()]
+    direct = len(rest) == 1
+    raw = _shapes(source, hs, reg, touched, parts, fregs, budget, direct)
+    if direct:
+        raw[rest[0]] += _untouched_hulls(source, hs, touched, budget)
+    kept = [
+        [(v, t) for v, t, vol in shapes if vol > MIN_SHAPE_FRACTION * part.volume]
+        for part, shapes in zip(parts, raw, strict=True)
+    ]
+    separate_neighbours(kept, _sharing(parts, fregs, reg), budget, hs.eps)
+    for f, shapes in enumerate(kept):
+        if len(shapes) > max_hulls:
+            others = [p for g, other in enumerate(kept) if g != f for p in other]
+            kept[f] = merge_shapes(shapes, max_hulls, budget, hs.eps, others)
+    return [
+        tuple(ConvexPiece(vertices=_skinned(v, skin) + hs.ref, triangles=t) for v, t in shapes)
+        for shapes in kept
+    ]
+
+
+def _skinned(verts: FloatArray, skin: float) -> FloatArray:
+    """The vertices scaled by ``1 - skin`` about their centroid."""
+    mid = verts.mean(axis=0)
+    return np.asarray(mid + (verts - mid) * (1.0 - skin))
+
+
+def _sharing(
+    parts: list[FragmentPart], fregs: list[IntArray], reg: Regions
+) -> list[tuple[int, int]]:
+    """The pairs of fragments whose shapes may overlap: those sharing a region (the
+    islands of one cell, an absorbed island's cell, the remainder's regions)."""
+    owners: dict[int, list[int]] = {}
+    for f, ids in enumerate(fregs):
+        for r in ids.tolist():
+            owners.setdefault(r, []).append(f)
+    pairs = {(a, b) for fs in owners.values() for i, a in enumerate(fs) for b in fs[i + 1 :]}
+    return sorted(pairs)
+
+
+def separate_neighbours(
+    shapes: list[list[Piece]], pairs: list[tuple[int, int]], budget: int, eps: float
+) -> None:
+    """Where a shape of fragment ``a`` overlaps one of fragment ``b`` (``pairs``), clip
+    both by the plane through their overlap's centre, normal to the line between their
+    centres (in place). The overlap holds no more than a sliver of either fragment."""
+    for a, b in pairs:
+        for i in range(len(shapes[a])):
+            for k in range(len(shapes[b])):
+                split = _split_plane(shapes[a][i], shapes[b][k], eps)
+                if split is None:
+                    continue
+                shapes[a][i] = _cut_piece(shapes[a][i], split, budget, eps)
+                shapes[b][k] = _cut_piece(shapes[b][k], -split, budget, eps)
+    for f in range(len(shapes)):
+        shapes[f] = [p for p in shapes[f] if len(p[1]) >= 4]
+
+
+def _split_plane(s: Piece, t: Piece, eps: float) -> FloatArray | None:
+    """The plane ``(n, d)`` (``s`` on its inner side) that parts two overlapping convex
+    pieces, or ``None`` when they do not overlap."""
+    lo = np.maximum(s[0].min(axis=0), t[0].min(axis=0))
+    hi = np.minimum(s[0].max(axis=0), t[0].max(axis=0))
+    if not np.all(hi > lo + eps):
+        return None
+    verts, _, vol = clip_box(lo, hi, np.vstack([_planes(s), _planes(t)]), eps)
+    if not vol > 0:
+        return None
+    n = t[0].mean(axis=0) - s[0].mean(axis=0)
+    length = float(np.linalg.norm(n))
+    if length == 0.0:
+        return None
+    n /= length
+    return np.append(n, float(verts.mean(axis=0) @ n))
+
+
+def _cut_piece(piece: Piece, plane: FloatArray, budget: int, eps: float) -> Piece:
+    """The convex piece on the inner side of ``plane`` (within the vertex budget)."""
+    verts = piece[0]
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    v, t, _ = clip_box(lo, hi, np.vstack([_planes(piece), plane[None]]), eps)
+    if len(v) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int32)
+    buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
+    rv, rt = kern.reduce_to_budget(v, t.astype(np.int64), budget, eps, buffers)
+    return rv, rt.astype(np.int32)
+
+
+def _boxes_overlap(lo: FloatArray, hi: FloatArray, box: FloatArray) -> NDArray[np.bool_]:
+    return np.asarray(np.all(hi >= box[0], axis=1) & np.all(lo <= box[1], axis=1))
+
+
+def _touched(hs: HullSet, reg: Regions, broken: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Per hull, whether a broken cell's box overlaps its box (then its remainder part
+    is split by the unbroken cells)."""
+    b = np.flatnonzero(broken)
+    if len(b) == 0:
+        return np.zeros(hs.count, dtype=bool)
+    lo, hi = reg.lo[b], reg.hi[b]
+    hit = np.all(hs.hi[:, None, :] >= lo[None], axis=2) & np.all(
+        hs.lo[:, None, :] <= hi[None], axis=2
+    )
+    return np.asarray(hit.any(axis=1))
+
+
+Shape = tuple[FloatArray, NDArray[np.int32], float]
+
+
+def _untouched_hulls(
+    source: Source, hs: HullSet, touched: NDArray[np.bool_], budget: int
+) -> list[Shape]:
+    """The source's hulls that no broken cell touches, as shapes (within the budget)."""
+    out: list[Shape] = []
+    buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
+    pieces = list(source.hulls)
+    for j in np.flatnonzero(~touched).tolist():
+        if j >= len(pieces):
+            continue
+        v = np.ascontiguousarray(pieces[j].vertices - hs.ref)
+        t = np.asarray(pieces[j].triangles, dtype=np.int64)
+        rv, rt = kern.reduce_to_budget(v, t, budget, hs.eps, buffers)
+        piece = (rv, rt.astype(np.int32))
+        out.append((piece[0], piece[1], _volume(piece)))
+    return out
+
+
+def _shapes(
+    source: Source,
+    hs: HullSet,
+    reg: Regions,
+    touched: NDArray[np.bool_],
+    parts: list[FragmentPart],
+    fregs: list[IntArray],
+    budget: int,
+    direct: bool = False,
+) -> list[list[Shape]]:
+    """Per fragment, its shapes (vertices relative to ``ref``, triangles, volume)."""
+    pos, tris, src, toff, voff = _concat_meshes(parts, hs.ref)
+    tcell = np.ascontiguousarray(np.concatenate([p.triangle_cells for p in parts]), dtype=np.int64)
+    freg_off = np.concatenate([[0], np.cumsum([len(r) for r in fregs])]).astype(np.int64)
+    freg = np.concatenate(fregs).astype(np.int64)
+    simple = np.array([p.cell >= 0 and not p.merged for p in parts], dtype=np.bool_)
+    extra = _extra_points(source, hs, reg, touched, parts, fregs, direct)
+    reg_args = (reg.kind, reg.lo, reg.hi, reg.plane_off, reg.planes)
+    hull_args = hs.kernel_args()
+
+    fvol = np.array([p.volume for p in parts], dtype=np.float64)
+
+    def run(f0: int, f1: int) -> tuple[Any, ...]:
+        out: tuple[Any, ...] = kern.fragment_shapes(
+            pos,
+            tris,
+            src,
+            tcell,
+            toff,
+            voff,
+            fvol,
+            f0,
+            f1,
+            simple,
+            freg_off,
+            freg,
+            reg_args,
+            hull_args,
+            touched,
+            extra,
+            budget,
+            SINGLE_SHAPE_EXCESS,
+            hs.eps,
+            GUIDE_DIRECTIONS,
+            direct,
+        )
+        return out
+
+    out: list[list[Shape]] = [[] for _ in parts]
+    for v, t, vo, to, frag, vol in run_parts(run, split_weighted(np.diff(toff))):
+        for i, f in enumerate(frag.tolist()):
+            out[f].append((v[vo[i] : vo[i + 1]], t[to[i] : to[i + 1]], float(vol[i])))
+    return out
+
+
+def _concat_meshes(parts: list[FragmentPart], ref: FloatArray) -> tuple[Any, ...]:
+    """All fragments' vertices (relative to ``ref``), triangles (indexing them), source
+    triangles, triangle offsets and vertex offsets, concatenated."""
+    nv = np.array([len(p.mesh.positions) for p in parts], dtype=np.int64)
+    voff = np.concatenate([[0], np.cumsum(nv)]).astype(np.int64)
+    toff = np.concatenate([[0], np.cumsum([p.mesh.triangle_count for p in parts])])
+    pos = np.ascontiguousarray(np.concatenate([p.mesh.positions for p in parts]) - ref)
+    tris = np.concatenate(
+        [np.asarray(p.mesh.triangles, dtype=np.int64) + voff[i] for i, p in enumerate(parts)]
+    )
+    src = np.concatenate([np.asarray(p.source_triangles, dtype=np.int64) for p in parts])
+    return pos, np.ascontiguousarray(tris), np.ascontiguousarray(src), toff.astype(np.int64), voff
+
+
+def _extra_points(
+    source: Source,
+    hs: HullSet,
+    reg: Regions,
+    touched: NDArray[np.bool_],
+    parts: list[FragmentPart],
+    fregs: list[IntArray],
+    direct: bool = False,
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The corners of each slot's ``K`` (region ∩ hull) that lie inside its fragment:
+    no triangle of the fragment reaches them, yet the shape must: ``(offsets per
+    fragment, local slot, point)``. For a fragment within its own cell these are the
+    hull's own corners inside the source; for any other, every corner of ``K`` is
+    tested."""
+    owners = np.zeros(len(reg.kind), dtype=np.int64)
+    for ids in fregs:
+        owners[ids] += 1
+    rows: list[tuple[int, int, FloatArray]] = []
+    rows += _inner_corners(hs, reg, parts, owners)
+    rows += _split_corners(source, hs, reg, touched, parts, fregs, owners, direct)
+    rows.sort(key=lambda r: r[0])
+    counts = (
+        np.bincount([r[0] for r in rows], minlength=len(parts))
+        if rows
+        else np.zeros(len(parts), dtype=np.int64)
+    )
+    off = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    slot = np.array([r[1] for r in rows], dtype=np.int64)
+    pts = np.array([r[2] for r in rows], dtype=np.float64).reshape(-1, 3)
+    return off, slot, np.ascontiguousarray(pts)
+
+
+def _in_planes(points: FloatArray, planes: FloatArray, eps: float) -> NDArray[np.bool_]:
+    return np.asarray(np.all(points @ planes[:, :3].T - planes[:, 3] <= eps, axis=1))
+
+
+def _inner_corners(
+    hs: HullSet, reg: Regions, parts: list[FragmentPart], owners: IntArray
+) -> list[tuple[int, int, FloatArray]]:
+    """The hulls' corners inside the source, for the simple fragments whose cell holds
+    them (inside the fragment itself when its cell has other islands)."""
+    out: list[tuple[int, int, FloatArray]] = []
+    if len(hs.inner_points) == 0:
+        return out
+    for f, part in enumerate(parts):
+        if part.cell < 0 or part.merged:
+            continue
+        c = part.cell
+        planes = reg.planes[reg.plane_off[c] : reg.plane_off[c + 1]]
+        sel = np.flatnonzero(_in_planes(hs.inner_points, planes, hs.eps))
+        if len(sel) and owners[c] > 1:
+            mesh = part.mesh
+            keep = inside_surface(mesh.positions, mesh.triangles, hs.inner_points[sel] + hs.ref)
+            sel = sel[keep]
+        out += [(f, int(hs.inner_hull[i]), hs.inner_points[i]) for i in sel.tolist()]
+    return out
+
+
+def _split_corners(
+    source: Source,
+    hs: HullSet,
+    reg: Regions,
+    touched: NDArray[np.bool_],
+    parts: list[FragmentPart],
+    fregs: list[IntArray],
+    owners: IntArray,
+    direct: bool,
+) -> list[tuple[int, int, FloatArray]]:
+    """The corners of ``K`` inside the fragment for every slot of a fragment that is not
+    within one cell (remainder parts, absorbed islands); none for the whole space when
+    its hulls are taken as they are (``direct``)."""
+    n_hulls = hs.count
+    slots: list[tuple[int, int, int, int]] = []
+    for f, part in enumerate(parts):
+        if part.cell >= 0 and not part.merged:
+            continue
+        ids = fregs[f]
+        kind = reg.kind[ids]
+        overlap = np.all(hs.hi[None] >= reg.lo[ids, None], axis=2) & np.all(
+            hs.lo[None] <= reg.hi[ids, None], axis=2
+        )
+        want = (kind == kern.OWN)[:, None] | ((kind == kern.SPLIT)[:, None] & touched[None])
+        whole = (kind == kern.WHOLE)[:, None] & ~touched[None] & (not direct)
+        want = (want | whole) & overlap
+        for rl, j in zip(*np.nonzero(want), strict=True):
+            slots.append((f, int(j), int(ids[rl]), int(rl * n_hulls + j)))
+    if not slots:
+        return []
+    table = np.asarray(slots, dtype=np.int64)
+    kv, koff = _slot_vertices(hs, reg, table)
+    slot_of = np.repeat(np.arange(len(table)), np.diff(koff))
+    inside = np.zeros(len(kv), dtype=bool)
+    shared = owners[table[slot_of, 2]] > 1
+    if (~shared).any():
+        inside[~shared] = inside_mesh(source, kv[~shared] + hs.ref)
+    for f in np.unique(table[slot_of[shared], 0]).tolist():
+        sel = shared & (table[slot_of, 0] == f)
+        mesh = parts[f].mesh
+        inside[sel] = inside_surface(mesh.positions, mesh.triangles, kv[sel] + hs.ref)
+    idx = np.flatnonzero(inside)
+    return [(int(table[slot_of[i], 0]), int(table[slot_of[i], 3]), kv[i]) for i in idx.tolist()]
+
+
+def _slot_vertices(hs: HullSet, reg: Regions, slots: IntArray) -> tuple[FloatArray, IntArray]:
+    """The vertices of every slot's ``K`` and their CSR offsets."""
+    n = len(slots)
+    split = split_weighted(np.ones(n, dtype=np.int64), min_total=64)
+    offs = np.zeros(n + 1, dtype=np.int64)
+
+    def run(s0: int, s1: int) -> FloatArray:
+        local = np.zeros(n + 1, dtype=np.int64)
+        v: FloatArray = kern.slot_vertices(
+            slots,
+            s0,
+            s1,
+            reg.cell,
+            reg.cell_poly,
+            hs.poly,
+            reg.plane_off,
+            reg.planes,
+            hs.eps,
+            local,
+        )
+        offs[s0 + 1 : s1 + 1] = local[s0 + 1 : s1 + 1]
+        return v
+
+    chunks = run_parts(run, split)
+    shift = 0
+    for (s0, s1), chunk in zip(split, chunks, strict=True):
+        offs[s0 + 1 : s1 + 1] += shift
+        shift += len(chunk)
+    return (np.concatenate(chunks) if chunks else np.zeros((0, 3))), offs
+
+
+Piece = tuple[FloatArray, NDArray[np.int32]]
+
+
+def _volume(piece: Piece) -> float:
+    c = piece[0][np.asarray(piece[1], dtype=np.int64)]
+    return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+
+
+def _planes(piece: Piece) -> FloatArray:
+    """A convex piece's face planes, pushed out to its vertices' support."""
+    verts, tris = piece
+    c = verts[np.asarray(tris, dtype=np.int64)]
+    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    length = np.linalg.norm(n, axis=1)
+    n = n[length > 0] / length[length > 0, None]
+    return np.ascontiguousarray(np.column_stack([n, (verts @ n.T).max(axis=0)]))
+
+
+def _overlap_volume(a: Piece, b: Piece, eps: float) -> float:
+    """The volume of the intersection of two convex pieces."""
+    lo = np.maximum(a[0].min(axis=0), b[0].min(axis=0))
+    hi = np.minimum(a[0].max(axis=0), b[0].max(axis=0))
+    if not np.all(hi > lo):
+        return 0.0
+    P, Q, W = clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers()
+    nv, nf = clipk.box_into(P, lo, hi)
+    status, nv, nf = clipk.clip_all(P, nv, nf, Q, W, np.vstack([_planes(a), _planes(b)]), eps)
+    return 0.0 if status == clipk.EMPTY else float(clipk.volume(P, nv, nf))
+
+
+def _merged(a: Piece, b: Piece, budget: int, eps: float, buffers: Any) -> Piece | None:
+    """The hull of two pieces, within the vertex budget."""
+    pts = np.ascontiguousarray(np.vstack([a[0], b[0]]))
+    status, vi, tri = hullk.convex_hull(pts, eps)
+    if status != hullk.OK:
+        return None
+    remap = np.full(len(pts), -1, dtype=np.int64)
+    remap[vi] = np.arange(len(vi))
+    verts, local = kern.reduce_to_budget(pts[vi], remap[tri], budget, eps, buffers)
+    return verts, local.astype(np.int32)
+
+
+def _box(piece: Piece) -> tuple[FloatArray, FloatArray]:
+    return piece[0].min(axis=0), piece[0].max(axis=0)
+
+
+def _boxes_touch(
+    a: tuple[FloatArray, FloatArray], b: tuple[FloatArray, FloatArray], pad: float
+) -> bool:
+    return bool(np.all(a[1] >= b[0] - pad) and np.all(b[1] >= a[0] - pad))
+
+
+class _Merger:
+    """Greedy merging of one fragment's pieces: candidate pairs (boxes touching) are
+    ranked by the volume their boxes add (cheap), and the best is evaluated exactly when
+    it comes up (the volume its hull adds to their union) and put back if no longer the
+    best. A merge whose hull would reach another fragment's shape (``obstacles``) is
+    never made."""
+
+    def __init__(self, pieces: list[Piece], obstacles: list[Piece], budget: int, eps: float):
+        self.live: dict[int, Piece] = dict(enumerate(pieces))
+        self.vol = {i: _volume(p) for i, p in self.live.items()}
+        self.box = {i: _box(p) for i, p in self.live.items()}
+        self.obstacles = [(o, _box(o)) for o in obstacles]
+        self.budget, self.eps = budget, eps
+        self.buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
+        size = max(float(np.max(hi - lo)) for lo, hi in self.box.values())
+        self.pad = 1e-6 * size
+        self.heap: list[tuple[float, bool, int, int]] = []
+        self.seen: set[tuple[int, int]] = set()
+        self.fresh = len(pieces)
+
+    def estimate(self, i: int, k: int) -> float:
+        (alo, ahi), (blo, bhi) = self.box[i], self.box[k]
+        box = float(np.prod(np.maximum(ahi, bhi) - np.minimum(alo, blo)))
+        return box - self.vol[i] - self.vol[k]
+
+    def consider(self, i: int, k: int) -> None:
+        key = (min(i, k), max(i, k))
+        if key in self.seen or not _boxes_touch(self.box[i], self.box[k], self.pad):
+            return
+        self.seen.add(key)
+        heapq.heappush(self.heap, (self.estimate(*key), False, *key))
+
+    def blocked(self, piece: Piece) -> bool:
+        """Whether the piece would overlap another fragment's shape."""
+        box = _box(piece)
+        for other, obox in self.obstacles:
+            if _boxes_touch(box, obox, -self.pad) and _overlap_volume(piece, other, self.eps) > 0:
+                return True
+        return False
+
+    def step(self) -> bool:
+        """Make the cheapest allowed merge; False when none is left."""
+        while self.heap:
+            _, exact, i, k = heapq.heappop(self.heap)
+            if i not in self.live or k not in self.live:
+                continue
+            piece = _merged(self.live[i], self.live[k], self.budget, self.eps, self.buffers)
+            if piece is None or self.blocked(piece):
+                continue
+            added = _volume(piece) - self.vol[i] - self.vol[k]
+            added += _overlap_volume(self.live[i], self.live[k], self.eps)
+            if not exact and self.heap and added > self.heap[0][0]:
+                heapq.heappush(self.heap, (added, True, i, k))
+                continue
+            self.replace(i, k, piece)
+            return True
+        return False
+
+    def replace(self, i: int, k: int, piece: Piece) -> None:
+        del self.live[i], self.live[k]
+        new = self.fresh
+        self.fresh += 1
+        self.live[new], self.vol[new], self.box[new] = piece, _volume(piece), _box(piece)
+        for other in sorted(self.live):
+            if other != new:
+                self.consider(other, new)
+
+
+def merge_shapes(
+    pieces: list[Piece],
+    max_hulls: int,
+    budget: int,
+    eps: float,
+    obstacles: list[Piece] | None = None,
+) -> list[Piece]:
+    """Merge neighbouring pieces (boxes touching), cheapest first (the merged hull adds
+    the least volume), until at most ``max_hulls`` remain; no merged hull reaches into
+    ``obstacles`` (other fragments' shapes), so a fragment may keep more when every
+    remaining merge would."""
+    if len(pieces) <= max_hulls:
+        return pieces
+    m = _Merger(pieces, obstacles or [], budget, eps)
+    keys = sorted(m.live)
+    for x, i in enumerate(keys):
+        for k in keys[x + 1 :]:
+            m.consider(i, k)
+    while len(m.live) > max_hulls:
+        if not m.step():
+            if m.pad > 1e3 * max(float(np.max(hi - lo)) for lo, hi in m.box.values()):
+                break
+            m.pad *= 10.0  # no touching pair left: widen the neighbourhood
+            m.seen.clear()
+            keys = sorted(m.live)
+            for x, i in enumerate(keys):
+                for k in keys[x + 1 :]:
+                    m.consider(i, k)
+    return [m.live[i] for i in sorted(m.live)]
