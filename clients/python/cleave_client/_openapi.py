@@ -55,7 +55,7 @@ class FractureOptions(TypedDict):
     density: NotRequired[float | None]
     #: distance at which the speed halves (default: the pattern scale)
     falloff: NotRequired[float | None]
-    #: vertex budget of each collision hull (64)
+    #: vertex budget of each collision shape (64)
     hull_vertices: NotRequired[int | None]
     #: base colour of the cut faces, linear RGB or RGBA in [0, 1] (default: the mesh's material
     #: named cleave:interior, else 0.55, 0.35, 0.25)
@@ -69,6 +69,8 @@ class FractureOptions(TypedDict):
     interior_uv_scale: NotRequired[float | None]
     #: auto: fast kernel, verified, else manifold3d
     kernel: NotRequired[Literal["auto", "manifold"] | None]
+    #: most convex collision shapes per fragment (128); more merge, cheapest first
+    max_hulls: NotRequired[int | None]
     #: islands below this fraction of the volume are merged (1e-5)
     min_volume: NotRequired[float | None]
     #: initial speed at the impact point, mesh units/s (5)

@@ -476,7 +476,7 @@ export interface components {
             falloff?: number | null;
             /**
              * Hull Vertices
-             * @description vertex budget of each collision hull (64)
+             * @description vertex budget of each collision shape (64)
              */
             hull_vertices?: number | null;
             /**
@@ -504,6 +504,11 @@ export interface components {
              * @description auto: fast kernel, verified, else manifold3d
              */
             kernel?: ("auto" | "manifold") | null;
+            /**
+             * Max Hulls
+             * @description most convex collision shapes per fragment (128); more merge, cheapest first
+             */
+            max_hulls?: number | null;
             /**
              * Min Volume
              * @description islands below this fraction of the volume are merged (1e-5)

@@ -384,7 +384,10 @@ class Core:
             "pattern_id": pattern_id,
             "request": params.to_json(),
             "fragments": [f.id for f in fragments],
-            "engine": {k: summary.get(k) for k in ("id", "triangles", "volume", "mass", "kernel")},
+            "engine": {
+                k: summary.get(k)
+                for k in ("id", "triangles", "volume", "mass", "kernel", "collision")
+            },
             "timings": {k: round(v, 6) for k, v in timings.items()},
         }
         return self.store.put("results", rid, glb or run.result_glb(), meta)

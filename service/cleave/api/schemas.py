@@ -220,7 +220,11 @@ class FractureOptions(BaseModel):
         None, description="mesh units per UV unit on cut faces (1)"
     )
     hull_vertices: Annotated[int | None, Field(strict=True, ge=4, le=255)] = Field(
-        None, description="vertex budget of each collision hull (64)"
+        None, description="vertex budget of each collision shape (64)"
+    )
+    max_hulls: Annotated[int | None, Field(strict=True, ge=1, le=256)] = Field(
+        None,
+        description="most convex collision shapes per fragment (128); more merge, cheapest first",
     )
     speed: Annotated[float | None, Field(ge=0.0, le=1e6)] = Field(
         None, description="initial speed at the impact point, mesh units/s (5)"
