@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.cleave-installed
 
-.PHONY: setup test-setup run test lint typecheck unit bench clean
+.PHONY: setup test-setup run test test-all lint typecheck unit bench clean
 
 setup: $(STAMP)
 
@@ -16,6 +16,15 @@ $(STAMP): pyproject.toml clients/python/pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[service,dev]'
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e clients/python
 	touch $(STAMP)
+
+# numba compiles the kernels on first use and caches them in __pycache__: `cleave warm`
+# does it once here (with progress), so that neither the server nor the tests compile.
+COMPILED := $(VENV)/.cleave-compiled
+KERNEL_SOURCES := $(shell find geometry patterns service -name '*.py' -not -path '*/__pycache__/*')
+setup: $(COMPILED)
+$(COMPILED): $(STAMP) $(KERNEL_SOURCES)
+	$(BIN)/cleave warm
+	touch $@
 
 run: setup
 	$(BIN)/cleave serve
@@ -36,9 +45,13 @@ unit: test-setup
 test-setup: setup
 
 CHECKS :=
+LONG_CHECKS :=
 include $(sort $(wildcard mk/*.mk))
 
 test: lint typecheck unit $(CHECKS)
+
+# Everything `test` runs, and the long checks (the container image build and its test).
+test-all: test $(LONG_CHECKS)
 
 bench: setup
 	$(BIN)/cleave bench patterns

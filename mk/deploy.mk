@@ -36,7 +36,9 @@ image-tools:
 image-build: image-tools
 	BIN=$(abspath $(BIN)) sh docker/image/build.sh
 
-CHECKS += image-test
+# Building the image from Debian packages takes ~10 minutes: a documented long check
+# (`make test-all`), not part of the default `make test`.
+LONG_CHECKS += image-test
 
 image-test: setup image-build
 	$(BIN)/pytest tests/deploy/image_checks.py -q -s

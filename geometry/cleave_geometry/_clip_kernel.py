@@ -83,7 +83,7 @@ def box_into(P: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int]:
     return 8, 6
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _sides(V: np.ndarray, nv: int, planes: np.ndarray, k: int, eps: float, side: np.ndarray) -> Any:
     """Signed distances of the vertices to plane ``k``; ``(outside, strictly inside)``."""
     n_out = 0
@@ -99,7 +99,7 @@ def _sides(V: np.ndarray, nv: int, planes: np.ndarray, k: int, eps: float, side:
     return n_out, n_in
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _keep(V: np.ndarray, nv: int, side: np.ndarray, eps: float, V2: np.ndarray, idx: Any) -> int:
     """Copy the vertices on the inner side into ``V2``; ``idx[i]``: their new index."""
     nv2 = 0
@@ -115,7 +115,7 @@ def _keep(V: np.ndarray, nv: int, side: np.ndarray, eps: float, V2: np.ndarray, 
     return nv2
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _edge_point(
     V: np.ndarray,
     side: np.ndarray,
@@ -143,7 +143,7 @@ def _edge_point(
     return nv2, nv2 + 1, ne + 1
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _close_cap(
     FS2: np.ndarray,
     FV2: np.ndarray,
@@ -182,7 +182,7 @@ def _close_cap(
     return nf2 + 1
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _clip_into(
     V: np.ndarray,
     FS: np.ndarray,

@@ -23,7 +23,7 @@ FLAT = 1
 FAILED = 2
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _plane(p: np.ndarray, a: int, b: int, c: int, out: np.ndarray, f: int) -> bool:
     """The plane through ``a, b, c`` (counter-clockwise = outward) into ``out[f]``."""
     ux, uy, uz = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2]
@@ -37,7 +37,7 @@ def _plane(p: np.ndarray, a: int, b: int, c: int, out: np.ndarray, f: int) -> bo
     return True
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _dist(p: np.ndarray, i: int, pl: np.ndarray, f: int) -> float:
     return float(p[i, 0] * pl[f, 0] + p[i, 1] * pl[f, 1] + p[i, 2] * pl[f, 2] - pl[f, 3])
 
@@ -88,7 +88,7 @@ def _simplex(p: np.ndarray, eps: float) -> tuple[int, int, int, int]:
     return i0, i1, i2, i3
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _assign(
     p: np.ndarray,
     i: int,
@@ -117,7 +117,7 @@ def _assign(
             return
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _new_face(
     p: np.ndarray,
     a: int,
@@ -142,7 +142,7 @@ def _new_face(
     return nf
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _edge_slot(faces: np.ndarray, f: int, a: int, b: int) -> int:
     """The edge ``k`` of face ``f`` that runs from ``a`` to ``b`` (-1: none)."""
     for k in range(3):
@@ -260,7 +260,7 @@ def _grow_hull(
     return OK, nf
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _horizon(
     p: np.ndarray,
     apex: int,

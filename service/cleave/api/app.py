@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -83,11 +84,20 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
 
 def startup(core: Core) -> None:
     """Seed the store and warm the engine (run in a worker thread)."""
+    t = time.perf_counter()
     if core.settings.seed:
+        log.info("start-up: seeding the built-in patterns and the sample mesh")
         core.seed_builtins()
         meshes.seed_sample(core)
+        log.info("start-up: seeded in %.1f s", time.perf_counter() - t)
     if core.settings.warm:
+        log.info(
+            "start-up: warming the engine (loads numba's kernel cache; a checkout that "
+            "never ran `cleave warm` compiles it first, for minutes)"
+        )
+        w = time.perf_counter()
         fracture.warm(core)
+        log.info("start-up: engine warm in %.1f s", time.perf_counter() - w)
     core.warm = True
 
 

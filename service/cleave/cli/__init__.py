@@ -10,6 +10,7 @@ from cleave.cli.fracture import fracture
 from cleave.cli.mesh import mesh
 from cleave.cli.serve import serve
 from cleave.cli.variants import variants
+from cleave.cli.warm import warm
 from cleave_patterns.cli import pattern
 
 
@@ -25,6 +26,7 @@ cli.add_command(fracture)
 cli.add_command(mesh)
 cli.add_command(serve)
 cli.add_command(variants)
+cli.add_command(warm)
 
 
 def main() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import click
 
 
@@ -94,6 +96,11 @@ def serve(
         f"(store {settings.store}, writes {'need the API key' if settings.api_key else 'open'})",
         err=True,
     )
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s:     %(message)s"))
+    cleave_log = logging.getLogger("cleave")
+    cleave_log.addHandler(handler)
+    cleave_log.setLevel(log_level.upper())
     uvicorn.run(
         create_app(settings),
         host=settings.host,

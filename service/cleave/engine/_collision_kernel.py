@@ -32,7 +32,7 @@ WHOLE = 2
 GUIDE_POINTS = 256
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _separated(
     p: np.ndarray, a: int, b: int, c: int, planes: np.ndarray, k0: int, k1: int, eps: float
 ) -> bool:
@@ -48,7 +48,7 @@ def _separated(
     return False
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _inside(p: np.ndarray, v: int, planes: np.ndarray, k0: int, k1: int, eps: float) -> bool:
     """Whether point ``v`` is within ``eps`` of the inner side of planes ``k0..k1``."""
     for k in range(k0, k1):
@@ -58,7 +58,7 @@ def _inside(p: np.ndarray, v: int, planes: np.ndarray, k0: int, k1: int, eps: fl
     return True
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _box_misses(
     p: np.ndarray, a: int, b: int, c: int, lo: np.ndarray, hi: np.ndarray, j: int, eps: float
 ) -> bool:
@@ -71,7 +71,7 @@ def _box_misses(
     return False
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _grow_rows(a: np.ndarray, need: int) -> np.ndarray:
     """``a`` with room for ``need`` rows (doubled, contents kept)."""
     if need <= a.shape[0]:
@@ -356,7 +356,7 @@ def _room(
     return _grow_rows(ps, n + 1), _grow_rows(pt, n + 1), _grow_rows(pin, n + 1)
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _clip_polygon(
     poly: np.ndarray, m: int, planes: np.ndarray, k0: int, k1: int, tmp: np.ndarray, eps: float
 ) -> int:
@@ -443,7 +443,7 @@ def _gather(
     return pts, n
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _crossed_planes(
     pos: np.ndarray, a: int, b: int, c: int, planes: np.ndarray, eps: float, cut: np.ndarray
 ) -> int:
@@ -862,7 +862,7 @@ def slot_vertices(
     return out[:n].copy()
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _load(
     P: Any,
     verts: np.ndarray,

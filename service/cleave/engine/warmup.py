@@ -1,6 +1,16 @@
-"""Compile (or load from numba's cache) the kernels a first fracture may not reach."""
+"""Compile (or load from numba's on-disk cache) every kernel the service runs.
+
+numba compiles a kernel the first time it is called and keeps the machine code in
+``__pycache__``; on a fresh checkout that first compile takes minutes. :func:`compile_all`
+does it step by step, saying what it does, so that ``make setup`` (``cleave warm``) pays
+it once, before any server or test starts; later runs load the cache in seconds.
+"""
 
 from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import TypeVar
 
 import numpy as np
 
@@ -8,6 +18,11 @@ from cleave.engine._manifold import Piece
 from cleave.engine._parallel import engine_ready
 from cleave.engine.islands import RawIsland, merge_tiny
 from cleave.engine.physics import collision_hull, mass_properties
+from cleave.prep.model import PreparedMesh
+from cleave_patterns import Pattern
+
+Progress = Callable[[str], None]
+T = TypeVar("T")
 
 
 def _cube(x0: float) -> Piece:
@@ -29,3 +44,43 @@ def warm_kernels() -> None:
     collision_hull(a.positions, 64)
     mass_properties(a.positions, a.triangles, 1.0)
     engine_ready()
+
+
+def first_fracture(mesh: PreparedMesh, pattern: Pattern) -> int:
+    """Fracture ``mesh`` once from the top of its box and write the GLB: every stage's
+    kernels; the number of fragments."""
+    from cleave.engine.fracture import fracture
+
+    lo, hi = np.asarray(mesh.bounds, dtype=np.float64)
+    impact = (float(0.5 * (lo[0] + hi[0])), float(0.5 * (lo[1] + hi[1])), float(hi[2]))
+    result = fracture(mesh, pattern, impact, (0.0, 0.0, -1.0), None, None, 0)
+    result.to_glb()
+    return len(result.fragments)
+
+
+def compile_all(mesh_bytes: bytes, filename: str, say: Progress) -> dict[str, float]:
+    """Generate a pattern, prepare ``mesh_bytes``, fracture it and run the rest, each step
+    announced through ``say`` and timed; the seconds each step took."""
+    from cleave.prep import prepare_mesh
+    from cleave_patterns import build
+
+    seconds: dict[str, float] = {}
+
+    def step(name: str, what: str, fn: Callable[[], T]) -> T:
+        say(f"{what} ...")
+        t = time.perf_counter()
+        out = fn()
+        seconds[name] = round(time.perf_counter() - t, 2)
+        say(f"{what}: {seconds[name]:.1f} s")
+        return out
+
+    pattern = step(
+        "pattern",
+        "patterns: generating uniform-64 (the Voronoi kernel)",
+        lambda: build("uniform-64"),
+    )
+    mesh = step("prepare", f"preparation: {filename}", lambda: prepare_mesh(mesh_bytes, filename))
+    step("fracture", "engine: a first fracture (cut, islands, physics, shapes, GLB)",
+         lambda: first_fracture(mesh, pattern))  # fmt: skip
+    step("rest", "engine: tiny-island merge, hull, mass", warm_kernels)
+    return seconds
