@@ -55,7 +55,7 @@ def test_serve_builds_the_app_from_flags(monkeypatch: pytest.MonkeyPatch) -> Non
 def test_serve_refuses_a_bad_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr("uvicorn.run", lambda *a, **k: None)
     result = CliRunner().invoke(cli, ["serve"], env={"CLEAVE_WORKERS": "many"})
-    assert result.exit_code != 0
+    assert result.exit_code == 2  # a usage error (cleave.cli._base)
     assert "CLEAVE_WORKERS" in result.output
 
 
@@ -82,5 +82,28 @@ def test_serve_refuses_bad_engine_threads(monkeypatch: pytest.MonkeyPatch) -> No
     assert result.exit_code == 2
     assert "--engine-threads" in result.output and "0<=x<=8" in result.output
     result = CliRunner().invoke(cli, ["serve"], env={"CLEAVE_ENGINE_THREADS": "lots"})
-    assert result.exit_code != 0
+    assert result.exit_code == 2
     assert "CLEAVE_ENGINE_THREADS" in result.output
+
+
+def test_one_parser_for_every_cleave_variable() -> None:
+    """Settings, the engine and the S3 store read their variables with ``cleave.env``: the
+    same value means the same everywhere, and a bad one is refused with its name."""
+    from cleave.env import env_setting, parse_setting
+    from cleave.errors import SettingError
+    from cleave.store.s3 import S3Options
+
+    assert parse_setting("warm", "bool", " Yes ") is True
+    assert parse_setting("s3_region", "str | None", "") is None
+    assert env_setting("engine_threads", "int", {}) is None
+    assert env_setting("engine_threads", "int", {"CLEAVE_ENGINE_THREADS": "3"}) == 3
+    with pytest.raises(SettingError, match=r"CLEAVE_ENGINE_THREADS: must be at least 0, got -2"):
+        Settings.from_env({"CLEAVE_ENGINE_THREADS": "-2"})
+    with pytest.raises(SettingError, match=r"CLEAVE_WORKERS: not a valid int: 'many'"):
+        Settings.from_env({"CLEAVE_WORKERS": "many"})
+    env = {"CLEAVE_S3_CREATE_BUCKET": "maybe"}
+    with pytest.raises(SettingError, match="CLEAVE_S3_CREATE_BUCKET: not a valid bool"):
+        S3Options.from_env(env)
+    with pytest.raises(SettingError, match="CLEAVE_S3_CREATE_BUCKET: not a valid bool"):
+        Settings.from_env(env)
+    assert S3Options.from_env({"CLEAVE_S3_REGION": "eu-west-1"}) == S3Options(None, "eu-west-1")
