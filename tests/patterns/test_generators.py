@@ -25,16 +25,28 @@ KIND_CASES: list[tuple[str, dict[str, Any]]] = [
 ]
 
 
-@pytest.mark.parametrize(("kind", "params"), KIND_CASES)
-@pytest.mark.parametrize("cells", [1, 2, 5, 64])
-@pytest.mark.parametrize("region", ["cube", "sphere"])
+def _valid_cases() -> list[Any]:
+    """Every kind case at every count in both regions, except the combinations the spec
+    refuses (grid bricks tile the cube only; no more clusters than cells): those are
+    tested as refusals in test_bad_parameters_are_refused and
+    test_bad_points_seeds_and_regions_are_refused."""
+    cases = []
+    for region in ("cube", "sphere"):
+        for cells in (1, 2, 5, 64):
+            for i, (kind, params) in enumerate(KIND_CASES):
+                if kind == "grid" and region == "sphere":
+                    continue
+                if params.get("clusters", 0) > cells:
+                    continue
+                case_id = f"{region}-{cells}-{kind}-{i}"
+                cases.append(pytest.param(kind, params, cells, region, id=case_id))
+    return cases
+
+
+@pytest.mark.parametrize(("kind", "params", "cells", "region"), _valid_cases())
 def test_every_kind_makes_valid_cells(
     kind: str, params: dict[str, Any], cells: int, region: str
 ) -> None:
-    if kind == "grid" and region == "sphere":
-        pytest.skip("grid bricks tile the cube only (refusal tested below)")
-    if kind == "clustered" and params.get("clusters", 0) > cells:
-        pytest.skip("more clusters than cells is refused (tested below)")
     spec = PatternSpec.create(kind, cells, seed=5, region=region, **params)
     pattern = generate(spec)
     assert pattern.count == cells
