@@ -13,6 +13,7 @@ status code (``api/errors.py``); the CLI prints it on one line and exits 1.
     │   └── MeshLimitError           over a configured size limit (file bytes, triangles)
     ├── FractureError                a fracture request that cannot be carried out
     ├── NotFoundError                an unknown ID (pattern, mesh, fragment, variant, job)
+    ├── SettingError                 a ``CLEAVE_*`` variable with a bad value (``cleave.env``)
     └── StoreError                   storage failure (never leaves partial artifacts)
 """
 
@@ -42,6 +43,10 @@ class NotFoundError(CleaveError, LookupError):
     """An unknown ID."""
 
 
+class SettingError(CleaveError, ValueError):
+    """A ``CLEAVE_*`` variable (or setting) whose value is not allowed; names the variable."""
+
+
 class StoreError(CleaveError, OSError):
     """A storage failure."""
 
@@ -56,5 +61,6 @@ __all__ = [
     "NotFoundError",
     "PatternError",
     "PatternFormatError",
+    "SettingError",
     "StoreError",
 ]

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import os
 import threading
 
 import numpy as np
 import pytest
 
 import cleave_patterns
+from cleave.api.config import Settings
 from cleave.engine import _parallel, fracture
+from cleave.errors import SettingError
 from tests.engine.conftest import centre, covering_scale, prepared
 
 
@@ -67,11 +70,24 @@ def test_engine_threads_setting(monkeypatch: pytest.MonkeyPatch, raw: str) -> No
     assert _parallel.engine_threads() == int(raw)
 
 
-def test_bad_engine_threads_setting_means_one(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "lots")
-    assert _parallel.engine_threads() == 1
+@pytest.mark.parametrize("raw", ["lots", "", "2.5", "-1"])
+def test_a_bad_engine_threads_setting_is_refused(monkeypatch: pytest.MonkeyPatch, raw: str) -> None:
+    """Refused as the service's settings refuse it, never taken for one thread."""
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", raw)
+    with pytest.raises(SettingError, match="CLEAVE_ENGINE_THREADS"):
+        _parallel.engine_threads()
+    with pytest.raises(SettingError, match="CLEAVE_ENGINE_THREADS"):
+        Settings.from_env({"CLEAVE_ENGINE_THREADS": raw})
+
+
+def test_zero_or_unset_engine_threads_means_the_cores(monkeypatch: pytest.MonkeyPatch) -> None:
+    cores = max(1, min(os.cpu_count() or 1, 8))
     monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "0")
-    assert _parallel.engine_threads() == 1
+    assert _parallel.engine_threads() == cores
+    monkeypatch.delenv("CLEAVE_ENGINE_THREADS")
+    assert _parallel.engine_threads() == cores
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "50")
+    assert _parallel.engine_threads() == 8
 
 
 def test_fracture_bytes_do_not_depend_on_the_thread_count(

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-ENV_PREFIX = "CLEAVE_"
+from cleave.env import parse_setting, variable
 
 
 @dataclass(frozen=True)
@@ -17,7 +17,9 @@ class Settings:
 
     Each field can be set from the environment as ``CLEAVE_<FIELD>`` (upper case), e.g.
     ``CLEAVE_PORT=9000`` or ``CLEAVE_API_KEY=secret``; ``cleave serve`` flags override
-    the environment.
+    the environment. Values are parsed by :func:`cleave.env.parse_setting`, the parser
+    the engine and the S3 store read their variables with; a bad one is refused with a
+    :class:`~cleave.errors.SettingError` (a ``ValueError``) naming the variable.
     """
 
     host: str = "127.0.0.1"
@@ -46,7 +48,7 @@ class Settings:
     workers: int = 0
     #: Threads one fracture splits its largest passes over (0: one per core, at most 8;
     #: 1: none). Under a CPU limit, at most the limit.
-    engine_threads: int = 0
+    engine_threads: int = field(default=0, metadata={"minimum": 0})
     #: CPU-heavy requests allowed to wait for a worker; beyond it the answer is 503.
     queue_size: int = 16
     #: Seconds a client is told to wait (``Retry-After``) when the service is overloaded.
@@ -74,27 +76,10 @@ class Settings:
         env = os.environ if environ is None else environ
         values: dict[str, Any] = {}
         for f in fields(cls):
-            raw = env.get(ENV_PREFIX + f.name.upper())
+            raw = env.get(variable(f.name))
             if raw is not None:
-                values[f.name] = _parse(f.name, f.type, raw)
+                values[f.name] = parse_setting(
+                    f.name, str(f.type), raw, minimum=f.metadata.get("minimum")
+                )
         values.update({k: v for k, v in overrides.items() if v is not None})
         return replace(cls(), **values)
-
-
-def _parse(name: str, type_: Any, raw: str) -> Any:
-    kind = str(type_)
-    try:
-        if kind == "bool":
-            low = raw.strip().lower()
-            if low in ("1", "true", "yes", "on"):
-                return True
-            if low in ("0", "false", "no", "off"):
-                return False
-            raise ValueError(raw)
-        if kind == "int":
-            return int(raw)
-    except ValueError:
-        raise ValueError(f"{ENV_PREFIX}{name.upper()}: not a valid {kind}: {raw!r}") from None
-    if kind == "str | None":
-        return raw or None
-    return raw

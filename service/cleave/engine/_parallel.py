@@ -7,8 +7,11 @@ result is the same, byte for byte, whatever the number of threads. With every co
 (several requests at once) a part that no engine thread has started yet is run by the
 caller itself, so a request never waits behind another one's work.
 
-``CLEAVE_ENGINE_THREADS`` sets the number of threads a pass uses (default: the number
-of cores, at most 8; ``1``: no extra threads).
+``CLEAVE_ENGINE_THREADS`` sets the number of threads a pass uses (unset or ``0``: the
+number of cores; at most 8; ``1``: no extra threads), read by :mod:`cleave.env` as the
+service's settings read it: a value that is not a whole number >= 0 is refused
+(:class:`~cleave.errors.SettingError`), never taken for another. The service passes its
+setting in with :func:`set_engine_threads`.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+
+from cleave.env import env_setting
 
 T = TypeVar("T")
 
@@ -38,16 +43,12 @@ def set_engine_threads(threads: int | None) -> None:
 
 def engine_threads() -> int:
     """Threads a pass is split over: :func:`set_engine_threads`, else
-    ``CLEAVE_ENGINE_THREADS``, else the cores."""
+    ``CLEAVE_ENGINE_THREADS`` (:class:`~cleave.errors.SettingError` when it is not a
+    whole number >= 0), else the cores; at most 8."""
     if _configured is not None:
         return _configured
-    raw = os.environ.get("CLEAVE_ENGINE_THREADS", "").strip()
-    if raw:
-        try:
-            return max(1, min(int(raw), _MAX_THREADS))
-        except ValueError:
-            return 1
-    return max(1, min(os.cpu_count() or 1, _MAX_THREADS))
+    threads = env_setting("engine_threads", "int", minimum=0) or os.cpu_count() or 1
+    return max(1, min(int(threads), _MAX_THREADS))
 
 
 def _executor() -> ThreadPoolExecutor:

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import threading
 import time
 from collections.abc import Iterator, Mapping
@@ -61,6 +60,7 @@ from botocore.exceptions import (  # type: ignore[import-untyped]
 )
 from botocore.exceptions import ConnectionError as BotoConnectionError
 
+from cleave.env import env_setting
 from cleave.errors import NotFoundError, StoreError
 from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, is_valid_id
 
@@ -119,13 +119,13 @@ class S3Options:
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None) -> S3Options:
-        """``CLEAVE_S3_ENDPOINT``, ``CLEAVE_S3_REGION``, ``CLEAVE_S3_CREATE_BUCKET``."""
-        env = os.environ if environ is None else environ
-        create = env.get("CLEAVE_S3_CREATE_BUCKET", "").strip().lower()
+        """``CLEAVE_S3_ENDPOINT``, ``CLEAVE_S3_REGION``, ``CLEAVE_S3_CREATE_BUCKET``, read
+        as the service settings read them (:mod:`cleave.env`: a bad boolean is a
+        :class:`~cleave.errors.SettingError`)."""
         return cls(
-            env.get("CLEAVE_S3_ENDPOINT") or None,
-            env.get("CLEAVE_S3_REGION") or None,
-            create in ("1", "true", "yes", "on"),
+            env_setting("s3_endpoint", "str | None", environ),
+            env_setting("s3_region", "str | None", environ),
+            bool(env_setting("s3_create_bucket", "bool", environ)),
         )
 
 
