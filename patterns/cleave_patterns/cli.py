@@ -14,6 +14,7 @@ from typing import Any
 import click
 import numpy as np
 
+from cleave_geometry.atomic import write_atomic
 from cleave_patterns import format as fmt
 from cleave_patterns.errors import PatternError
 from cleave_patterns.export import cells_json, summary
@@ -147,7 +148,7 @@ def new(
     out = Path(output)
     if not out.parent.exists():
         raise PatternError(f"{out.parent}: no such directory")
-    fmt.write_atomic(out, data)
+    write_atomic(out, data)
     if as_json:
         _print_json(summary(pat, len(data)))
     else:
@@ -241,7 +242,7 @@ def export(file: str, output: str) -> None:
     if output == "-":
         sys.stdout.write(text + "\n")
     else:
-        fmt.write_atomic(Path(output), text.encode())
+        write_atomic(Path(output), text.encode())
 
 
 @pattern.command("preview")
@@ -266,7 +267,7 @@ def preview(file: str, output: str, size: int) -> None:
     from cleave_patterns.preview import render_png
 
     pat = fmt.load(file)
-    fmt.write_atomic(Path(output), render_png(pat, size))
+    write_atomic(Path(output), render_png(pat, size))
 
 
 @pattern.command("library")

@@ -1,27 +1,15 @@
 """The pattern file format (``.cpat``), version 1. See ``patterns/FORMAT.md``.
 
-Layout, all integers little-endian::
+A :mod:`cleave_geometry.container` file with the magic ``b"CLVPAT\\r\\n"``, format
+version 1, header format ``cleave.pattern`` and the arrays of :data:`ARRAYS`.
 
-    0   8 bytes   magic  b"CLVPAT\\r\\n"
-    8   u32       format version (1)
-    12  u32       header length H
-    16  H bytes   header: canonical JSON (UTF-8, sorted keys, no spaces)
-    ..  padding   zero bytes up to a multiple of 8
-    ..  arrays    each at header["arrays"][k]["offset"] (from the start of the data
-                  block, 8-byte aligned), C order, little-endian
-    end 32 bytes  SHA-256 of every byte before it
-
-The pattern ID is ``pat_`` + the first 32 hex digits of that SHA-256: the same bytes
-always give the same ID, and a corrupted file fails its checksum.
+The pattern ID is ``pat_`` + the first 32 hex digits of the file's trailing SHA-256: the
+same bytes always give the same ID, and a corrupted file fails its checksum.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-import struct
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave_geometry import VoronoiCells
+from cleave_geometry.atomic import write_atomic
+from cleave_geometry.container import ArraySpec, ContainerFormat, pack, unpack
+from cleave_geometry.container import read_header as _read_header
 from cleave_patterns.errors import PatternError, PatternFormatError
 from cleave_patterns.pattern import Pattern, PatternSpec, bond_graph
 
@@ -40,24 +31,33 @@ MAX_FILE_BYTES = 1 << 30
 ID_PREFIX = "pat_"
 ID_HEX = 32
 
-_FIXED = struct.Struct("<8sII")
+#: The arrays, in file order.
+ARRAYS: tuple[ArraySpec, ...] = (
+    ArraySpec("sites", "<f8", (3,)),
+    ArraySpec("cell_vertex_offsets", "<i8"),
+    ArraySpec("vertices", "<f8", (3,)),
+    ArraySpec("cell_face_offsets", "<i8"),
+    ArraySpec("face_vertex_offsets", "<i8"),
+    ArraySpec("face_vertices", "<i4"),
+    ArraySpec("face_neighbors", "<i4"),
+    ArraySpec("face_normals", "<f8", (3,)),
+    ArraySpec("face_offsets", "<f8"),
+    ArraySpec("face_areas", "<f8"),
+    ArraySpec("volumes", "<f8"),
+    ArraySpec("centroids", "<f8", (3,)),
+    ArraySpec("bond_pairs", "<i4", (2,)),
+    ArraySpec("bond_areas", "<f8"),
+)
 
-#: (name, dtype, columns) in file order; columns 0 means 1-D.
-ARRAYS: tuple[tuple[str, str, int], ...] = (
-    ("sites", "<f8", 3),
-    ("cell_vertex_offsets", "<i8", 0),
-    ("vertices", "<f8", 3),
-    ("cell_face_offsets", "<i8", 0),
-    ("face_vertex_offsets", "<i8", 0),
-    ("face_vertices", "<i4", 0),
-    ("face_neighbors", "<i4", 0),
-    ("face_normals", "<f8", 3),
-    ("face_offsets", "<f8", 0),
-    ("face_areas", "<f8", 0),
-    ("volumes", "<f8", 0),
-    ("centroids", "<f8", 3),
-    ("bond_pairs", "<i4", 2),
-    ("bond_areas", "<f8", 0),
+CONTAINER = ContainerFormat(
+    magic=MAGIC,
+    version=FORMAT_VERSION,
+    name=FORMAT_NAME,
+    arrays=ARRAYS,
+    max_header=MAX_HEADER,
+    what="pattern",
+    format_error=PatternFormatError,
+    value_error=PatternError,
 )
 
 
@@ -98,15 +98,6 @@ def to_bytes(pattern: Pattern) -> bytes:
         "bond_pairs": pairs,
         "bond_areas": areas,
     }
-    blobs = []
-    table = []
-    offset = 0
-    for name, dtype, _cols in ARRAYS:
-        arr = np.ascontiguousarray(values[name], dtype=dtype)
-        raw = arr.tobytes()
-        table.append({"name": name, "dtype": dtype, "shape": list(arr.shape), "offset": offset})
-        blobs.append(raw + b"\0" * (-len(raw) % 8))
-        offset += len(blobs[-1])
     header = {
         "format": FORMAT_NAME,
         "format_version": FORMAT_VERSION,
@@ -117,56 +108,22 @@ def to_bytes(pattern: Pattern) -> bytes:
         "bond_count": len(areas),
         "volume_total": pattern.volume_total,
         "region_volume": pattern.spec.region.volume,
-        "arrays": table,
     }
-    hjson = _canonical_json(header)
-    head = _FIXED.pack(MAGIC, FORMAT_VERSION, len(hjson)) + hjson
-    head += b"\0" * (-len(head) % 8)
-    body = head + b"".join(blobs)
-    return body + hashlib.sha256(body).digest()
-
-
-def _canonical_json(obj: Any) -> bytes:
-    try:
-        text = json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    except ValueError as exc:
-        raise PatternError(f"pattern metadata is not finite JSON: {exc}") from exc
-    return text.encode("ascii")
+    return pack(CONTAINER, header, values)
 
 
 def read_header(data: bytes) -> dict[str, Any]:
     """Check magic, version and checksum of ``data`` and return its JSON header."""
-    if len(data) < _FIXED.size + 32:
-        raise PatternFormatError("not a pattern file: too short")
-    magic, version, hlen = _FIXED.unpack_from(data, 0)
-    if magic != MAGIC:
-        raise PatternFormatError("not a Cleave pattern file (bad magic bytes)")
-    if version != FORMAT_VERSION:
-        raise PatternFormatError(
-            f"pattern format version {version} is not supported (this build reads {FORMAT_VERSION})"
-        )
-    if hlen > MAX_HEADER or _FIXED.size + hlen + 32 > len(data):
-        raise PatternFormatError("pattern file is truncated (header runs past the end)")
-    body = data[:-32]
-    if hashlib.sha256(body).digest() != data[-32:]:
-        raise PatternFormatError("pattern file is corrupted or truncated (checksum mismatch)")
-    try:
-        header = json.loads(data[_FIXED.size : _FIXED.size + hlen].decode("ascii"))
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise PatternFormatError(f"pattern header is not valid JSON: {exc}") from exc
-    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-        raise PatternFormatError("pattern header does not describe a cleave.pattern")
-    return header
+    return _read_header(CONTAINER, data)
 
 
 def from_bytes(data: bytes) -> Pattern:
     """Parse and validate a pattern file; raises :class:`PatternFormatError` on any defect."""
-    header = read_header(data)
-    hlen = _FIXED.unpack_from(data, 0)[2]
-    start = _FIXED.size + hlen
-    start += -start % 8
-    end = len(data) - 32
-    arrays = _read_arrays(data, header, start, end)
+    header, views = unpack(CONTAINER, data)
+    arrays: dict[str, NDArray[Any]] = {}
+    for name, view in views.items():  # native byte order, owned, read-only
+        arrays[name] = view.astype(view.dtype.str.replace("<", "="), copy=True)
+        arrays[name].flags.writeable = False
     try:
         spec = PatternSpec.from_json(header)
     except PatternError as exc:
@@ -192,34 +149,6 @@ def from_bytes(data: bytes) -> Pattern:
     pattern = Pattern(spec=spec, cells=cells, generator_version=int(gen["version"]))
     pattern.__dict__["id"] = pattern_id(data)  # seed the cached ID from the bytes read
     return pattern
-
-
-def _read_arrays(data: bytes, header: dict[str, Any], start: int, end: int) -> dict[str, Any]:
-    table = header.get("arrays")
-    if not isinstance(table, list) or len(table) != len(ARRAYS):
-        raise PatternFormatError("pattern header has a bad array table")
-    out: dict[str, Any] = {}
-    for entry, (name, dtype, cols) in zip(table, ARRAYS, strict=True):
-        if not isinstance(entry, dict) or entry.get("name") != name or entry.get("dtype") != dtype:
-            raise PatternFormatError(f"pattern array table: expected {name!r} ({dtype})")
-        shape = entry.get("shape")
-        offset = entry.get("offset")
-        ok_shape = (
-            isinstance(shape, list)
-            and len(shape) == (2 if cols else 1)
-            and all(isinstance(s, int) and s >= 0 for s in shape)
-            and (not cols or shape[1] == cols)
-        )
-        if not ok_shape or not isinstance(offset, int) or offset < 0 or offset % 8:
-            raise PatternFormatError(f"pattern array {name!r} has a bad shape or offset")
-        count = int(np.prod(shape))  # type: ignore[arg-type]
-        nbytes = count * np.dtype(dtype).itemsize
-        if start + offset + nbytes > end:
-            raise PatternFormatError(f"pattern array {name!r} runs past the end of the file")
-        arr = np.frombuffer(data, dtype=dtype, count=count, offset=start + offset).reshape(shape)
-        out[name] = arr.astype(dtype.replace("<", "="), copy=True)
-        out[name].flags.writeable = False
-    return out
 
 
 def _validate(cells: VoronoiCells, spec: PatternSpec, arrays: dict[str, Any]) -> None:
@@ -292,24 +221,6 @@ def save(pattern: Pattern, path: str | os.PathLike[str]) -> str:
     data = to_bytes(pattern)
     write_atomic(Path(path), data)
     return pattern_id(data)
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def load(path: str | os.PathLike[str]) -> Pattern:

@@ -18,7 +18,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
@@ -183,8 +183,8 @@ star_polygons = st.integers(3, 48).flatmap(
 def test_earclip_star_polygons_are_triangulated_exactly(data: tuple[list[int], list[int]]) -> None:
     angles, radii = data
     pts = _star(angles, radii, 720)
-    if not _is_simple(pts) or _area2(_exact(pts), range(len(pts))) <= 0:
-        return  # rounding to the grid can fold a thin spike
+    # a gap over a half turn can fold the star (rounding to the grid too)
+    assume(_is_simple(pts) and _area2(_exact(pts), range(len(pts))) > 0)
     tris = _clip(pts)
     if tris is None:
         # allowed only for degenerate input: three consecutive collinear points
@@ -260,8 +260,7 @@ def test_earclip_collinear_and_duplicate_points(
     consecutive duplicate (a zero-length edge) can only be given up on."""
     angles, radii = data
     pts = _star(angles, radii, 720) * 2  # even coordinates: exact midpoints
-    if not _is_simple(pts) or _area2(_exact(pts), range(len(pts))) <= 0:
-        return
+    assume(_is_simple(pts) and _area2(_exact(pts), range(len(pts))) > 0)
     rng = np.random.default_rng(seed)
     n = len(pts)
     k = int(rng.integers(0, n))
@@ -275,8 +274,7 @@ def test_earclip_collinear_and_duplicate_points(
     else:
         new = a + rng.choice([-1.0, 1.0], size=2)
     pts = np.insert(pts, k + 1, new, axis=0)
-    if how != "dup" and not _is_simple(pts):
-        return
+    assume(how == "dup" or _is_simple(pts))
     tris = _clip(pts)
     if how == "dup":
         assert tris is None
@@ -290,8 +288,8 @@ def test_earclip_refuses_clockwise_polygons(data: tuple[list[int], list[int]]) -
     """A clockwise loop has no triangulation into counter-clockwise triangles with its
     boundary: the clipper must give up (and the caller use manifold3d)."""
     pts = _star(*data, 720)
-    if not _is_simple(pts) or _area2(_exact(pts), range(len(pts))) <= 0:
-        return  # not a star about the origin (a gap over a half turn), or folded
+    # not a star about the origin (a gap over a half turn), or folded
+    assume(_is_simple(pts) and _area2(_exact(pts), range(len(pts))) > 0)
     assert _clip(np.ascontiguousarray(pts[::-1])) is None
     assert _clip(_comb(data[1][:10])[::-1]) is None
 
@@ -450,8 +448,7 @@ def test_triangulate_regions_falls_back_for_long_loops() -> None:
 def test_triangulate_regions_random_batches(data: tuple[list[int], list[int]], seed: int) -> None:
     rng = np.random.default_rng(seed)
     outer = _star(*data, 720)
-    if not _is_simple(outer) or _area2(_exact(outer), range(len(outer))) <= 0:
-        return
+    assume(_is_simple(outer) and _area2(_exact(outer), range(len(outer))) > 0)
     reg = _Regions()
     reg.add([outer], normal=rng.normal(size=3).tolist())
     # a square with a random square hole beside it

@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import hashlib
-import json
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
@@ -28,6 +26,7 @@ from cleave.api.workers import WorkPool
 from cleave.errors import NotFoundError, PatternError
 from cleave.prep.model import PreparedMesh
 from cleave.store import Artifact, Kind, Store
+from cleave_geometry.canonical import canonical_json, content_id
 from cleave_patterns.export import summary
 from cleave_patterns.format import pattern_id as _pattern_id
 
@@ -61,7 +60,7 @@ class LRU(Generic[K, V]):
 
 def spec_key(spec: cp.PatternSpec) -> str:
     """A canonical string for a validated spec (same parameters, same key)."""
-    return json.dumps(spec.to_json(), sort_keys=True, separators=(",", ":"))
+    return canonical_json(spec.to_json()).decode("ascii")
 
 
 @dataclass(frozen=True)
@@ -340,8 +339,7 @@ class Core:
             "request": params.to_json(),
             "engine": backend.engine_version(),
         }
-        blob = json.dumps(key, sort_keys=True, separators=(",", ":"), allow_nan=False)
-        return "res_" + hashlib.sha256(blob.encode()).hexdigest()[:32]
+        return content_id("res_", key)
 
     def source_mesh(self, source: str) -> PreparedMesh:
         """The mesh to cut for a source ID: a prepared mesh, or a stored fragment's mesh

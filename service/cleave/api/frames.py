@@ -30,6 +30,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from cleave_geometry.canonical import canonical_json
+
 MEDIA_TYPE = "application/vnd.cleave.fragments"
 SCHEMA = "cleave.fragments"
 VERSION = 1
@@ -44,7 +46,7 @@ def encode(kind: FrameKind, meta: dict[str, Any], binary: bytes = b"") -> bytes:
     """One frame."""
     if kind not in KINDS:
         raise ValueError(f"unknown frame kind {kind!r}")
-    body = json.dumps(meta, separators=(",", ":"), sort_keys=True, allow_nan=False).encode()
+    body = canonical_json(meta)
     return PREFIX.pack(kind.encode("ascii"), len(body), len(binary)) + body + binary
 
 

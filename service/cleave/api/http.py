@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import json
 from collections.abc import Callable
 from typing import Any
 
@@ -19,6 +18,7 @@ from cleave.api.errors import (
     problem_body,
     problem_response,
 )
+from cleave_geometry.canonical import canonical_json
 
 IMMUTABLE = "public, max-age=31536000, immutable"
 
@@ -131,7 +131,7 @@ async def immutable_loaded(
 
 def immutable_json(request: Request, tag: str, data: Any) -> Response:
     """:func:`immutable` for a JSON body."""
-    body = json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False).encode()
+    body = canonical_json(data)
     return immutable(request, tag, body, "application/json")
 
 

@@ -20,6 +20,7 @@ from cleave.api.jobs import Job
 from cleave.errors import NotFoundError
 from cleave.store import Artifact
 from cleave.variants import VariantIndex, build_variants
+from cleave_geometry.canonical import canonical_json
 
 
 class VariantSets:
@@ -55,7 +56,7 @@ class VariantSets:
                 meta = {"type": "variant", "set_id": vset.id, "mesh_id": mesh_id, **v.to_json()}
                 core.store.put("variants", v.id, v.glb, meta)
             manifest = vset.to_json()
-            data = json.dumps(manifest, sort_keys=True, separators=(",", ":"), allow_nan=False)
+            data = canonical_json(manifest)
             meta = {
                 "type": "set",
                 "mesh_id": mesh_id,
@@ -63,7 +64,7 @@ class VariantSets:
                 "count": count,
                 "pattern_id": pattern_id,
             }
-            core.store.put("variants", vset.id, data.encode(), meta)
+            core.store.put("variants", vset.id, data, meta)
             with self._lock:
                 self._index[vset.id] = VariantIndex.from_manifest(manifest)
                 self._current[mesh_id] = vset.id

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import time
 from collections.abc import Iterator
@@ -27,6 +26,7 @@ from cleave.engine.physics import PiecePhysics, initial_velocities, piece_physic
 from cleave.engine.source import Source, source_from_prepared, source_from_surface
 from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
+from cleave_geometry.canonical import content_id
 from cleave_patterns import Pattern
 
 #: Version of the cutting pipeline; part of every result's identity. 2: the source is
@@ -48,13 +48,8 @@ def as_source(target: Target, uv_scale: float = 1.0) -> Source:
     raise FractureError(f"cannot fracture a {type(target).__name__}")
 
 
-def _digest(data: Any, prefix: str, length: int = 32) -> str:
-    raw = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
-    return prefix + hashlib.sha256(raw).hexdigest()[:length]
-
-
 def _fragment_id(result_id: str, cell: int, island: int) -> str:
-    """``_digest([result_id, cell, island], "frg_", 24)``, the JSON written directly (the
+    """``content_id("frg_", [result_id, cell, island], 24)``, the JSON written directly (the
     result ID is ``frc_`` and hex digits: nothing to escape)."""
     raw = f'["{result_id}",{int(cell)},{int(island)}]'.encode()
     return "frg_" + hashlib.sha256(raw).hexdigest()[:24]
@@ -132,7 +127,7 @@ class FractureStream:
             "options": opts.to_json(),
             "engine": ENGINE_VERSION,
         }
-        self.id = _digest(self.request, "frc_")
+        self.id = content_id("frc_", self.request)
         self.cells: AlignedCells = align_cells(pattern, self.alignment)
         if radius is None:
             self.broken = np.ones(self.cells.count, dtype=bool)

@@ -1,15 +1,7 @@
 """The prepared-mesh artifact (``.cmesh``), version 2. See ``service/cleave/prep/FORMAT.md``.
 
-Layout, all integers little-endian::
-
-    0   8 bytes   magic  b"CLVMESH\\n"
-    8   u32       format version (2)
-    12  u32       header length H
-    16  H bytes   header: canonical JSON (UTF-8, sorted keys, no spaces)
-    ..  padding   zero bytes up to a multiple of 8
-    ..  arrays    each at header["arrays"][k]["offset"] from the start of the data block
-                  (8-byte aligned), C order, little-endian
-    end 32 bytes  SHA-256 of every byte before it
+A :mod:`cleave_geometry.container` file with the magic ``b"CLVMESH\\n"``, format
+version 2, header format ``cleave.prepared_mesh`` and the arrays of :data:`ARRAYS`.
 
 The mesh ID (``mesh_`` + 32 hex digits) is a hash of the source file's SHA-256, the
 canonical preparation parameters and the format version, stored in the header.
@@ -19,11 +11,7 @@ Version 2 adds the materials (header ``materials``) and their texture images (ar
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-import struct
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +22,10 @@ from cleave.errors import MeshFormatError
 from cleave.prep.accel import TriangleGrid
 from cleave.prep.materials import MaterialSet
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
+from cleave_geometry.atomic import write_atomic
+from cleave_geometry.canonical import content_id
+from cleave_geometry.container import ArraySpec, ContainerFormat, pack, unpack
+from cleave_geometry.container import read_header as _read_header
 
 MAGIC = b"CLVMESH\n"
 FORMAT_VERSION = 2
@@ -41,42 +33,46 @@ FORMAT_NAME = "cleave.prepared_mesh"
 ID_PREFIX = "mesh_"
 ID_HEX = 32
 MAX_HEADER = 16 << 20
-_FIXED = struct.Struct("<8sII")
 
-#: (name, dtype, trailing shape) in file order.
-ARRAYS: tuple[tuple[str, str, tuple[int, ...]], ...] = (
-    ("positions", "<f8", (3,)),
-    ("triangles", "<i4", (3,)),
-    ("corner_uvs", "<f4", (3, 2)),
-    ("corner_normals", "<f4", (3, 3)),
-    ("materials", "<i4", ()),
-    ("generated", "|u1", ()),
-    ("hull_vertex_offsets", "<i8", ()),
-    ("hull_vertices", "<f8", (3,)),
-    ("hull_triangle_offsets", "<i8", ()),
-    ("hull_triangles", "<i4", (3,)),
-    ("grid_origin", "<f8", ()),
-    ("grid_cell", "<f8", ()),
-    ("grid_dims", "<i8", ()),
-    ("grid_starts", "<i8", ()),
-    ("grid_items", "<i4", ()),
-    ("image_offsets", "<i8", ()),
-    ("image_data", "|u1", ()),
+#: The arrays, in file order.
+ARRAYS: tuple[ArraySpec, ...] = (
+    ArraySpec("positions", "<f8", (3,)),
+    ArraySpec("triangles", "<i4", (3,)),
+    ArraySpec("corner_uvs", "<f4", (3, 2)),
+    ArraySpec("corner_normals", "<f4", (3, 3)),
+    ArraySpec("materials", "<i4"),
+    ArraySpec("generated", "|u1"),
+    ArraySpec("hull_vertex_offsets", "<i8"),
+    ArraySpec("hull_vertices", "<f8", (3,)),
+    ArraySpec("hull_triangle_offsets", "<i8"),
+    ArraySpec("hull_triangles", "<i4", (3,)),
+    ArraySpec("grid_origin", "<f8"),
+    ArraySpec("grid_cell", "<f8"),
+    ArraySpec("grid_dims", "<i8"),
+    ArraySpec("grid_starts", "<i8"),
+    ArraySpec("grid_items", "<i4"),
+    ArraySpec("image_offsets", "<i8"),
+    ArraySpec("image_data", "|u1"),
+)
+
+CONTAINER = ContainerFormat(
+    magic=MAGIC,
+    version=FORMAT_VERSION,
+    name=FORMAT_NAME,
+    arrays=ARRAYS,
+    max_header=MAX_HEADER,
+    what="prepared-mesh",
+    format_error=MeshFormatError,
+    value_error=MeshFormatError,
+    version_hint="; prepare the mesh again",
 )
 
 
 def mesh_id(source_sha256: str, params: dict[str, Any]) -> str:
     """The prepared-mesh ID for a source hash and preparation parameters."""
-    key = canonical_json(
-        {"format_version": FORMAT_VERSION, "params": params, "source": source_sha256}
-    )
-    return ID_PREFIX + hashlib.sha256(key).hexdigest()[:ID_HEX]
-
-
-def canonical_json(obj: Any) -> bytes:
-    """Sorted-key, compact, finite JSON as UTF-8 bytes."""
+    key = {"format_version": FORMAT_VERSION, "params": params, "source": source_sha256}
     try:
-        return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+        return content_id(ID_PREFIX, key, ID_HEX)
     except ValueError as exc:
         raise MeshFormatError(f"prepared-mesh metadata is not finite JSON: {exc}") from exc
 
@@ -107,13 +103,6 @@ def to_bytes(prepared: PreparedMesh) -> bytes:
         "image_offsets": np.cumsum([0] + [len(d) for d in images]),
         "image_data": np.frombuffer(b"".join(images), dtype=np.uint8),
     }
-    blobs, table, offset = [], [], 0
-    for name, dtype, _tail in ARRAYS:
-        arr = np.ascontiguousarray(values[name], dtype=dtype)
-        raw = arr.tobytes()
-        table.append({"name": name, "dtype": dtype, "shape": list(arr.shape), "offset": offset})
-        blobs.append(raw + b"\0" * (-len(raw) % 8))
-        offset += len(blobs[-1])
     decomposition = {
         k: v for k, v in prepared.decomposition.items() if k not in ("seconds", "timings")
     }
@@ -131,13 +120,8 @@ def to_bytes(prepared: PreparedMesh) -> bytes:
         "decomposition": decomposition,
         "params": prepared.params,
         "source": prepared.source,
-        "arrays": table,
     }
-    hjson = canonical_json(header)
-    head = _FIXED.pack(MAGIC, FORMAT_VERSION, len(hjson)) + hjson
-    head += b"\0" * (-len(head) % 8)
-    body = head + b"".join(blobs)
-    return body + hashlib.sha256(body).digest()
+    return pack(CONTAINER, header, values)
 
 
 def is_artifact(data: bytes) -> bool:
@@ -147,36 +131,12 @@ def is_artifact(data: bytes) -> bool:
 
 def read_header(data: bytes) -> dict[str, Any]:
     """Check magic, version and checksum and return the JSON header."""
-    if len(data) < _FIXED.size + 32:
-        raise MeshFormatError("not a prepared-mesh file: too short")
-    magic, version, hlen = _FIXED.unpack_from(data, 0)
-    if magic != MAGIC:
-        raise MeshFormatError("not a Cleave prepared-mesh file (bad magic bytes)")
-    if version != FORMAT_VERSION:
-        raise MeshFormatError(
-            f"prepared-mesh format version {version} is not supported (this build reads "
-            f"{FORMAT_VERSION}); prepare the mesh again"
-        )
-    if hlen > MAX_HEADER or _FIXED.size + hlen + 32 > len(data):
-        raise MeshFormatError("prepared-mesh file is truncated (header runs past the end)")
-    if hashlib.sha256(memoryview(data)[:-32]).digest() != data[-32:]:
-        raise MeshFormatError("prepared-mesh file is corrupted or truncated (checksum mismatch)")
-    try:
-        header = json.loads(data[_FIXED.size : _FIXED.size + hlen])
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise MeshFormatError(f"prepared-mesh header is not valid JSON: {exc}") from exc
-    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-        raise MeshFormatError("prepared-mesh header does not describe a cleave.prepared_mesh")
-    return header
+    return _read_header(CONTAINER, data)
 
 
 def from_bytes(data: bytes) -> PreparedMesh:
     """Parse a prepared-mesh file (arrays are read-only views of ``data``)."""
-    header = read_header(data)
-    hlen = _FIXED.unpack_from(data, 0)[2]
-    start = _FIXED.size + hlen
-    start += -start % 8
-    a = _read_arrays(data, header, start, len(data) - 32)
+    header, a = unpack(CONTAINER, data)
     tcount = len(a["triangles"])
     for name in ("corner_normals", "materials", "generated"):
         if len(a[name]) != tcount:
@@ -244,49 +204,9 @@ def _material_set(header: dict[str, Any], a: dict[str, Any]) -> MaterialSet | No
     return material_set
 
 
-def _read_arrays(data: bytes, header: dict[str, Any], start: int, end: int) -> dict[str, Any]:
-    table = header.get("arrays")
-    if not isinstance(table, list) or len(table) != len(ARRAYS):
-        raise MeshFormatError("prepared-mesh header has a bad array table")
-    out: dict[str, Any] = {}
-    for entry, (name, dtype, tail) in zip(table, ARRAYS, strict=True):
-        if not isinstance(entry, dict) or entry.get("name") != name or entry.get("dtype") != dtype:
-            raise MeshFormatError(f"prepared-mesh array table entry for {name} is malformed")
-        shape = entry.get("shape")
-        offset = entry.get("offset")
-        if (
-            not isinstance(shape, list)
-            or not all(isinstance(d, int) and d >= 0 for d in shape)
-            or tuple(shape[1:]) != tail
-            or not isinstance(offset, int)
-        ):
-            raise MeshFormatError(f"prepared-mesh array {name} has a bad shape or offset")
-        count = int(np.prod(shape)) if shape else 1
-        nbytes = count * np.dtype(dtype).itemsize
-        lo = start + offset
-        if offset < 0 or lo + nbytes > end:
-            raise MeshFormatError(f"prepared-mesh array {name} runs past the end of the file")
-        arr = np.frombuffer(data, dtype=dtype, count=count, offset=lo).reshape(shape)
-        out[name] = arr
-    return out
-
-
 def write_artifact(prepared: PreparedMesh, path: str | os.PathLike[str]) -> Path:
     """Write ``prepared`` atomically (temporary file in the same folder, then rename)."""
-    target = Path(path)
-    data = to_bytes(prepared)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
+    return write_atomic(path, to_bytes(prepared), mode=0o644)
 
 
 def read_artifact(path: str | os.PathLike[str]) -> PreparedMesh:

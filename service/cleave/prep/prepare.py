@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from cleave.errors import MeshError
 from cleave.prep.accel import build_grid
-from cleave.prep.artifact import FORMAT_VERSION, canonical_json, mesh_id
+from cleave.prep.artifact import FORMAT_VERSION, mesh_id
 from cleave.prep.decompose import DecomposeParams, decompose
 from cleave.prep.diagnose import diagnose
 from cleave.prep.intersect import crossing_pairs
@@ -23,6 +23,7 @@ from cleave.prep.model import PreparedMesh, SurfaceMesh
 from cleave.prep.repair import Repaired, repair
 from cleave.prep.resources import Resources
 from cleave.prep.union import to_manifold
+from cleave_geometry.canonical import canonical_json
 
 ProgressCallback = Callable[[float], None]
 

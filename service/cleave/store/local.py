@@ -20,13 +20,13 @@ import contextlib
 import hashlib
 import json
 import os
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any
 
 from cleave.errors import NotFoundError, StoreError
 from cleave.store.base import KINDS, Artifact, Kind, Store, check_id
+from cleave_geometry.atomic import write_atomic
 
 INDEX = "index.jsonl"
 _TMP_PREFIX = ".tmp-"
@@ -150,18 +150,11 @@ class LocalStore(Store):
     # -- internals -----------------------------------------------------------------
 
     def _write_atomic(self, path: Path, data: bytes, durable: bool = True) -> None:
-        fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                if self.durable and durable:
-                    os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        # 0600, as the store's files always were; temporary names the store's clean-up
+        # recognises (a crash may leave one behind).
+        write_atomic(
+            path, data, mode=0o600, durable=self.durable and durable, tmp_prefix=_TMP_PREFIX
+        )
 
     def _journal(self, entry: dict[str, Any]) -> None:
         try:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -15,6 +14,7 @@ from cleave.engine import FractureOptions, fracture
 from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
 from cleave.variants.sites import surface_sites
+from cleave_geometry.canonical import canonical_json
 from cleave_patterns import Pattern
 
 FloatArray = NDArray[np.float64]
@@ -125,7 +125,9 @@ def build_variants(
         "count": count,
         "options": opts,
     }
-    digest = hashlib.sha256(json.dumps(recipe, sort_keys=True).encode())
+    # Spaced separators: the form variant-set IDs were defined with (compact would
+    # change every vset_ ID).
+    digest = hashlib.sha256(canonical_json(recipe, spaced=True))
     for v in variants:
         digest.update(v.id.encode())
     return VariantSet(

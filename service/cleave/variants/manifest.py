@@ -9,7 +9,7 @@ from typing import Any
 
 from cleave.errors import NotFoundError
 from cleave.variants.build import VARIANTS_VERSION, VariantSet
-from cleave_patterns.format import write_atomic
+from cleave_geometry.atomic import write_atomic
 
 MANIFEST = "manifest.json"
 
