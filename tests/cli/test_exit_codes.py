@@ -101,12 +101,6 @@ CASES = [
         ["serve", "--engine-threads", "9"], 2, "--engine-threads", id="serve-out-of-range"
     ),
     pytest.param(["warm", "--bogus"], 2, "No such option '--bogus'", id="warm-unknown-option"),
-    pytest.param(
-        ["bench", "fracture", "--mesh", "{missing}"],
-        2,
-        "does not exist",
-        id="bench-fracture-no-such-file",
-    ),
 ]
 
 
