@@ -34,9 +34,12 @@ def test_cow_crossings_are_reported_in_the_plan() -> None:
     assert plan[0] == "none: closed 2-manifold, used as is" and "71 triangle pairs cross" in plan[1]
 
 
-@pytest.mark.parametrize("name", ["teapot", "suzanne", "stanford-bunny"])
-def test_united_and_filled_meshes_do_not_cross_themselves(name: str) -> None:
-    assert diagnose(raw(name))["self_intersections"]["crossing_triangle_pairs"] >= 0
+@pytest.mark.parametrize(
+    ("name", "raw_crossings"), [("teapot", 151), ("suzanne", 86), ("stanford-bunny", 0)]
+)
+def test_united_and_filled_meshes_do_not_cross_themselves(name: str, raw_crossings: int) -> None:
+    # the teapot's and Suzanne's parts cross each other before union; the bunny only has holes
+    assert diagnose(raw(name))["self_intersections"]["crossing_triangle_pairs"] == raw_crossings
     s = prepared(name).surface
     pairs = crossing_pairs(s.positions, s.triangles)
     assert pairs is not None and len(pairs) == 0
