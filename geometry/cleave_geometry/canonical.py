@@ -3,7 +3,8 @@
 Keys sorted, no spaces, ASCII only (``ensure_ascii``), finite numbers only: equal values
 give equal bytes, so a hash of them is an ID. Every ID in Cleave that hashes JSON —
 pattern and prepared-mesh file headers, mesh IDs, fracture result IDs, variant-set
-IDs — goes through :func:`canonical_json`.
+IDs — goes through :func:`canonical_json`, and so do the service's stored records,
+manifests, JSON bodies and stream frames.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ def canonical_json(obj: Any, *, spaced: bool = False) -> bytes:
     """``obj`` as canonical JSON bytes (sorted keys, compact, ASCII, finite).
 
     ``spaced`` keeps ``json.dumps``' default separators (``", "`` and ``": "``), the form
-    variant-set IDs were defined with (changing it would change every ``vset_`` ID).
+    variant-set IDs and the stores' record files were defined with (compact would change
+    every ``vset_`` ID and every record's bytes).
     Raises :class:`ValueError` for NaN or infinite numbers (and for circular values),
     :class:`TypeError` for values JSON cannot hold.
     """

@@ -27,6 +27,7 @@ from typing import Any
 from cleave.errors import NotFoundError, StoreError
 from cleave.store.base import KINDS, Artifact, Kind, Store, check_id
 from cleave_geometry.atomic import write_atomic
+from cleave_geometry.canonical import canonical_json
 
 INDEX = "index.jsonl"
 _TMP_PREFIX = ".tmp-"
@@ -68,7 +69,7 @@ class LocalStore(Store):
             if existing is not None and record_path.is_file():
                 return existing
         artifact = Artifact(kind, id, len(data), hashlib.sha256(data).hexdigest(), dict(meta))
-        record = json.dumps(_record(artifact), sort_keys=True, allow_nan=False).encode()
+        record = canonical_json(_record(artifact), spaced=True)
         try:
             data_path.parent.mkdir(exist_ok=True)
             self._write_atomic(data_path, data, durable)
@@ -137,7 +138,7 @@ class LocalStore(Store):
                         index[kind][artifact.id] = artifact
             self._index = index
             lines = [
-                json.dumps({"op": "put", **_record(a)}, sort_keys=True) + "\n"
+                canonical_json({"op": "put", **_record(a)}, spaced=True).decode() + "\n"
                 for kind in KINDS
                 for a in index[kind].values()
             ]
@@ -159,7 +160,7 @@ class LocalStore(Store):
     def _journal(self, entry: dict[str, Any]) -> None:
         try:
             with open(self.root / INDEX, "a", encoding="utf-8") as fh:
-                fh.write(json.dumps(entry, sort_keys=True) + "\n")
+                fh.write(canonical_json(entry, spaced=True).decode() + "\n")
         except OSError:
             pass  # the index is a cache: rebuilt from the records when it is next opened
 

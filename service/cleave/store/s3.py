@@ -63,6 +63,7 @@ from botocore.exceptions import ConnectionError as BotoConnectionError
 from cleave.env import env_setting
 from cleave.errors import NotFoundError, StoreError
 from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, is_valid_id
+from cleave_geometry.canonical import canonical_json
 
 if TYPE_CHECKING:
     from mypy_boto3_s3 import S3Client
@@ -206,7 +207,7 @@ class S3Store(Store):
         with contextlib.suppress(NotFoundError):
             return self.info(kind, id)
         artifact = Artifact(kind, id, len(data), sha256(data).hexdigest(), dict(meta))
-        record = json.dumps(_record(artifact), sort_keys=True, allow_nan=False).encode()
+        record = canonical_json(_record(artifact), spaced=True)
         what = f"store {kind[:-1]} {id}"
         with self._errors(what):
             self._s3.put_object(
