@@ -10,11 +10,12 @@ STAMP  := $(VENV)/.cleave-installed
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml clients/python/pyproject.toml constraints.txt
+$(STAMP): pyproject.toml clients/python/pyproject.toml bench/pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt pip
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[service,dev]'
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e clients/python
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt --no-deps -e bench
 	touch $(STAMP)
 
 # numba compiles the kernels on first use and caches them in __pycache__: `cleave warm`
@@ -54,7 +55,7 @@ test: lint typecheck unit $(CHECKS)
 test-all: test $(LONG_CHECKS)
 
 bench: setup
-	$(BIN)/cleave bench patterns
+	$(BIN)/cleave-bench patterns
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -1,30 +1,76 @@
-"""Shared test fixtures: where the real test meshes are."""
+"""Shared test fixtures: where the real test meshes are, and what is missing without them.
+
+The real meshes (the classic test models of geometry processing, see their README) are
+read from ``$CLEAVE_MESHES``, else from ``../shared/meshes`` beside the checkout: the
+same setting the C++ and TypeScript client suites use. Tests that need one call
+:func:`mesh_path` and skip without it; the run then ends with one line saying how many
+tests skipped for that reason. The tests on procedural shapes run either way.
+"""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Generator
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-MESHES = REPO.parent / "shared" / "meshes"
+
+
+def _meshes_dir() -> Path:
+    env = os.environ.get("CLEAVE_MESHES")
+    return Path(env).expanduser() if env else REPO.parent / "shared" / "meshes"
+
+
+#: The folder of the real test meshes (``$CLEAVE_MESHES``, else ``../shared/meshes``).
+MESHES = _meshes_dir()
+
+#: The start of every skip reason for a missing real mesh (counted at the end of the run).
+NO_MESH = "real test mesh absent"
+
+
+def mesh_path(name: str) -> Path:
+    """Path of a real test mesh (or its texture), skipping the test when it is absent."""
+    path = MESHES / name
+    if not MESHES.is_dir():  # one reason for every test, so ``-ra`` lists it once
+        pytest.skip(f"{NO_MESH}: {MESHES} is not a folder (set CLEAVE_MESHES)")
+    if not path.is_file():
+        pytest.skip(f"{NO_MESH}: {name} is not in {MESHES} (set CLEAVE_MESHES)")
+    return path
 
 
 @pytest.fixture(scope="session")
 def meshes_dir() -> Path:
-    """``../shared/meshes`` beside the checkout (tests skip when it is absent)."""
+    """The real test meshes' folder (the test skips when it is absent)."""
     if not MESHES.is_dir():
-        pytest.skip(f"real test meshes not found at {MESHES}")
+        pytest.skip(f"{NO_MESH}: {MESHES} is not a folder (set CLEAVE_MESHES)")
     return MESHES
 
 
-def mesh_path(name: str) -> Path:
-    """Path of a shared test mesh, skipping the test when it is absent."""
-    path = MESHES / name
-    if not path.is_file():
-        pytest.skip(f"test mesh {name} not found in {MESHES}")
-    return path
+def _skipped_for_lack_of_meshes(reports: list[pytest.TestReport]) -> int:
+    count = 0
+    for rep in reports:
+        longrepr = rep.longrepr
+        reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+        count += NO_MESH in reason
+    return count
+
+
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> Generator[None]:
+    """One line at the end of the run (after the short summary, which this hook wraps):
+    how many tests skipped for lack of real meshes."""
+    yield
+    count = _skipped_for_lack_of_meshes(terminalreporter.stats.get("skipped", []))
+    if count:
+        terminalreporter.write_sep(
+            "=",
+            f"{count} tests skipped for lack of the real test meshes in {MESHES} (set "
+            "CLEAVE_MESHES to a copy of alecjacobson/common-3d-test-models' data/)",
+            yellow=True,
+            bold=True,
+        )
 
 
 # CI runs property tests on a fixed, reproducible set of examples; local runs explore.

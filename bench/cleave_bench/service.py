@@ -1,9 +1,9 @@
-"""``cleave bench service``: the HTTP layer's overhead, over loopback, in one run.
+"""``cleave-bench service``: the HTTP layer's overhead, over loopback, in one run.
 
 A server (``cleave serve`` in a child process: 127.0.0.1, a free port, a temporary
 store) is started, so client and server do not share an interpreter; the bunny is
 uploaded and prepared through the API. For the built-in ``uniform-200`` pattern at
-the bounding-box centre (the same case as ``cleave bench fracture``), each repeat uses
+the bounding-box centre (the same case as ``cleave-bench fracture``), each repeat uses
 a new seed (so nothing is cached) and measures
 
 * in process: ``cleave.engine.fracture_stream`` with every fragment's GLB made, the
@@ -87,7 +87,7 @@ def _server(store: Path) -> Iterator[str]:
 
 
 def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
-    """Every figure of ``cleave bench service``."""
+    """Every figure of ``cleave-bench service``."""
     import httpx
     import numpy as np
 
@@ -255,8 +255,8 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
 @click.option("--cached-seconds", default=3.0, show_default=True, type=click.FloatRange(0.2, 60))
 def service(repeats: int, mesh_path: str | None, cached_seconds: float) -> None:
     """HTTP service: time to first/last fragment frame vs in-process; cached requests/s."""
-    from cleave.cli._base import emit_json
-    from cleave.engine.bench import default_mesh
+    from cleave_bench.cli import emit_json
+    from cleave_bench.meshes import mesh_path as shared_mesh
 
-    path = Path(mesh_path) if mesh_path else default_mesh()
+    path = Path(mesh_path) if mesh_path else shared_mesh("stanford-bunny.obj")
     emit_json(run(path, repeats, cached_seconds))

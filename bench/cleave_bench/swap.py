@@ -1,4 +1,4 @@
-"""``cleave bench swap``: swap-lookup latency and throughput over loopback HTTP, against
+"""``cleave-bench swap``: swap-lookup latency and throughput over loopback HTTP, against
 ``GET /healthz`` (the floor: the cheapest route of the same server) in the same run.
 
 The server is a real ``cleave serve`` in its own process (127.0.0.1, a free port, a

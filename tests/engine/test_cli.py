@@ -1,4 +1,4 @@
-"""`cleave fracture` and `cleave bench fracture` (the latter only for --help)."""
+"""`cleave fracture`: the GLB, the JSON summary, one-line refusals."""
 
 from __future__ import annotations
 
@@ -59,5 +59,3 @@ def test_cleave_fracture_errors_are_one_line(tmp_path: Path) -> None:
     )
     assert usage.returncode == 2 and usage.stderr.count("\n") == 1
     assert not (tmp_path / "x.glb").exists()
-    helped = _run("bench", "fracture", "--help")
-    assert helped.returncode == 0 and "manifold3d" in helped.stdout

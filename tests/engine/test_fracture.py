@@ -31,7 +31,7 @@ def test_closed_meshes_keep_every_invariant(name: str, pattern: str) -> None:
     pat = cleave_patterns.build(pattern)
     stream = fracture_stream(pm, pat, centre(pm), (0.3, -0.2, 1.0), None, covering_scale(pm) / 2, 3)
     result = stream.result()
-    assert not result.fallback, stream.fallback_reason
+    assert result.fallback is None, result.fallback
     assert len(result.fragments) > 5
     check_closed(result)
     check_volume_and_area(result, pm)
@@ -112,7 +112,7 @@ def test_local_fracture_breaks_only_cells_within_the_radius() -> None:
     radius = 0.25 * scale
     stream = fracture_stream(pm, pat, impact, None, radius, scale, 0)
     r = stream.result()
-    assert not r.fallback, stream.fallback_reason
+    assert r.fallback is None, r.fallback
     d = np.linalg.norm(stream.cells.sites - impact, axis=1)
     broken = {f.cell for f in r.fragments if not f.remainder}
     assert broken and all(d[c] <= radius for c in broken)
@@ -240,7 +240,7 @@ def test_sphere_region_stays_on_the_fast_path() -> None:
     pat = cleave_patterns.generate(spec)
     stream = fracture_stream(pm, pat, centre(pm), (0.2, 0.5, -1), None, covering_scale(pm) / 2, 0)
     r = stream.result()
-    assert not r.fallback, stream.fallback_reason
+    assert r.fallback is None, r.fallback
     assert any(f.remainder for f in r.fragments)  # the ball does not cover the box corners
     check_closed(r)
     check_volume_and_area(r, pm)
@@ -253,7 +253,7 @@ def test_a_mesh_inside_one_cell_is_one_fragment() -> None:
     # a huge pattern: the whole cow lies inside the cell around the impact
     stream = fracture_stream(pm, pat, centre(pm), (0, 0, 1), None, 1e4 * covering_scale(pm), 0)
     r = stream.result()
-    assert not r.fallback, stream.fallback_reason
+    assert r.fallback is None, r.fallback
     assert len(r.fragments) == 1 and not r.fragments[0].remainder
     check_volume_and_area(r, pm)
     assert r.fragments[0].interior_area == 0.0

@@ -22,7 +22,7 @@ from cleave.errors import FractureError
 from cleave.prep import DecomposeParams, PrepareParams, prepare_mesh
 from cleave.prep.materials import INTERIOR_NAME
 from cleave.prep.model import PreparedMesh
-from tests.conftest import MESHES
+from tests.conftest import mesh_path
 from tests.prep.test_materials import BASE, EMIT, MR, NORMAL, OCC, full_glb
 from tests.prep.textured import FACES, accessor_array, box_obj, png, read_glb, view_bytes
 
@@ -246,9 +246,7 @@ def test_bad_interior_options_are_refused(options: dict[str, Any], match: str) -
 def test_textured_spot_comes_back_textured(  # type: ignore[no-untyped-def]
     tmp_path: Path, gltf_validate
 ) -> None:
-    obj, tex = MESHES / "spot.obj", MESHES / "spot_texture.png"
-    if not (obj.is_file() and tex.is_file()):
-        pytest.skip(f"spot.obj / spot_texture.png not found in {MESHES}")
+    obj, tex = mesh_path("spot.obj"), mesh_path("spot_texture.png")
     (tmp_path / "spot.obj").write_bytes(b"mtllib spot.mtl\nusemtl spot\n" + obj.read_bytes())
     (tmp_path / "spot.mtl").write_bytes(b"newmtl spot\nKd 1 1 1\nmap_Kd spot_texture.png\n")
     shutil.copy(tex, tmp_path / "spot_texture.png")

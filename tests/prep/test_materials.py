@@ -27,7 +27,7 @@ from cleave.prep.materials import (
     read_image,
 )
 from cleave.prep.resources import FolderResources
-from tests.conftest import MESHES
+from tests.conftest import mesh_path
 from tests.prep.textured import box_glb, box_obj, jpeg, png
 
 CHEAP = PrepareParams(decomposition=DecomposeParams(max_pieces=4))
@@ -344,9 +344,7 @@ def test_material_set_json_is_validated() -> None:
 
 
 def test_textured_spot_through_an_mtl_beside_it(tmp_path: Path) -> None:
-    obj, tex = MESHES / "spot.obj", MESHES / "spot_texture.png"
-    if not (obj.is_file() and tex.is_file()):
-        pytest.skip(f"spot.obj / spot_texture.png not found in {MESHES}")
+    obj, tex = mesh_path("spot.obj"), mesh_path("spot_texture.png")
     (tmp_path / "spot.obj").write_bytes(b"mtllib spot.mtl\nusemtl spot\n" + obj.read_bytes())
     (tmp_path / "spot.mtl").write_bytes(b"newmtl spot\nKd 1 1 1\nmap_Kd spot_texture.png\n")
     shutil.copy(tex, tmp_path / "spot_texture.png")

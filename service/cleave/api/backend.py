@@ -194,6 +194,12 @@ class Run:
         for fragment in self.stream.fragments():
             yield fragment_out(fragment)
 
+    @property
+    def fallback(self) -> dict[str, str] | None:
+        """Why the fast kernel was not used (``None`` on the fast path)."""
+        reason: dict[str, str] | None = None if self.stream is None else self.stream.fallback
+        return reason
+
     def summary(self) -> dict[str, Any]:
         """The engine's result summary (counts, volumes, timings)."""
         summary: dict[str, Any] = self.stream.result().summary()

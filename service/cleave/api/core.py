@@ -384,7 +384,7 @@ class Core:
             "fragments": [f.id for f in fragments],
             "engine": {
                 k: summary.get(k)
-                for k in ("id", "triangles", "volume", "mass", "kernel", "collision")
+                for k in ("id", "triangles", "volume", "mass", "kernel", "fallback", "collision")
             },
             "timings": {k: round(v, 6) for k, v in timings.items()},
         }

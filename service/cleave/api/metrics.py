@@ -36,6 +36,12 @@ class Metrics:
             registry=self.registry,
             buckets=(0.005, 0.01, 0.016, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5),
         )
+        self.fallbacks = Counter(
+            "cleave_fracture_fallbacks_total",
+            "Fractures cut by the manifold3d fallback, by the fast kernel's failed check",
+            ["check"],
+            registry=self.registry,
+        )
         self.cache_hits = Counter(
             "cleave_result_cache_hits_total",
             "Fracture results served from the store",
@@ -50,6 +56,13 @@ class Metrics:
         self.busy = Gauge(
             "cleave_worker_tasks", "CPU-heavy tasks running or waiting", registry=self.registry
         )
+
+    def fractured(self, seconds: float, fragments: int, fallback: dict[str, str] | None) -> None:
+        """Count one computed fracture: its time, fragments and any fallback's reason."""
+        self.fracture_seconds.observe(seconds)
+        self.fragments.inc(fragments)
+        if fallback is not None:
+            self.fallbacks.labels(fallback["check"]).inc()
 
 
 class MetricsMiddleware:

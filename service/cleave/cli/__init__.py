@@ -5,7 +5,6 @@ from __future__ import annotations
 import click
 
 from cleave.cli._base import CleaveGroup
-from cleave.cli.bench import bench
 from cleave.cli.fracture import fracture
 from cleave.cli.mesh import mesh
 from cleave.cli.serve import serve
@@ -21,7 +20,6 @@ def cli() -> None:
 
 
 cli.add_command(pattern)
-cli.add_command(bench)
 cli.add_command(fracture)
 cli.add_command(mesh)
 cli.add_command(serve)

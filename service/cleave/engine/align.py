@@ -18,6 +18,7 @@ The same (mesh, impact, direction, scale, seed) always gives the same transform.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,18 +100,30 @@ def covering_scale(cover: Cover, origin: FloatArray, rotation: FloatArray) -> fl
     return gauge * (1.0 + 1e-6)
 
 
+_CENTROIDS: weakref.WeakKeyDictionary[SurfaceMesh, FloatArray] = weakref.WeakKeyDictionary()
+
+
+def _centroids(surface: SurfaceMesh) -> FloatArray:
+    """The triangles' centroids (cached per surface object: a request's impact needs
+    them, the surface never changes)."""
+    cent = _CENTROIDS.get(surface)
+    if cent is None:
+        cent = np.asarray(surface.positions[surface.triangles].mean(axis=1))
+        _CENTROIDS[surface] = cent
+    return cent
+
+
 def inward_normal(surface: SurfaceMesh, point: FloatArray) -> FloatArray:
     """Unit inward normal of the triangle nearest ``point`` (exact point-triangle distance
     over the 64 triangles with the nearest centroids)."""
-    tri = surface.positions[surface.triangles]
-    cent = tri.mean(axis=1)
+    cent = _centroids(surface)
     d2 = np.einsum("ij,ij->i", cent - point, cent - point)
     k = min(64, len(d2))
     near = np.argpartition(d2, k - 1)[:k] if k < len(d2) else np.arange(len(d2))
     near = np.sort(near)
-    dist = np.array([_point_triangle_distance(point, tri[i]) for i in near])
-    best = int(near[int(np.argmin(dist))])
-    a, b, c = tri[best]
+    tri = surface.positions[surface.triangles[near]]
+    dist = np.array([_point_triangle_distance(point, t) for t in tri])
+    a, b, c = tri[int(np.argmin(dist))]
     n = np.cross(b - a, c - a)
     length = float(np.linalg.norm(n))
     if length == 0.0:

@@ -339,16 +339,32 @@ def compound_shapes(
         if len(shapes) > max_hulls:
             others = [p for g, other in enumerate(kept) if g != f for p in other]
             kept[f] = merge_shapes(shapes, max_hulls, budget, hs.eps, others)
-    return [
-        tuple(ConvexPiece(vertices=_skinned(v, skin) + hs.ref, triangles=t) for v, t in shapes)
-        for shapes in kept
-    ]
+    return _skinned(kept, skin, hs.ref)
 
 
-def _skinned(verts: FloatArray, skin: float) -> FloatArray:
-    """The vertices scaled by ``1 - skin`` about their centroid."""
-    mid = verts.mean(axis=0)
-    return np.asarray(mid + (verts - mid) * (1.0 - skin))
+def _skinned(
+    kept: list[list[Piece]], skin: float, ref: FloatArray
+) -> list[tuple[ConvexPiece, ...]]:
+    """Every shape's vertices scaled by ``1 - skin`` about their centroid, moved by
+    ``ref`` (all shapes at once: the sums run row by row, as ``mean(axis=0)`` does)."""
+    flat = [v for shapes in kept for v, _ in shapes]
+    if not flat:
+        return [() for _ in kept]
+    counts = np.array([len(v) for v in flat], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    verts = np.concatenate(flat)
+    mid = np.add.reduceat(verts, starts, axis=0) / counts[:, None]
+    mid_rows = np.repeat(mid, counts, axis=0)
+    moved = mid_rows + (verts - mid_rows) * (1.0 - skin) + ref
+    out: list[tuple[ConvexPiece, ...]] = []
+    i = 0
+    for shapes in kept:
+        row = []
+        for _, t in shapes:
+            row.append(ConvexPiece(vertices=moved[starts[i] : starts[i] + counts[i]], triangles=t))
+            i += 1
+        out.append(tuple(row))
+    return out
 
 
 def _sharing(

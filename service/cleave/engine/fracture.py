@@ -32,7 +32,8 @@ from cleave_patterns import Pattern
 #: Version of the cutting pipeline; part of every result's identity. 2: the source is
 #: cut in spatial order and faces in several loops are ear-clipped (other bytes than 1).
 #: 3: compound collision shapes, the default scale covers the mesh, hollow shells.
-ENGINE_VERSION = 3
+#: 4: the shapes' skin scales about centroids summed in one pass (other last bits).
+ENGINE_VERSION = 4
 
 Target = PreparedMesh | Fragment | Source
 
@@ -136,8 +137,7 @@ class FractureStream:
             self.broken = d <= radius
         self.local = radius is not None
         self.timings: dict[str, float] = {"align": time.perf_counter() - t0}
-        self.fallback = False
-        self.fallback_reason = ""
+        self.fallback: dict[str, str] | None = None  # why the fast kernel was not used
         t1 = time.perf_counter()
         raw = self._cut()
         self.timings["cut"] = time.perf_counter() - t1
@@ -200,9 +200,13 @@ class FractureStream:
                     self.source, self.cells, self.broken, self.options.interior_uv_scale
                 )
             except FastCutError as exc:
-                self.fallback = True
-                self.fallback_reason = str(exc)
+                self.fallback = {"check": exc.check, "detail": exc.detail}
         return kernel_manifold.cut(self.source, self.cells, self.broken, self.local)
+
+    @property
+    def broken_cells(self) -> list[int]:
+        """The broken cells that reach the mesh (each yields at least one fragment)."""
+        return sorted({isl.cell for isl in self._raw if not isl.remainder})
 
     @property
     def count(self) -> int:

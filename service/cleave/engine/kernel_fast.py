@@ -31,7 +31,16 @@ FloatArray = NDArray[np.float64]
 
 
 class FastCutError(Exception):
-    """The fast path met a configuration it does not resolve; use the fallback."""
+    """The fast path met a configuration it does not resolve; use the fallback.
+
+    ``check`` names the check that failed (a short stable word, a label in ``/metrics``),
+    the message says where (which triangle, which cell).
+    """
+
+    def __init__(self, check: str, detail: str) -> None:
+        super().__init__(f"{check}: {detail}")
+        self.check = check
+        self.detail = detail
 
 
 def cut(
@@ -76,13 +85,15 @@ def _soup(
     )
     keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to, crossing, status = out
     if status != 0:
-        raise FastCutError("a clipped triangle exceeded the polygon buffer")
+        raise FastCutError("polygon-buffer", "a clipped triangle exceeded the polygon buffer")
     # the remainder's part of every split triangle
     rem = wk.rem_regions(tris, labels, brk, keys, p, e_tri, e_gen, e_from, e_to, crossing)
     r_tri = rem[0]
     status, bad, lk_r, lo_r, rlo_r = _loops(rem[1:], kpos)
     if status != 0:
-        raise FastCutError(f"triangle {int(r_tri[bad])}: {wk.WALK_ERRORS[int(status)]}")
+        raise FastCutError(
+            "remainder-walk", f"triangle {int(r_tri[bad])}: {wk.WALK_ERRORS[int(status)]}"
+        )
     # every cap of a broken cell, built once and given (reversed) to the other side
     kpos, faces, owner, gen, cap = _cap_regions(
         source, cells, brk, ref, keys, kpos, e_cell, e_gen, e_from, e_to
@@ -90,7 +101,9 @@ def _soup(
     status, bad, lk_c, lo_c, rlo_c = _loops(cap, kpos)
     if status != 0:
         why = wk.WALK_ERRORS[int(status)]
-        raise FastCutError(f"cap of cell {int(owner[bad])} towards {int(gen[bad])}: {why}")
+        raise FastCutError(
+            "cap-walk", f"cap of cell {int(owner[bad])} towards {int(gen[bad])}: {why}"
+        )
     # one triangulation of all regions, the triangles handed to their fragments
     nl_r = len(lo_r) - 1
     loop_keys = np.concatenate([lk_r, lk_c])
@@ -100,7 +113,7 @@ def _soup(
     try:
         tri, tri_off = triangulate_regions(loop_keys, loop_off, region_loop_off, kpos, normals)
     except WalkError as exc:
-        raise FastCutError(str(exc)) from exc
+        raise FastCutError("triangulation", str(exc)) from exc
     n_r, n_c = len(r_tri), len(faces)
     other = (gen < n) & brk[np.minimum(gen, n - 1)]
     twin = _twin_rows(cells, faces)
@@ -125,10 +138,14 @@ def _cut(
         islands = islands_from_soup(lab, fid, mesh_flag, tk, kpos, source, cells, uv_scale)
         islands = attach_cavities(islands, 1e-9 * abs(source.volume))
     except (SoupError, CavityError) as exc:
-        raise FastCutError(str(exc)) from exc
+        raise FastCutError(
+            "islands" if isinstance(exc, SoupError) else "cavities", str(exc)
+        ) from exc
     total = sum(isl.piece.volume for isl in islands)
     if not abs(total - source.volume) <= 1e-9 * abs(source.volume):
-        raise FastCutError(f"volume mismatch {total!r} vs {source.volume!r}")
+        raise FastCutError(
+            "volume", f"the pieces add up to {total!r}, the source has {source.volume!r}"
+        )
     return islands
 
 
@@ -168,7 +185,7 @@ def _plane_rows(cells: AlignedCells) -> tuple[NDArray[Any], ...]:
     partner = order[pos]
     ok = inner & (key_self[partner] == key_other)
     if not np.all(ok[inner]):
-        raise FastCutError("the pattern has a face without its twin")
+        raise FastCutError("pattern-twins", "the pattern has a face without its twin")
     lower = owner < np.where(inner, nb, n)
     crow = np.where(inner & ~lower, partner, rows).astype(np.int64)
     reg = ~inner
@@ -286,7 +303,7 @@ def _cap_regions(
         vkey,
     )
     if status != 0:
-        raise FastCutError(wk.WALK_ERRORS[int(status)])
+        raise FastCutError("cap-faces", wk.WALK_ERRORS[int(status)])
     _ring_caps_inside(source, descr, inside, ref)
     return kpos, faces, owner[faces], gen_all[faces], (*descr, inside)
 

@@ -156,7 +156,8 @@ class FractureResult:
     fragments: list[Fragment]
     request: dict[str, Any]
     timings: dict[str, float] = field(default_factory=dict)
-    fallback: bool = False
+    #: why the fast kernel was not used (``check``, ``detail``); ``None`` on the fast path
+    fallback: dict[str, str] | None = None
 
     def summary(self) -> dict[str, Any]:
         """Counts, volumes and timings as JSON."""
@@ -173,6 +174,7 @@ class FractureResult:
             "volume": float(sum(f.volume for f in self.fragments)),
             "mass": float(sum(f.mass for f in self.fragments)),
             "kernel": "manifold" if self.fallback else self.request["options"]["kernel"],
+            "fallback": self.fallback,
             "collision": shape_summary(self.fragments),
             "timings_ms": {k: round(v * 1e3, 3) for k, v in self.timings.items()},
         }

@@ -119,8 +119,7 @@ async def _fracture(
             made = list(run)
             whole = run.result_glb()
             seconds = time.perf_counter() - started
-            metrics.fracture_seconds.observe(seconds)
-            metrics.fragments.inc(len(made))
+            metrics.fractured(seconds, len(made), run.fallback)
             core.store_later(rid, source, pattern_id, params, run, made, {"total": seconds}, whole)
             return whole
 
@@ -172,8 +171,7 @@ async def _fracture(
                     yield frag.frame
             total = time.perf_counter() - started
             timings = {"first_fragment": first_at, "last_fragment": total}
-            metrics.fracture_seconds.observe(total)
-            metrics.fragments.inc(len(made))
+            metrics.fractured(total, len(made), holder[0].fallback)
             core.replays.put(rid, b"".join(f.frame for f in made))
             core.store_later(rid, source, pattern_id, params, holder[0], made, timings)
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)

@@ -194,7 +194,7 @@ async def list_variants(mesh_id: MeshId, core: CoreDep, sets: SetsDep) -> dict[s
 )
 async def swap(mesh_id: MeshId, request: Request) -> Response:
     # Called on every hit in a game: no dependency injection and a hand-read body keep the
-    # per-request overhead close to the cheapest route's (see ``cleave bench swap``).
+    # per-request overhead close to the cheapest route's (see ``cleave-bench swap``).
     core = get_core(request)
     require_json(request)
     try:

@@ -1,0 +1,56 @@
+"""Markdown tables from a benchmark's JSON (``cleave-bench table``), and the block of
+``docs/performance.md`` they fill (between ``<!-- bench:NAME -->`` markers)."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+
+def _ms(side: dict[str, Any]) -> str:
+    return f"{side['median_ms']:.1f} ({side['p25_ms']:.1f}–{side['p75_ms']:.1f})"
+
+
+def fracture_table(report: dict[str, Any]) -> str:
+    """One row per case: medians with quartiles per side, ratios, stages, bytes."""
+    rows = [
+        "| case | mesh tris | cells | fragments | Cleave ms | naive culled ms | "
+        "manifold pipeline ms | × naive | × manifold | shapes ms | GLB KB | first ms |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for c in report["cases"]:
+        sides = c["sides"]
+        man = sides.get("manifold_pipeline")
+        rows.append(
+            f"| {c['case']} | {c['mesh_triangles']:,} | {c['cells']} | {c['fragments']:g} | "
+            f"{_ms(sides['cleave'])} | {_ms(sides['naive_culled'])} | "
+            f"{_ms(man) if man else '—'} | {c['ratio_vs_naive_culled']:.1f}× | "
+            f"{str(c['ratio_vs_manifold_pipeline']) + '×' if man else '—'} | "
+            f"{c['stages_ms'].get('shapes', 0):.1f} | {c['glb_bytes'] / 1024:.0f} | "
+            f"{c['first_fracture']['median_ms']:.0f} |"
+        )
+    p = report["provenance"]
+    rows.append("")
+    rows.append(
+        f"{p['date']}, commit `{p['commit'][:12]}`, {p['cpu']} ({p['cores']} cores), "
+        f"{report['engine_threads']} engine thread(s), {report['cases'][0]['rounds']} "
+        "interleaved rounds per side after a warm-up round; median (quartiles)."
+    )
+    return "\n".join(rows)
+
+
+TABLES = {"fracture": fracture_table}
+
+
+def table(report: dict[str, Any]) -> str:
+    """The table for ``report`` (by its ``benchmark`` field)."""
+    return TABLES[report["benchmark"]](report)
+
+
+def fill(doc: str, name: str, body: str) -> str:
+    """``doc`` with the block between ``<!-- bench:name -->`` and ``<!-- /bench:name -->``
+    replaced by ``body``."""
+    pat = re.compile(rf"(<!-- bench:{name} -->\n).*?(\n<!-- /bench:{name} -->)", re.S)
+    if not pat.search(doc):
+        raise ValueError(f"no <!-- bench:{name} --> block")
+    return pat.sub(lambda m: m.group(1) + body + m.group(2), doc)
