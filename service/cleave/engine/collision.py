@@ -1,19 +1,20 @@
 """Compound collision shapes: the prepared convex decomposition ∩ each fragment's cell
 (Müller, Chentanez & Kim 2013, volumetric approximate convex decompositions).
 
-For every fragment and every hull ``H`` of the source's decomposition, the shape is the
-convex polytope ``K ∩ D`` where ``K = H ∩ region`` and ``D`` is the k-DOP (26 fixed
-directions) of the part of the fragment inside ``K``:
+A fragment within one cell whose convex hull exceeds it by at most
+``SINGLE_SHAPE_EXCESS`` keeps that one shape. Otherwise, for every hull ``H`` of the
+source's decomposition it reaches, its shape is the exact convex hull of its part inside
+``K = H ∩ region`` (the fragment's triangles clipped to ``K`` and the corners of ``K``
+inside the fragment), bounded by ``K``'s planes:
 
 * the *region* of a broken cell's fragment is its cell, so fragments of different cells
   never interpenetrate (neighbours share the cell's face plane exactly);
 * a remainder fragment's regions are the unbroken cells and the pieces of the outside of
   the aligned pattern region (each convex) for the hulls a broken cell may touch; a hull
   no broken cell touches stays whole;
-* ``D`` trims ``K`` to what the fragment reaches (and keeps the islands of one cell
-  apart); its support covers the fragment's triangles that may meet ``K`` and the
-  vertices of ``K`` inside the fragment, so every shape covers its part of the fragment
-  and the shapes together cover it.
+* the hull trims ``K`` to what the fragment reaches; islands of one cell whose shapes
+  would overlap are parted by a plane; every shape covers its part of the fragment, so
+  the shapes together cover it.
 
 A shape over the vertex budget becomes the intersection of its largest faces' planes
 (a superset: still covering). A fragment with more than ``max_hulls`` shapes has its

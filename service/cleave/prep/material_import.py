@@ -7,7 +7,7 @@ part to the output name and description. glTF materials are renamed to unique ta
 trimesh (and their images withheld from it, so nothing is decoded twice); OBJ parts are
 named by their ``usemtl`` statement.
 
-MTL statements (see README "Materials and textures"): ``Kd`` base colour, ``d`` / ``Tr``
+MTL statements (see docs/materials.md): ``Kd`` base colour, ``d`` / ``Tr``
 alpha (blended when below 1), ``map_Kd`` base-colour texture, ``Ke`` / ``map_Ke`` emissive,
 ``norm`` / ``map_Bump`` / ``bump`` normal texture (``-bm`` its scale), ``Pm`` / ``Pr``
 metallic and roughness factors (else roughness from ``Ns`` as Blender writes it), texture

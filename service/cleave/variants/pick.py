@@ -1,6 +1,6 @@
 """The swap lookup: the variant whose impact site is nearest to a reported impact.
 
-Policy for far points (documented in the README): every finite point gets an answer —
+Policy for far points (documented in docs/api.md): every finite point gets an answer —
 the nearest site by Euclidean distance (ties: the lowest index) and that distance — so
 a game can decide itself whether a hit that far from every site should swap at all.
 """
