@@ -65,6 +65,7 @@ def _started() -> Iterator[None]:
     shutil.rmtree(_STORE, ignore_errors=True)
 
 
+@pytest.mark.slow  # every operation, up to 8 s each
 @schema.parametrize()
 @settings(
     max_examples=MAX_EXAMPLES,

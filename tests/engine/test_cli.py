@@ -7,12 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from cleave.cli import cli
 from tests.conftest import mesh_path
 
 
+@pytest.mark.slow  # prepares the cow on the fly
 def test_cleave_fracture_writes_a_glb_and_a_json_summary(tmp_path: Path) -> None:
     out = tmp_path / "cow.glb"
     res = CliRunner().invoke(
@@ -48,6 +50,7 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow  # fresh interpreters (tests/cli/test_exit_codes.py runs in-process)
 def test_cleave_fracture_errors_are_one_line(tmp_path: Path) -> None:
     cow = str(mesh_path("cow.obj"))
     bad = _run(

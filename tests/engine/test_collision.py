@@ -156,6 +156,7 @@ def test_shapes_are_deterministic() -> None:
     assert a.to_glb() == b.to_glb()
 
 
+@pytest.mark.slow  # the full bunny at 200 cells: 35 s
 @pytest.mark.parametrize("radius", [None, 0.03])
 def test_bunny_meets_the_fit_targets(radius: float | None) -> None:
     """The issue's figures on the bunny (full ``uniform-200`` at ``0,0.1,0``, and local

@@ -20,8 +20,8 @@ CLOSED = [
     ("fandisk.obj", "glass"),
     ("spot.obj", "splinters"),
     ("homer.obj", "bricks"),
-    ("rocker-arm.obj", "impact-200"),
-    ("cheburashka.obj", "uniform-200"),
+    pytest.param("rocker-arm.obj", "impact-200", marks=pytest.mark.slow),  # 10-20 s
+    pytest.param("cheburashka.obj", "uniform-200", marks=pytest.mark.slow),
 ]
 
 
@@ -173,7 +173,10 @@ def test_a_cell_that_falls_apart_gives_one_fragment_per_island() -> None:
     check_closed(r)  # each island is one connected piece
 
 
-@pytest.mark.parametrize("name", ["stanford-bunny.obj", "teapot.obj", "suzanne.obj"])
+@pytest.mark.parametrize(
+    "name",
+    ["stanford-bunny.obj", pytest.param("teapot.obj", marks=pytest.mark.slow), "suzanne.obj"],
+)
 def test_open_meshes_fracture_after_repair(name: str) -> None:
     pm = prepared(name)
     stream = fracture_stream(

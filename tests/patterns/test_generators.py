@@ -55,6 +55,7 @@ def test_every_kind_makes_valid_cells(
     assert_partition(pattern.cells, spec.region.polytope, samples=800, metric=metric)
 
 
+@pytest.mark.slow  # 1-20 s a case, 70 s in all
 @pytest.mark.parametrize(
     ("kind", "params"),
     [

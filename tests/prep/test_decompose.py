@@ -36,6 +36,7 @@ def _measure(pieces: tuple, manifold: object) -> tuple[float, float]:  # type: i
     return inside / total, (union.volume() - inside) / total
 
 
+@pytest.mark.slow  # the default decomposition of the full bunny
 def test_bunny_default_decomposition_meets_the_goal() -> None:
     s = prepared("stanford-bunny").surface
     manifold = to_manifold(s.positions, s.triangles)

@@ -156,6 +156,7 @@ def test_flat_meshes_are_refused_naming_the_reason(name: str) -> None:
         prepare_mesh(mesh_bytes(name), f"{name}.obj", CHEAP)
 
 
+@pytest.mark.slow  # prepares twelve meshes
 def test_ten_prepare_and_two_are_refused() -> None:
     outcomes = {n: diagnose(raw(n))["preparable"] for n in PREPARED + FLAT}
     assert sum(outcomes.values()) == 10

@@ -150,6 +150,7 @@ def test_pick_transform_maps_the_variant_frame_onto_the_reported_one() -> None:
         index.pick([np.nan, 0, 0])
 
 
+@pytest.mark.slow  # 16 fractures
 def test_cli_builds_16_variants_of_spot_and_picks_like_the_library(tmp_path: Path) -> None:
     out = tmp_path / "spot-variants"
     res = CliRunner().invoke(
@@ -219,6 +220,7 @@ def test_cli_errors_are_one_line(tmp_path: Path) -> None:
     assert res.stderr.count("\n") == 1
 
 
+@pytest.mark.slow  # 16 fractures of the full bunny
 def test_cli_builds_16_variants_of_the_bunny(tmp_path: Path) -> None:
     out = tmp_path / "bunny-variants"
     res = CliRunner().invoke(
