@@ -13,6 +13,7 @@ from pydantic import TypeAdapter
 
 from cleave.allocator import keep_freed_memory
 from cleave.api import errors, frames
+from cleave.api.auth import ApiKeyMiddleware
 from cleave.api.config import Settings
 from cleave.api.core import Core
 from cleave.api.http import BodyLimitMiddleware
@@ -76,7 +77,11 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     # should not pay for trying every other route.
     for module in (health, variants, patterns, meshes, fracture, jobs, viewer):
         app.include_router(module.router)
+    app.add_middleware(errors.InternalErrorMiddleware)  # innermost: keeps connections alive
     app.add_middleware(BodyLimitMiddleware, limit=cfg.max_body_bytes)
+    # Outside the body limit and the routes: a write without the key is refused before
+    # any of its body is read or parsed.
+    app.add_middleware(ApiKeyMiddleware, key=cfg.api_key)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     return app

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
@@ -14,6 +15,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+import numpy as np
 from pydantic import BaseModel
 
 import cleave_patterns as cp
@@ -23,12 +25,19 @@ from cleave.api.errors import ProblemError
 from cleave.api.jobs import Job, JobManager
 from cleave.api.schemas import pattern_spec_args
 from cleave.api.workers import WorkPool
-from cleave.errors import NotFoundError, PatternError
+from cleave.errors import FractureError, NotFoundError, PatternError, PatternFormatError
+from cleave.parsing import parse_input, parse_input_as
 from cleave.prep.model import PreparedMesh
 from cleave.store import Artifact, Kind, Store
 from cleave_geometry.canonical import canonical_json, content_id
 from cleave_patterns.export import summary
 from cleave_patterns.format import pattern_id as _pattern_id
+
+#: A pattern scale (or break radius) must be within these multiples of the mesh's size:
+#: smaller cells than a millionth of the mesh, or a pattern a million times larger, leave
+#: the cut arithmetic (volumes, inertia, plane offsets) without significant digits.
+MIN_RELATIVE_LENGTH = 1e-6
+MAX_RELATIVE_LENGTH = 1e6
 
 K = TypeVar("K")
 V = TypeVar("V")
@@ -137,7 +146,7 @@ class Core:
 
     def upload_pattern(self, data: bytes) -> Created:
         """Validate and store a pattern file; run in a worker."""
-        pattern = cp.from_bytes(data)
+        pattern = parse_input_as(PatternFormatError, "pattern file", cp.from_bytes, data)
         return self._store_pattern(pattern, data)
 
     def pattern_info(self, pid: str) -> Artifact:
@@ -255,7 +264,15 @@ class Core:
         """Check the upload cheaply (size, format, triangle estimate), then queue the
         preparation as a job (which finishes at once if the mesh is already stored)."""
         s = self.settings
-        found = backend.check_upload(data, filename, fmt, s.max_body_bytes, s.max_triangles)
+        found = parse_input(
+            "mesh file",
+            backend.check_upload,
+            data,
+            filename,
+            fmt,
+            s.max_body_bytes,
+            s.max_triangles,
+        )
         params = backend.prepare_params(s.max_body_bytes, s.max_triangles, max_hull_vertices)
 
         def run(progress: Callable[[float], None]) -> dict[str, Any]:
@@ -330,6 +347,45 @@ class Core:
         self.check_pattern_size(spec)
         created = await self.pool.run(self.create_pattern, spec)
         return created.artifact.id
+
+    def source_size(self, source: str) -> float | None:
+        """The size (largest bounding-box side) of a mesh or stored fragment, from its
+        stored metadata (``None`` if the metadata does not say)."""
+        try:
+            if source.startswith("mesh_"):
+                lo, hi = np.asarray(self.store.info("meshes", source).meta["bounds"], float)
+            else:
+                meta = self.store.info("fragments", source).meta
+                points = np.concatenate(
+                    [np.asarray(h["vertices"], float).reshape(-1, 3) for h in meta["hulls"]]
+                )
+                lo, hi = points.min(axis=0), points.max(axis=0)
+            size = float(np.max(hi - lo))
+        except (KeyError, TypeError, ValueError):
+            return None
+        return size if math.isfinite(size) and size > 0 else None
+
+    def check_lengths(self, source: str, scale: float | None, radius: float | None = None) -> None:
+        """Refuse (422, before any work) a pattern scale or break radius the arithmetic
+        cannot take for this mesh: a scale outside [MIN, MAX]_RELATIVE_LENGTH times the
+        mesh's size, a radius below the minimum."""
+        size = self.source_size(source)
+        if size is None:
+            return
+        low, high = MIN_RELATIVE_LENGTH * size, MAX_RELATIVE_LENGTH * size
+        for name, value, upper in (("scale", scale, True), ("radius", radius, False)):
+            if value is None:
+                continue
+            if value < low or (upper and value > high):
+                bounds = f"{low:.3g}…{high:.3g}" if upper else f"at least {low:.3g}"
+                raise FractureError(
+                    f"{name} {value:.3g} is out of range for this mesh ({size:.3g} mesh units "
+                    f"across): {bounds} ({MIN_RELATIVE_LENGTH:g} to {MAX_RELATIVE_LENGTH:g} "
+                    "times its size)"
+                    if upper
+                    else f"{name} {value:.3g} is too small for this mesh ({size:.3g} mesh "
+                    f"units across): {bounds} ({MIN_RELATIVE_LENGTH:g} times its size)"
+                )
 
     def result_id(self, source: str, pattern_id: str, params: backend.FractureParams) -> str:
         """The content ID of a fracture result: same request, same ID (and same bytes)."""

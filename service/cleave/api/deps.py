@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import hmac
 from typing import Annotated
 
 from fastapi import Depends, Path, Request, Security
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 
+from cleave.api.auth import credential_problem
 from cleave.api.core import Core
-from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
+from cleave.api.errors import UnsupportedMediaTypeError
 
 _bearer = HTTPBearer(auto_error=False, description="the service's API key as a bearer token")
 _key_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="the service's API key")
@@ -30,30 +30,20 @@ def require_write(
     bearer: Annotated[HTTPAuthorizationCredentials | None, Security(_bearer)],
     key: Annotated[str | None, Security(_key_header)],
 ) -> None:
-    """When an API key is configured, a write needs it (bearer token or ``X-API-Key``)."""
+    """When an API key is configured, a write needs it (bearer token or ``X-API-Key``).
+
+    :class:`~cleave.api.auth.ApiKeyMiddleware` already refused a write without it before
+    the body was read; this dependency declares the security scheme in the OpenAPI
+    document and checks again for apps mounted without the middleware."""
     expected = core.settings.api_key
     if not expected:
         return
-    del bearer  # declared for the OpenAPI security scheme; parsed strictly below
-    given = [key] if key is not None else []
-    authorization = request.headers.get("authorization")
-    if authorization is not None:
-        scheme, _, token = authorization.partition(" ")
-        # Any other scheme (Basic, …) is a wrong credential, not an absent one.
-        given.append(token.strip() if scheme.lower() == "bearer" else "\0" + authorization)
-    if not given:
-        raise ProblemError(
-            401,
-            "this operation needs the API key (Authorization: Bearer <key> or X-API-Key)",
-            headers={"WWW-Authenticate": 'Bearer realm="cleave"'},
-        )
-    # Every credential sent must be the key: a wrong one is never outvoted by a right one.
-    if not all(hmac.compare_digest(c.encode(), expected.encode()) for c in given):
-        raise ProblemError(
-            401,
-            "the API key is not valid",
-            headers={"WWW-Authenticate": 'Bearer realm="cleave", error="invalid_token"'},
-        )
+    del bearer, key  # declared for the OpenAPI security scheme; parsed strictly below
+    problem = credential_problem(
+        request.headers.get("authorization"), request.headers.get("x-api-key"), expected
+    )
+    if problem is not None:
+        raise problem
 
 
 WriteAccess = Annotated[None, Depends(require_write)]

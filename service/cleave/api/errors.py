@@ -18,6 +18,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import JSONResponse, Response
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from cleave.errors import (
     CleaveError,
@@ -193,16 +194,58 @@ def _validation_detail(errors: list[dict[str, Any]]) -> tuple[int, str, list[dic
 
 
 def _allowed_methods(request: Request) -> list[str]:
-    """Every method some route serves at the request's path (for ``Allow``)."""
-    from starlette.routing import Match, Route
-
+    """Every method some route serves at the request's path (for ``Allow``): the routes
+    of included routers too (FastAPI keeps them inside the router objects it includes)."""
+    path = request.url.path
     methods: set[str] = set()
-    for route in request.app.routes:
-        if isinstance(route, Route) and route.methods:
-            match, _ = route.matches({**request.scope, "method": "GET"})
-            if match != Match.NONE:
-                methods |= set(route.methods)
+
+    def walk(routes: Any, prefix: str, depth: int) -> None:
+        for route in routes or ():
+            inner = getattr(route, "original_router", None)
+            if inner is not None and depth < 8:
+                context = getattr(route, "include_context", None)
+                walk(inner.routes, prefix + str(getattr(context, "prefix", "") or ""), depth + 1)
+                continue
+            regex = getattr(route, "path_regex", None)
+            verbs = getattr(route, "methods", None)
+            if regex is None:
+                if getattr(route, "routes", None) is not None and depth < 8:
+                    walk(route.routes, prefix + str(getattr(route, "path", "") or ""), depth + 1)
+                continue
+            if verbs and path.startswith(prefix) and regex.match(path[len(prefix) :]):
+                methods.update(str(v).upper() for v in verbs)
+
+    walk(request.app.routes, "", 0)
     return sorted(methods)
+
+
+class InternalErrorMiddleware:
+    """Answers an unexpected exception with the 500 problem itself (logged once, with the
+    reference the body names) rather than letting it reach the server, which would log
+    it again and reset the client's keep-alive connection."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = False
+
+        async def tracking_send(message: Message) -> None:
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
+        try:
+            await self.app(scope, receive, tracking_send)
+        except Exception as exc:
+            body = internal_problem(exc, scope.get("path"))
+            if started:  # a response under way just ends (fragment streams send FAIL)
+                return
+            await problem_response(500, body)(scope, receive, send)
 
 
 def install(app: FastAPI) -> None:
@@ -237,7 +280,10 @@ def install(app: FastAPI) -> None:
             detail = f"no resource at {request.url.path}"
         headers = dict(exc.headers or {})
         if exc.status_code == 405:
-            allowed = _allowed_methods(request)
+            given = headers.get("Allow") or headers.get("allow") or ""
+            found = {m.strip().upper() for m in given.split(",") if m.strip()}
+            allowed = sorted(found.union(_allowed_methods(request)))
+            headers.pop("allow", None)
             detail = (
                 f"method {request.method} not allowed on {request.url.path}; "
                 f"allowed: {', '.join(allowed)}"

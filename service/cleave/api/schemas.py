@@ -15,7 +15,9 @@ from cleave_patterns.params import KIND_HELP, KINDS, MAX_CELLS, PARAMS, ParamSpe
 #: far from floating-point overflow in the engine's arithmetic.
 MAX_COORD = 1e9
 MIN_LENGTH = 1e-9
-_Coord = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD)]
+#: Numbers in request JSON are strict: a boolean or a string is never coerced to one
+#: (an integer is a number); NaN and infinities are refused (``allow_inf_nan``).
+_Coord = Annotated[float, Field(strict=True, ge=-MAX_COORD, le=MAX_COORD)]
 Vec3 = tuple[_Coord, _Coord, _Coord]
 
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -23,7 +25,7 @@ STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 #: Seeds over HTTP stay within the integers every JSON parser represents exactly.
 MAX_SEED = 2**53 - 1
 
-_Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+_Unit = Annotated[float, Field(strict=True, ge=0.0, le=1.0)]
 Rgba = Annotated[list[_Unit], Field(min_length=3, max_length=4)]
 
 #: Longest base64 interior texture (4 MiB decoded; the engine checks the decoded size).
@@ -39,17 +41,17 @@ def _field_type(spec: ParamSpec) -> tuple[Any, Any]:
     if spec.type == "int":
         return Annotated[int, Field(strict=True, **bounds)], spec.default
     if spec.type == "float":
-        return Annotated[float, Field(**bounds)], float(spec.default)
+        return Annotated[float, Field(strict=True, **bounds)], float(spec.default)
     if spec.type == "bool":
         return Annotated[bool, Field(strict=True)], spec.default
     if spec.type == "vec3":
-        c = Annotated[float, Field(**bounds)]
+        c = Annotated[float, Field(strict=True, **bounds)]
         return tuple[c, c, c], tuple(spec.default)
     if spec.type == "ivec3":
         i = Annotated[int, Field(strict=True, **bounds)]
         return tuple[i, i, i] | None, None
     if spec.type == "points":
-        p = Annotated[float, Field(ge=-1.0, le=1.0)]
+        p = Annotated[float, Field(strict=True, ge=-1.0, le=1.0)]
         return Annotated[list[tuple[p, p, p]], Field(min_length=1, max_length=MAX_CELLS)], ...
     raise AssertionError(spec.type)  # pragma: no cover
 
@@ -210,14 +212,14 @@ class FractureOptions(BaseModel):
 
     model_config = STRICT
 
-    density: Annotated[float | None, Field(ge=1e-9, le=1e12)] = Field(
+    density: Annotated[float | None, Field(strict=True, ge=1e-9, le=1e12)] = Field(
         None, description="mass per unit volume (default 1000)"
     )
-    min_volume: Annotated[float | None, Field(ge=0.0, le=1.0)] = Field(
+    min_volume: Annotated[float | None, Field(strict=True, ge=0.0, le=1.0)] = Field(
         None, description="islands below this fraction of the volume are merged (1e-5)"
     )
-    interior_uv_scale: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
-        None, description="mesh units per UV unit on cut faces (1)"
+    interior_uv_scale: Annotated[float | None, Field(strict=True, ge=MIN_LENGTH, le=MAX_COORD)] = (
+        Field(None, description="mesh units per UV unit on cut faces (1)")
     )
     hull_vertices: Annotated[int | None, Field(strict=True, ge=4, le=255)] = Field(
         None, description="vertex budget of each collision shape (64)"
@@ -226,16 +228,16 @@ class FractureOptions(BaseModel):
         None,
         description="most convex collision shapes per fragment (128); more merge, cheapest first",
     )
-    speed: Annotated[float | None, Field(ge=0.0, le=1e6)] = Field(
+    speed: Annotated[float | None, Field(strict=True, ge=0.0, le=1e6)] = Field(
         None, description="initial speed at the impact point, mesh units/s (5)"
     )
-    falloff: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
+    falloff: Annotated[float | None, Field(strict=True, ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="distance at which the speed halves (default: the pattern scale)"
     )
-    spread: Annotated[float | None, Field(ge=0.0, le=1.0)] = Field(
+    spread: Annotated[float | None, Field(strict=True, ge=0.0, le=1.0)] = Field(
         None, description="0: along the impact direction, 1: radially (0.5)"
     )
-    spin: Annotated[float | None, Field(ge=0.0, le=1e3)] = Field(
+    spin: Annotated[float | None, Field(strict=True, ge=0.0, le=1e3)] = Field(
         None, description="factor on the angular velocity (1)"
     )
     kernel: Literal["auto", "manifold"] | None = Field(
@@ -272,10 +274,10 @@ class FractureRequest(BaseModel):
     direction: Vec3 | None = Field(
         None, description="impact direction (into the object); default: the inward normal"
     )
-    radius: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
+    radius: Annotated[float | None, Field(strict=True, ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="only cells within this distance of the impact break"
     )
-    scale: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
+    scale: Annotated[float | None, Field(strict=True, ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="the pattern's half-size in mesh units; default from the mesh size"
     )
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = Field(

@@ -13,6 +13,7 @@ import uvicorn
 
 from cleave.api.app import create_app
 from cleave.api.config import Settings
+from cleave.api.protocol import ProblemH11Protocol
 
 
 @dataclass
@@ -42,7 +43,9 @@ def start_server(settings: Settings, start_timeout: float = 180.0) -> LiveServer
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     sock.bind(("127.0.0.1", 0))
     port = int(sock.getsockname()[1])
-    config = uvicorn.Config(app, log_level="warning", lifespan="on", access_log=False)
+    config = uvicorn.Config(
+        app, log_level="warning", lifespan="on", access_log=False, http=ProblemH11Protocol
+    )
     server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     thread.start()

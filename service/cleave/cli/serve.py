@@ -73,6 +73,7 @@ def serve(
 
     from cleave.api.app import create_app
     from cleave.api.config import Settings
+    from cleave.api.protocol import ProblemH11Protocol
 
     try:
         settings = Settings.from_env(
@@ -108,4 +109,5 @@ def serve(
         log_level=log_level,
         access_log=False,
         timeout_graceful_shutdown=5,
+        http=ProblemH11Protocol,  # problem+json even for requests that are not valid HTTP
     )

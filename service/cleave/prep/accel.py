@@ -10,6 +10,7 @@ the box; exact tests are the caller's).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,17 +59,36 @@ class TriangleGrid:
         return np.unique(np.concatenate(chunks)) if chunks else np.zeros(0, np.int32)
 
 
+def grid_dims(corners: NDArray[np.float64], size: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Cells per axis for triangles ``corners`` (T, 3, 3) within a box of ``size`` (3,):
+    cells about :data:`CELL_SCALE` times the typical triangle size, at most 1024 per
+    axis and :data:`MAX_CELLS` in all.
+
+    Computed in units of the box's largest side, so the cap holds at any scale: products
+    of tiny or huge lengths (areas, volumes) neither underflow to zero nor overflow.
+    """
+    side = float(np.max(size)) if size.size else 0.0
+    if not (math.isfinite(side) and side > 0.0):
+        return np.ones(3, np.int64)
+    unit = np.maximum(np.asarray(size, np.float64) / side, 1e-3)  # each in [1e-3, 1]
+    q = np.asarray(corners, np.float64) / side
+    area = float(np.linalg.norm(np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]), axis=1).sum()) / 2
+    typical = CELL_SCALE * math.sqrt(2.0 * area / max(len(q), 1)) if math.isfinite(area) else 1.0
+    floor = (float(np.prod(unit)) / MAX_CELLS) ** (1.0 / 3.0)  # prod(unit) >= 1e-9
+    dims = np.clip(np.ceil(unit / max(typical, floor)), 1, 1024).astype(np.int64)
+    while int(np.prod(dims)) > MAX_CELLS:  # rounding up may overshoot the cap a little
+        dims = np.maximum(dims - (dims == dims.max()), 1)
+    return np.asarray(dims, dtype=np.int64)
+
+
 def build_grid(positions: NDArray[np.float64], triangles: NDArray[np.integer]) -> TriangleGrid:
     """Bin every triangle's AABB into a uniform grid of cells about twice the typical
     triangle size (at most 2^20 cells, 1024 per axis)."""
     p = positions[np.asarray(triangles)]
     tlo, thi = p.min(axis=1), p.max(axis=1)
     lo, hi = positions.min(axis=0), positions.max(axis=0)
+    dims = grid_dims(p - lo, hi - lo)
     extent = np.maximum(hi - lo, 1e-3 * max(float(np.max(hi - lo)), 1e-300))
-    area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2
-    size = CELL_SCALE * float(np.sqrt(2 * area / max(len(triangles), 1)))
-    size = max(size, (float(np.prod(extent)) / MAX_CELLS) ** (1.0 / 3.0), 1e-300)
-    dims = np.clip(np.ceil(extent / size), 1, 1024).astype(np.int64)
     cell = extent / dims
     a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)
     b = np.clip(np.floor((thi - lo) / cell), 0, dims - 1).astype(np.int64)

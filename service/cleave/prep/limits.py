@@ -7,10 +7,25 @@ import re
 import struct
 from dataclasses import dataclass
 
-from cleave.errors import MeshFormatError, MeshLimitError
+import numpy as np
+from numpy.typing import NDArray
+
+from cleave.errors import MeshError, MeshFormatError, MeshLimitError
 
 DEFAULT_MAX_FILE_BYTES = 64 * 1024 * 1024
 DEFAULT_MAX_TRIANGLES = 1_000_000
+
+#: Coordinate range a mesh must fit (mesh units; the API's impact points have the same
+#: bound): far from floating-point overflow in products of lengths (areas, volumes,
+#: inertia) anywhere in preparation or the engine.
+MAX_COORDINATE = 1e9
+#: Smallest accepted size (largest bounding-box side, mesh units): far from underflow in
+#: those products (a side of 1e-6 makes volumes of 1e-18 and inertia of 1e-30).
+MIN_EXTENT = 1e-6
+#: Smallest accepted size relative to the largest coordinate magnitude: coordinates of a
+#: speck far from the origin keep too few significant bits to cut (1e-9 ~ 2^-30 leaves
+#: about 23 of float64's 53 bits within the object).
+MIN_RELATIVE_EXTENT = 1e-9
 
 
 @dataclass(frozen=True)
@@ -35,6 +50,35 @@ class Limits:
             )
 
 
+def check_coordinates(vertices: NDArray[np.float64]) -> None:
+    """Refuse vertex coordinates the arithmetic cannot take (:class:`MeshError`, 422):
+    non-finite, beyond :data:`MAX_COORDINATE`, a size below :data:`MIN_EXTENT` or below
+    :data:`MIN_RELATIVE_EXTENT` of the coordinates' magnitude."""
+    v = np.asarray(vertices, np.float64).reshape(-1, 3)
+    if len(v) == 0:
+        return
+    if not np.all(np.isfinite(v)):
+        raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
+    magnitude = float(np.max(np.abs(v)))
+    if magnitude > MAX_COORDINATE:
+        raise MeshError(
+            f"vertex coordinates reach {magnitude:.3g}, beyond the supported range of "
+            f"±{MAX_COORDINATE:g} mesh units; scale the mesh down (or re-centre it)"
+        )
+    size = float(np.max(v.max(axis=0) - v.min(axis=0)))
+    if size < MIN_EXTENT:
+        raise MeshError(
+            f"the mesh is {size:.3g} mesh units across, below the supported minimum of "
+            f"{MIN_EXTENT:g}; scale the mesh up"
+        )
+    if size < MIN_RELATIVE_EXTENT * magnitude:
+        raise MeshError(
+            f"the mesh is {size:.3g} mesh units across but {magnitude:.3g} from the origin: "
+            f"below {MIN_RELATIVE_EXTENT:g} of its distance, its coordinates keep too few "
+            "significant digits; re-centre it near the origin"
+        )
+
+
 _PLY_FACE = re.compile(rb"^element\s+face\s+(\d+)\s*$", re.MULTILINE)
 _MAX_HEADER = 1 << 16
 
@@ -47,6 +91,7 @@ def estimate_triangles(data: bytes, fmt: str) -> int:
     Raises :class:`MeshFormatError` for a header that is implausible for the file size.
     """
     if fmt == "obj":
+        data = obj_as_utf8(data)
         return data.count(b"\nf ") + data.startswith(b"f ") + data.count(b"\nf\t")
     if fmt == "stl":
         if data[:5].lower() == b"solid" and b"facet" in data[:4096]:
@@ -92,19 +137,83 @@ def _gltf_triangles(data: bytes, fmt: str) -> int:
         doc = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
         raise MeshFormatError(f"malformed glTF JSON: {' '.join(str(exc).split())[:120]}") from exc
+    except RecursionError:
+        raise MeshFormatError("malformed glTF JSON: it is nested too deeply") from None
     if not isinstance(doc, dict):
         raise MeshFormatError("malformed glTF JSON: the document is not an object")
-    accessors = doc.get("accessors") or []
+    # Every member is checked for its type: a wrong-typed one counts nothing here (the
+    # importer refuses it later with a proper message).
+    accessors = _members(doc, "accessors")
     total = 0
-    for mesh in doc.get("meshes") or []:
-        for prim in (mesh or {}).get("primitives") or []:
-            index = (prim or {}).get("indices")
-            if isinstance(index, int) and 0 <= index < len(accessors):
-                count = (accessors[index] or {}).get("count", 0)
-                total += int(count) // 3 if isinstance(count, int) else 0
+    for mesh in _members(doc, "meshes"):
+        if not isinstance(mesh, dict):
+            continue
+        for prim in _members(mesh, "primitives"):
+            index = prim.get("indices") if isinstance(prim, dict) else None
+            if isinstance(index, bool) or not isinstance(index, int):
+                continue
+            accessor = accessors[index] if 0 <= index < len(accessors) else None
+            count = accessor.get("count", 0) if isinstance(accessor, dict) else 0
+            if isinstance(count, int) and not isinstance(count, bool) and count > 0:
+                total += count // 3
     return total
 
 
+def _members(obj: dict[str, object], key: str) -> list[object]:
+    """``obj[key]`` if it is a JSON array, else an empty list."""
+    value = obj.get(key)
+    return value if isinstance(value, list) else []
+
+
+_BOMS: tuple[tuple[bytes, str], ...] = (
+    (b"\xef\xbb\xbf", "utf-8"),
+    (b"\xff\xfe\x00\x00", "utf-32-le"),
+    (b"\x00\x00\xfe\xff", "utf-32-be"),
+    (b"\xff\xfe", "utf-16-le"),
+    (b"\xfe\xff", "utf-16-be"),
+)
+
+
+def obj_as_utf8(data: bytes) -> bytes:
+    """An OBJ's text as UTF-8, whatever encoding it came in.
+
+    OBJ is ASCII except for names and comments, which tools write in UTF-8, Latin-1 /
+    Windows-1252 or UTF-16. A byte-order mark decides (and is dropped); text with NUL
+    bytes and no mark is UTF-16 (the side the NULs are on says the byte order); valid
+    UTF-8 is kept as it is; anything else is read as Windows-1252, else Latin-1 (which
+    maps every byte). Raises :class:`MeshFormatError` for text that none of these reads.
+    """
+    for bom, encoding in _BOMS:
+        if data.startswith(bom):
+            return _transcode(data[len(bom) :], encoding)
+    head = data[:4096]
+    if b"\x00" in head:
+        even, odd = head[0::2].count(0), head[1::2].count(0)
+        return _transcode(data, "utf-16-le" if odd >= even else "utf-16-be")
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            return data.decode("cp1252").encode("utf-8")
+        except UnicodeDecodeError:
+            return data.decode("latin-1").encode("utf-8")
+    return data
+
+
+def _transcode(data: bytes, encoding: str) -> bytes:
+    try:
+        text = data.decode(encoding)
+    except UnicodeDecodeError:
+        raise MeshFormatError(
+            f"the OBJ file is not valid {encoding.upper()} text (its byte-order mark or NUL "
+            "bytes say it is); save it as UTF-8"
+        ) from None
+    return text.encode("utf-8")
+
+
 def check_triangle_estimate(data: bytes, fmt: str, limits: Limits) -> None:
-    """Refuse a file whose header / line count already exceeds the triangle limit."""
-    limits.check_triangles(estimate_triangles(data, fmt))
+    """Refuse a file whose header / line count already exceeds the triangle limit (and,
+    defensively, one whose header cannot be read: :class:`MeshFormatError`)."""
+    from cleave.parsing import parse_input
+
+    limits.check_triangles(parse_input(f"{fmt.upper()} file", estimate_triangles, data, fmt))

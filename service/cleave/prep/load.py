@@ -28,7 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.errors import MeshError, MeshFormatError
-from cleave.prep.limits import Limits, check_triangle_estimate
+from cleave.parsing import parse_input
+from cleave.prep.limits import (
+    Limits,
+    check_coordinates,
+    check_triangle_estimate,
+    obj_as_utf8,
+)
 from cleave.prep.material_import import Catalogue, gltf_catalogue, obj_catalogue, split_gltf
 from cleave.prep.materials import INTERIOR_NAME, MaterialSet
 from cleave.prep.resources import Resources, open_bundle
@@ -128,10 +134,13 @@ def sniff_format(data: bytes) -> str:
             return "stl"
     window = data[:65536]
     if len(data) > len(window):
-        window = window[: window.rfind(b"\n") + 1]
+        cut = window.rfind(b"\n") + 1
+        if b"\x00" in window[:4096]:  # UTF-16 text: whole code units
+            cut += cut % 2
+        window = window[:cut]
     try:
-        text = window.decode("utf-8")
-    except UnicodeDecodeError:
+        text = obj_as_utf8(window).decode("utf-8")  # OBJ in UTF-16 or Latin-1 too
+    except (MeshFormatError, UnicodeDecodeError):
         text = ""
     lines = [ln.strip() for ln in text.splitlines()]
     if any(ln.startswith(("v ", "f ", "vt ", "vn ", "o ", "g ", "mtllib ")) for ln in lines):
@@ -157,6 +166,13 @@ def load_mesh(
     limits.check_file_size(len(data))
     if len(data) == 0:
         raise MeshFormatError("the mesh file is empty (0 bytes)")
+    # Whatever a parser raises on bad bytes is reported as a malformed file (422).
+    return parse_input("mesh file", _load_mesh, data, name, limits, resources)
+
+
+def _load_mesh(
+    data: bytes, name: str | None, limits: Limits, resources: Resources | None
+) -> RawMesh:
     fmt = detect_format(data, name)
     outside = resources
     if fmt == "zip":
@@ -165,6 +181,8 @@ def load_mesh(
         fmt = detect_format(data, bundle.name)
         if fmt == "zip":
             raise MeshFormatError("a .zip upload must hold a mesh file, not another .zip")
+    if fmt == "obj":
+        data = obj_as_utf8(data)
     check_triangle_estimate(data, fmt, limits)
     if fmt == "gltf" and resources is None:
         _check_gltf_buffers(data)
@@ -286,6 +304,8 @@ def _check_gltf_buffers(data: bytes) -> None:
         doc = json.loads(data)
     except (UnicodeDecodeError, ValueError) as exc:
         raise MeshFormatError(f"malformed glTF JSON: {_short(exc)}") from exc
+    except RecursionError:
+        raise MeshFormatError("malformed glTF JSON: it is nested too deeply") from None
     buffers = doc.get("buffers") if isinstance(doc, dict) else None
     for buf in buffers if isinstance(buffers, list) else []:
         uri = buf.get("uri") if isinstance(buf, dict) else None
@@ -398,6 +418,8 @@ def _material_name(geom: Any, fallback: str) -> str:
 
 
 def _merge(parts: list[_Part], fmt: str, limits: Limits, catalogue: Catalogue) -> RawMesh:
+    # Finite, and within the range the arithmetic takes (before any of it: normals).
+    check_coordinates(np.concatenate([part.vertices for part in parts]))
     names: list[str] = []
     described: list[Any] = []
     mats, verts, tris, uvs, normals, rows = [], [], [], [], [], []
@@ -431,8 +453,6 @@ def _merge(parts: list[_Part], fmt: str, limits: Limits, catalogue: Catalogue) -
     vertices = np.concatenate(verts)
     triangles = np.concatenate(tris)
     limits.check_triangles(len(triangles))
-    if not np.all(np.isfinite(vertices)):
-        raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
     welded, inverse = weld(vertices)
     _, by_attributes = weld(np.concatenate(rows))
     if catalogue.interior is not None and INTERIOR_NAME not in names:

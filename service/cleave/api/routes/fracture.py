@@ -97,6 +97,7 @@ async def _fracture(
     request: Request, core: Core, source: str, body: FractureRequest, media: str
 ) -> Response:
     metrics = request.app.state.metrics
+    core.check_lengths(source, body.scale, body.radius)  # before any work (422)
     pattern_id = await core.pattern_for(body.pattern)
     params = _params(body)
     rid = core.result_id(source, pattern_id, params)

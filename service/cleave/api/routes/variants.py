@@ -60,10 +60,10 @@ class VariantRequest(BaseModel):
     seed: Annotated[int, Field(strict=True, ge=0, le=2**53 - 1)] = Field(
         0, description="seed of the site sampling and of the fractures"
     )
-    radius: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
+    radius: Annotated[float | None, Field(strict=True, ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="local fracture radius (default: the whole mesh breaks)"
     )
-    scale: Annotated[float | None, Field(ge=MIN_LENGTH, le=MAX_COORD)] = Field(
+    scale: Annotated[float | None, Field(strict=True, ge=MIN_LENGTH, le=MAX_COORD)] = Field(
         None, description="the pattern's half-size in mesh units (default from the mesh size)"
     )
     options: FractureOptions | None = None
@@ -153,6 +153,7 @@ async def build_variants(
     _json: JsonBody,
 ) -> Response:
     mid = core.resolve_mesh(mesh_id)
+    core.check_lengths(mid, body.scale, body.radius)  # before any work (422)
     pid = await core.pattern_for(body.pattern)
     opts = {} if body.options is None else body.options.model_dump(exclude_none=True)
     job = sets.start_build(mid, pid, body.count, body.seed, body.radius, body.scale, opts)
@@ -182,14 +183,17 @@ async def list_variants(mesh_id: MeshId, core: CoreDep, sets: SetsDep) -> dict[s
     summary="The best variant for an impact: nearest site, distance, frame transform",
     response_model=SwapAnswer,
     responses={
+        401: {"description": "API key required"},
         404: {"description": "unknown mesh or set, or no variant set yet"},
         415: {"description": "the body is not application/json"},
     },
     openapi_extra={
+        # Checked by the API-key middleware (before the body is read), like every POST.
+        "security": [{"HTTPBearer": []}, {"APIKeyHeader": []}],
         "requestBody": {
             "required": True,
             "content": {"application/json": {"schema": SwapRequest.model_json_schema()}},
-        }
+        },
     },
 )
 async def swap(mesh_id: MeshId, request: Request) -> Response:
