@@ -27,6 +27,7 @@ import pytest
 
 from cleave.api.config import Settings
 from cleave.api.sample import sample_obj
+from cleave.api.schemas import MAX_JSON_BYTES
 from cleave.api.testing import LiveServer, start_server
 
 KEY = "k3y"
@@ -408,6 +409,25 @@ def test_a_big_body_without_the_key_is_refused_unread(
     # The key opens the same route (then the body is parsed: here, refused as JSON).
     r = clients["locked"].post(FRACTURE, content=b"{", headers={**JSON, "x-api-key": KEY})
     check_problem(r, 400)
+    # With the key, a JSON body over the JSON limit is refused before it is parsed.
+    started = time.perf_counter()
+    big = b"[" * 50_000_000
+    r = clients["locked"].post(FRACTURE, content=big, headers={**JSON, "x-api-key": KEY})
+    body = check_problem(r, 413)
+    assert body["limit"] == MAX_JSON_BYTES
+    assert time.perf_counter() - started < 20
+
+
+def test_a_chunked_json_body_over_the_json_limit_is_refused(
+    clients: dict[str, httpx.Client],
+) -> None:
+    def chunks() -> Iterator[bytes]:
+        for _ in range(MAX_JSON_BYTES // 65536 + 2):
+            yield b" " * 65536
+
+    r = clients["open"].post(FRACTURE, content=chunks(), headers=JSON)
+    check_problem(r, 413)
+    assert clients["open"].get("/healthz").status_code == 200
 
 
 @pytest.mark.parametrize(

@@ -17,9 +17,10 @@ from cleave.api.auth import ApiKeyMiddleware
 from cleave.api.config import Settings
 from cleave.api.core import Core
 from cleave.api.http import BodyLimitMiddleware
+from cleave.api.json_limit import JsonBodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
 from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants, viewer
-from cleave.api.schemas import PatternCells, PatternParams, Problem
+from cleave.api.schemas import MAX_JSON_BYTES, PatternCells, PatternParams, Problem
 from cleave.engine import set_engine_threads
 from cleave.store import Store, open_store
 
@@ -79,6 +80,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
         app.include_router(module.router)
     app.add_middleware(errors.InternalErrorMiddleware)  # innermost: keeps connections alive
     app.add_middleware(BodyLimitMiddleware, limit=cfg.max_body_bytes)
+    app.add_middleware(JsonBodyLimitMiddleware, limit=min(cfg.max_body_bytes, MAX_JSON_BYTES))
     # Outside the body limit and the routes: a write without the key is refused before
     # any of its body is read or parsed.
     app.add_middleware(ApiKeyMiddleware, key=cfg.api_key)

@@ -31,6 +31,10 @@ Rgba = Annotated[list[_Unit], Field(min_length=3, max_length=4)]
 #: Longest base64 interior texture (4 MiB decoded; the engine checks the decoded size).
 MAX_TEXTURE_BASE64 = 4 * (4 * 1024 * 1024 // 3 + 1)
 
+#: Largest JSON request body: a fracture with the largest interior texture, and room to
+#: spare (pattern parameters with the service's most generated cells are ~0.5 MB).
+MAX_JSON_BYTES = MAX_TEXTURE_BASE64 + 2 * 1024 * 1024
+
 
 def _field_type(spec: ParamSpec) -> tuple[Any, Any]:
     bounds: dict[str, Any] = {}
