@@ -77,12 +77,15 @@ async def _upload_parts(request: Request, limit: int) -> tuple[bytes, str | None
         form = await StarletteRequest(request.scope, replay).form()
     except Exception as exc:  # a malformed multipart body
         raise ProblemError(400, f"malformed multipart body: {exc}") from None
-    upload = form.get("file")
-    if not isinstance(upload, UploadFile):
-        raise ProblemError(422, "multipart upload needs the mesh file in the field 'file'")
-    data = await upload.read()
-    sub = (upload.content_type or "").split(";")[0].strip().lower()
-    return data, upload.filename, MESH_MEDIA.get(sub)
+    try:
+        upload = form.get("file")
+        if not isinstance(upload, UploadFile):
+            raise ProblemError(422, "multipart upload needs the mesh file in the field 'file'")
+        data = await upload.read()
+        sub = (upload.content_type or "").split(";")[0].strip().lower()
+        return data, upload.filename, MESH_MEDIA.get(sub)
+    finally:
+        await form.close()  # the parts' spooled temporary files
 
 
 @router.post(
