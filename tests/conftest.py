@@ -1,6 +1,6 @@
 """Shared test fixtures: where the real test meshes are, and what is missing without them.
 
-The real meshes (the classic test models of geometry processing, see their README) are
+The real meshes (the classic test models of geometry processing; a README beside them) are
 read from ``$CLEAVE_MESHES``, else from ``../shared/meshes`` beside the checkout: the
 same setting the C++ and TypeScript client suites use. Tests that need one call
 :func:`mesh_path` and skip without it; the run then ends with one line saying how many
@@ -38,14 +38,6 @@ def mesh_path(name: str) -> Path:
     if not path.is_file():
         pytest.skip(f"{NO_MESH}: {name} is not in {MESHES} (set CLEAVE_MESHES)")
     return path
-
-
-@pytest.fixture(scope="session")
-def meshes_dir() -> Path:
-    """The real test meshes' folder (the test skips when it is absent)."""
-    if not MESHES.is_dir():
-        pytest.skip(f"{NO_MESH}: {MESHES} is not a folder (set CLEAVE_MESHES)")
-    return MESHES
 
 
 def _skipped_for_lack_of_meshes(reports: list[pytest.TestReport]) -> int:
