@@ -132,3 +132,44 @@ def test_parse_input_names_the_input_and_hides_paths() -> None:
     assert "chardet" not in safe_reason(ModuleNotFoundError("No module named 'chardet'"))
     with pytest.raises(MeshError, match="as it was"):  # domain errors pass unchanged
         parse_input("x", lambda: (_ for _ in ()).throw(MeshError("as it was")))
+
+
+def _stacked_sheets(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` closed thin boxes stacked along x, each spanning the whole (y, z) box."""
+    from trimesh.creation import box
+
+    positions, triangles = [], []
+    for i in range(count):
+        b = box(extents=(0.5 / count, 1.0, 1.0))
+        positions.append(np.asarray(b.vertices) + np.array([i / count, 0.0, 0.0]))
+        triangles.append(np.asarray(b.faces) + 8 * i)
+    return np.concatenate(positions), np.concatenate(triangles)
+
+
+def test_grid_entries_are_budgeted_before_allocation(monkeypatch: pytest.MonkeyPatch) -> None:
+    import cleave.prep.accel as accel
+
+    rng = np.random.default_rng(2)
+    tiny = rng.random((3000, 1, 3)) + rng.random((3000, 3, 3)) * 1e-3
+    big = np.array([[[0, 0, 0], [1, 1, 0], [1, 1, 1]], [[1, 0, 0], [0, 1, 1], [0, 0, 1]]])
+    corners = np.concatenate([tiny, np.repeat(big, 5, axis=0)])
+    p, t = corners.reshape(-1, 3), np.arange(len(corners) * 3).reshape(-1, 3)
+    full = build_grid(p, t)
+    monkeypatch.setattr(accel, "MAX_ENTRIES", 200)
+    small = accel.build_grid(p, t)
+    assert len(small.items) <= max(200, len(t)) < len(full.items)
+    lo, hi = np.array([0.1, 0.2, 0.2]), np.array([0.3, 0.4, 0.4])
+    assert set(full.query_box(lo, hi)) <= set(small.query_box(lo, hi))  # still a superset
+
+
+def test_inside_test_grid_is_budgeted(monkeypatch: pytest.MonkeyPatch) -> None:
+    import cleave.prep.nesting as nesting
+
+    p, t = _stacked_sheets(40)
+    q = np.array([[0.0, 0.13, 0.07], [0.5 / 40, 0.13, 0.07], [2.0, 0.13, 0.07]])
+    expected = nesting.inside_closed(p, t, q)
+    assert expected.tolist() == [True, False, False]
+    monkeypatch.setattr(nesting, "_MAX_ENTRIES", 100)
+    _, items, *_ = nesting._yz_grid(p, t)
+    assert len(items) <= max(100, len(t))
+    assert nesting.inside_closed(p, t, q).tolist() == expected.tolist()

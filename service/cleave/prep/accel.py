@@ -19,6 +19,8 @@ from numpy.typing import NDArray
 #: Cell edge as a multiple of the typical triangle size (sqrt of twice the mean area).
 CELL_SCALE = 2.0
 MAX_CELLS = 1 << 20
+#: Most (cell, triangle) entries a grid may hold (~130 MB per int64 array while built).
+MAX_ENTRIES = 1 << 24
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,17 +85,24 @@ def grid_dims(corners: NDArray[np.float64], size: NDArray[np.float64]) -> NDArra
 
 def build_grid(positions: NDArray[np.float64], triangles: NDArray[np.integer]) -> TriangleGrid:
     """Bin every triangle's AABB into a uniform grid of cells about twice the typical
-    triangle size (at most 2^20 cells, 1024 per axis)."""
+    triangle size (at most 2^20 cells, 1024 per axis, and :data:`MAX_ENTRIES` entries:
+    a grid that would hold more is coarsened before it is allocated)."""
     p = positions[np.asarray(triangles)]
     tlo, thi = p.min(axis=1), p.max(axis=1)
     lo, hi = positions.min(axis=0), positions.max(axis=0)
     dims = grid_dims(p - lo, hi - lo)
     extent = np.maximum(hi - lo, 1e-3 * max(float(np.max(hi - lo)), 1e-300))
-    cell = extent / dims
-    a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)
-    b = np.clip(np.floor((thi - lo) / cell), 0, dims - 1).astype(np.int64)
-    span = b - a + 1
-    counts = np.prod(span, axis=1)
+    while True:
+        cell = extent / dims
+        a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)
+        b = np.clip(np.floor((thi - lo) / cell), 0, dims - 1).astype(np.int64)
+        span = b - a + 1
+        counts = np.prod(span, axis=1)
+        # The entries are counted before they are made: large triangles over a fine grid
+        # (a few big faces among many tiny ones) coarsen it instead of exhausting memory.
+        if int(counts.sum()) <= max(MAX_ENTRIES, len(triangles)) or int(dims.max()) == 1:
+            break
+        dims = np.maximum(dims // 2, 1)
     tri = np.repeat(np.arange(len(triangles), dtype=np.int64), counts)
     local = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
     sy, sz = span[tri, 1], span[tri, 2]

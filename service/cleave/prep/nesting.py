@@ -30,6 +30,8 @@ Shell = tuple[FloatArray, NDArray[np.integer]]
 SAMPLES = 16
 #: Point-triangle candidate pairs per vectorised chunk of a parity test.
 _CHUNK = 1 << 21
+#: Most (cell, triangle) entries of the (y, z) grid (see :func:`_yz_grid`).
+_MAX_ENTRIES = 1 << 24
 
 
 @dataclass(frozen=True)
@@ -202,12 +204,18 @@ def _yz_grid(
     lo, hi = tlo.min(axis=0), thi.max(axis=0)
     ext = np.maximum(hi - lo, 1e-12 * max(float(np.max(hi - lo)), 1e-300))
     g = int(max(1, min(1024, np.sqrt(len(t) / 2.0))))
-    dims = np.array([g, g], dtype=np.int64)
-    cell = ext / dims
-    a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)
-    b = np.clip(np.floor((thi - lo) / cell), 0, dims - 1).astype(np.int64)
-    span = b - a + 1
-    counts = span[:, 0] * span[:, 1]
+    while True:
+        dims = np.array([g, g], dtype=np.int64)
+        cell = ext / dims
+        a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)
+        b = np.clip(np.floor((thi - lo) / cell), 0, dims - 1).astype(np.int64)
+        span = b - a + 1
+        counts = span[:, 0] * span[:, 1]
+        # Counted before they are made: many triangles spanning the (y, z) box (stacked
+        # sheets) coarsen the grid instead of exhausting memory.
+        if int(counts.sum()) <= max(_MAX_ENTRIES, len(t)) or g == 1:
+            break
+        g = max(1, g // 2)
     tri = np.repeat(np.arange(len(t), dtype=np.int64), counts)
     local = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
     flat_cell = (a[tri, 0] + local // span[tri, 1]) * g + a[tri, 1] + local % span[tri, 1]
