@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.cleave-installed
 
-.PHONY: setup test-setup run test test-all lint typecheck unit bench clean
+.PHONY: setup test-setup run test test-all long-test lint typecheck unit bench clean
 
 setup: $(STAMP)
 
@@ -38,7 +38,7 @@ typecheck: setup
 	$(BIN)/mypy
 
 unit: test-setup
-	$(BIN)/pytest -n 2 -q
+	$(BIN)/pytest -n 2 -q -m "not long"
 
 # `setup` is what the service needs (the virtualenv); `test-setup` adds what the tests
 # need. Further checks live in mk/*.mk, one file per part (deployment, S3 store, clients):
@@ -47,6 +47,11 @@ test-setup: setup
 
 CHECKS :=
 LONG_CHECKS :=
+# Tests marked `long` (minutes each: e.g. the image's bake compiling every kernel afresh).
+LONG_CHECKS += long-test
+long-test: test-setup
+	$(BIN)/pytest -q -m long
+
 include $(sort $(wildcard mk/*.mk))
 
 test: lint typecheck unit $(CHECKS)

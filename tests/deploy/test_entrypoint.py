@@ -134,6 +134,7 @@ def edited_since(cache_file: str, since: float) -> bool:
     return any(p.stat().st_mtime > since for p in sources)
 
 
+@pytest.mark.long  # the bake compiles every kernel into an empty cache (minutes)
 def test_image_starts_and_serves_the_built_ins(runtime_stage: Stage, tmp_path: Path) -> None:
     mapping = ImageMap(runtime_stage, tmp_path)
     port = free_port()
