@@ -25,6 +25,11 @@ T = TypeVar("T")
 _PATH = re.compile(r"(?:[A-Za-z]:)?(?:[\\/][\w.\-]+){2,}[\\/]?")
 
 
+def scrub(text: str) -> str:
+    """``text`` on one line with file paths replaced by ``<path>``."""
+    return _PATH.sub("<path>", " ".join(text.split()))
+
+
 def safe_reason(exc: BaseException, limit: int = 160) -> str:
     """A one-line reason for ``exc`` fit for a client: no paths, no module names."""
     if isinstance(exc, RecursionError):
@@ -35,8 +40,7 @@ def safe_reason(exc: BaseException, limit: int = 160) -> str:
         return "it needs a reader this service does not have"
     if isinstance(exc, UnicodeError):
         return "it is not valid text in the expected encoding"
-    text = " ".join(str(exc).split())
-    text = _PATH.sub("<path>", text)
+    text = scrub(str(exc))
     if not text:
         return f"the parser failed ({type(exc).__name__})"
     return text[:limit]

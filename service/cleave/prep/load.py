@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.errors import MeshError, MeshFormatError
-from cleave.parsing import parse_input
+from cleave.parsing import parse_input, scrub
 from cleave.prep.limits import (
     Limits,
     check_coordinates,
@@ -343,7 +343,7 @@ def _quiet_trimesh() -> Iterator[None]:
 
 
 def _short(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
+    text = scrub(str(exc)) or type(exc).__name__  # a parser's message, without paths
     return text[:160]
 
 
