@@ -58,7 +58,7 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> Genera
     if count:
         terminalreporter.write_sep(
             "=",
-            f"{count} tests skipped for lack of the real test meshes in {MESHES} (set "
+            f"{count} test{'s' * (count != 1)} skipped for lack of the real test meshes in {MESHES} (set "
             "CLEAVE_MESHES to a copy of alecjacobson/common-3d-test-models' data/)",
             yellow=True,
             bold=True,

@@ -22,7 +22,7 @@ from cleave.engine import FractureResult, fracture
 from cleave.prep import prepare_mesh
 from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern, build
-from tests.conftest import MESHES
+from tests.conftest import MESHES, mesh_path
 
 KINDS = ("uniform-200", "impact-200", "glass", "splinters", "even-200")
 REAL = ("stanford-bunny.obj", "spot.obj", "fandisk.obj", "suzanne.obj")
@@ -79,8 +79,7 @@ def test_fallback_rate_is_at_most_one_percent() -> None:
 
 
 def test_a_self_crossing_mesh_falls_back_with_a_reason_and_a_right_result() -> None:
-    if not (MESHES / "cow.obj").is_file():
-        pytest.skip("cow.obj not in the shared meshes")
+    mesh_path("cow.obj")  # skips (and is counted) without the real meshes
     mesh = _mesh("cow.obj")
     for r in _fractures("cow.obj", rounds=1):
         total = sum(f.volume for f in r.fragments)
