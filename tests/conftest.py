@@ -58,8 +58,8 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> Genera
     if count:
         terminalreporter.write_sep(
             "=",
-            f"{count} test{'s' * (count != 1)} skipped for lack of the real test meshes in {MESHES} (set "
-            "CLEAVE_MESHES to a copy of alecjacobson/common-3d-test-models' data/)",
+            f"{count} test{'s' * (count != 1)} skipped for lack of the real test meshes in "
+            f"{MESHES} (set CLEAVE_MESHES to a copy of alecjacobson/common-3d-test-models' data/)",
             yellow=True,
             bold=True,
         )
