@@ -26,6 +26,7 @@ import httpx
 import pytest
 
 from cleave.api.config import Settings
+from cleave.api.json_limit import MAX_JSON_VALUES
 from cleave.api.sample import sample_obj
 from cleave.api.schemas import MAX_JSON_BYTES
 from cleave.api.testing import LiveServer, start_server
@@ -416,6 +417,24 @@ def test_a_big_body_without_the_key_is_refused_unread(
     body = check_problem(r, 413)
     assert body["limit"] == MAX_JSON_BYTES
     assert time.perf_counter() - started < 20
+
+
+def test_a_json_body_with_too_many_values_is_refused_unparsed(
+    clients: dict[str, httpx.Client],
+) -> None:
+    """Within the byte limit but a million tiny values: refused before parsing."""
+    started = time.perf_counter()
+    body = b'{"pattern":"uniform-64","impact":[' + b"0," * 1_000_000 + b"0]}"
+    r = clients["open"].post(FRACTURE, content=body, headers=JSON)
+    problem = check_problem(r, 413)
+    assert problem["max_values"] == MAX_JSON_VALUES and "values" in problem["detail"]
+    assert time.perf_counter() - started < 10
+    # 100,000 inline points (the most a pattern has) are within it: parsed, then validated
+    # (refused here for the stray member, so that nothing is generated).
+    points = [[0.1, 0.2, 0.3]] * 100_000
+    pattern = {"kind": "points", "points": points, "stray": 1}
+    r = clients["open"].post(FRACTURE, json={**OK, "pattern": pattern})
+    check_problem(r, 422)
 
 
 def test_a_chunked_json_body_over_the_json_limit_is_refused(
