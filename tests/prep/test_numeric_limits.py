@@ -173,3 +173,12 @@ def test_inside_test_grid_is_budgeted(monkeypatch: pytest.MonkeyPatch) -> None:
     _, items, *_ = nesting._yz_grid(p, t)
     assert len(items) <= max(100, len(t))
     assert nesting.inside_closed(p, t, q).tolist() == expected.tolist()
+
+
+def test_gltf_json_with_too_many_values_is_refused_before_parsing() -> None:
+    from cleave.errors import MeshLimitError
+    from cleave.prep.limits import MAX_GLTF_JSON_VALUES
+
+    doc = b'{"extras": [' + b"0," * MAX_GLTF_JSON_VALUES + b"0]}"
+    with pytest.raises(MeshLimitError, match="values"):
+        estimate_triangles(doc, "gltf")

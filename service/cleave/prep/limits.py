@@ -79,6 +79,10 @@ def check_coordinates(vertices: NDArray[np.float64]) -> None:
         )
 
 
+#: Most structural characters (``[ { , :``) in a glTF's JSON: a scene of thousands of
+#: nodes, meshes and accessors has far fewer; the geometry itself is in the buffers.
+MAX_GLTF_JSON_VALUES = 2_000_000
+
 _PLY_FACE = re.compile(rb"^element\s+face\s+(\d+)\s*$", re.MULTILINE)
 _MAX_HEADER = 1 << 16
 
@@ -133,6 +137,12 @@ def _gltf_triangles(data: bytes, fmt: str) -> int:
         raw = data[20 : 20 + chunk_len]
     else:
         raw = data
+    values = sum(raw.count(c) for c in (b"[", b"{", b",", b":"))
+    if values > MAX_GLTF_JSON_VALUES:  # counted in a few ms; parsing them takes seconds
+        raise MeshLimitError(
+            f"the glTF JSON has {values} values, over the limit of {MAX_GLTF_JSON_VALUES} "
+            "(geometry belongs in buffers)"
+        )
     try:
         doc = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
