@@ -50,7 +50,7 @@ def table(report: dict[str, Any]) -> str:
 def fill(doc: str, name: str, body: str) -> str:
     """``doc`` with the block between ``<!-- bench:name -->`` and ``<!-- /bench:name -->``
     replaced by ``body``."""
-    pat = re.compile(rf"(<!-- bench:{name} -->\n).*?(\n<!-- /bench:{name} -->)", re.S)
+    pat = re.compile(rf"(<!-- bench:{name} -->\n).*?(<!-- /bench:{name} -->)", re.S)
     if not pat.search(doc):
         raise ValueError(f"no <!-- bench:{name} --> block")
-    return pat.sub(lambda m: m.group(1) + body + m.group(2), doc)
+    return pat.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(2), doc)

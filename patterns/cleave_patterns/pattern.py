@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave_geometry import GeometryError, VoronoiCells, voronoi_cells
+from cleave_geometry import ConvexPolytope, GeometryError, VoronoiCells, voronoi_cells
 from cleave_patterns import sites as _sites
 from cleave_patterns.errors import PatternError
 from cleave_patterns.params import KINDS, check_cells, check_seed, normalize_params
@@ -106,6 +106,13 @@ class Pattern:
     cells: VoronoiCells
     generator_version: int
 
+    def __post_init__(self) -> None:
+        # The engine reads which region plane a boundary face lies on from its code; the
+        # file keeps only -1 there. Derived here from the face's plane, for generated and
+        # loaded patterns alike, the engine consumes exactly what the pattern ID hashes.
+        coded = region_coded(self.cells, self.spec.region.polytope)
+        object.__setattr__(self, "cells", coded)
+
     @property
     def count(self) -> int:
         """Number of cells."""
@@ -153,6 +160,22 @@ class Pattern:
         from cleave_patterns.format import pattern_id, to_bytes
 
         return pattern_id(to_bytes(self))
+
+
+def region_coded(cells: VoronoiCells, region: ConvexPolytope) -> VoronoiCells:
+    """``cells`` whose region faces have the code ``-1 - k`` of the region plane ``k`` they
+    lie on (the closest in normal and offset), derived from the faces' own planes alone."""
+    nb = np.maximum(np.asarray(cells.face_neighbors), -1).astype(np.int32)
+    outer = nb < 0
+    if outer.any():
+        reach = max(float(np.max(np.abs(region.offsets))), 1e-300)
+        n, d = cells.face_normals[outer], cells.face_offsets[outer]
+        fit = n @ region.normals.T - np.abs(d[:, None] - region.offsets[None, :]) / reach
+        nb[outer] = -1 - np.argmax(fit, axis=1).astype(np.int32)
+    if np.array_equal(nb, cells.face_neighbors):
+        return cells
+    nb.flags.writeable = bool(np.asarray(cells.face_neighbors).flags.writeable)
+    return replace(cells, face_neighbors=nb)
 
 
 def bond_graph(cells: VoronoiCells) -> tuple[NDArray[np.int32], FloatArray]:

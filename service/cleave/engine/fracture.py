@@ -33,7 +33,8 @@ from cleave_patterns import Pattern
 #: cut in spatial order and faces in several loops are ear-clipped (other bytes than 1).
 #: 3: compound collision shapes, the default scale covers the mesh, hollow shells.
 #: 4: the shapes' skin scales about centroids summed in one pass (other last bits).
-ENGINE_VERSION = 4
+#: 5: a pattern loaded from its file knows its region planes as the generated one does.
+ENGINE_VERSION = 5
 
 Target = PreparedMesh | Fragment | Source
 
