@@ -55,6 +55,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         core = Core(cfg, store if store is not None else open_store(cfg.store, cfg))
         core.on_job_done = lambda job: metrics.jobs.labels(job.kind, job.status).inc()
+        core.on_store_failure = lambda exc: metrics.store_failures.inc()
         app.state.core = core
         try:
             await core.pool.run(startup, core)

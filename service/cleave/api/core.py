@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import math
 import threading
 from collections import OrderedDict
@@ -25,7 +26,13 @@ from cleave.api.errors import ProblemError
 from cleave.api.jobs import Job, JobManager
 from cleave.api.schemas import pattern_spec_args
 from cleave.api.workers import WorkPool
-from cleave.errors import FractureError, NotFoundError, PatternError, PatternFormatError
+from cleave.errors import (
+    FractureError,
+    NotFoundError,
+    PatternError,
+    PatternFormatError,
+    StoreError,
+)
 from cleave.parsing import parse_input, parse_input_as
 from cleave.prep.model import PreparedMesh
 from cleave.store import Artifact, Kind, Store
@@ -36,6 +43,11 @@ from cleave_patterns.format import pattern_id as _pattern_id
 #: A pattern scale (or break radius) must be within these multiples of the mesh's size:
 #: smaller cells than a millionth of the mesh, or a pattern a million times larger, leave
 #: the cut arithmetic (volumes, inertia, plane offsets) without significant digits.
+log = logging.getLogger("cleave.api")
+
+#: Threads writing finished results to the store.
+STORE_WRITERS = 4
+
 MIN_RELATIVE_LENGTH = 1e-6
 MAX_RELATIVE_LENGTH = 1e6
 
@@ -94,8 +106,12 @@ class Core:
         self.replays: LRU[str, bytes] = LRU(8)
         #: Results (and their fragments) being written in the background -> the write.
         self.pending: dict[str, Future[Artifact]] = {}
-        self._writer = ThreadPoolExecutor(1, thread_name_prefix="cleave-store")
+        # Results are written through (the stream's TAIL and the GLB wait for their
+        # write), so several writers: one slow disk write does not hold up other requests.
+        self._writer = ThreadPoolExecutor(STORE_WRITERS, thread_name_prefix="cleave-store")
         self.on_job_done: Callable[[Job], None] | None = None
+        #: called with the exception when a result's write fails (metrics)
+        self.on_store_failure: Callable[[BaseException], None] | None = None
         self._spec_ids: dict[str, str] = {}
         self._names: dict[str, str] = {}  # built-in pattern name -> ID
         self.mesh_aliases: dict[str, str] = {}
@@ -212,6 +228,23 @@ class Core:
         await self.settle(id)
         return self.store.info(kind, id)
 
+    async def store_through(
+        self,
+        rid: str,
+        source: str,
+        pattern_id: str,
+        params: backend.FractureParams,
+        run: backend.Run,
+        fragments: list[backend.FragmentOut],
+        timings: dict[str, float],
+        glb: bytes | None = None,
+    ) -> Artifact:
+        """Store a finished result and return once it is stored (the stream's ``TAIL``
+        waits for this: an acknowledged result is in the store). A failure is logged,
+        counted and raised (:class:`StoreError`), so the client sees it."""
+        future = self.store_later(rid, source, pattern_id, params, run, fragments, timings, glb)
+        return await asyncio.wrap_future(future)
+
     def store_later(
         self,
         rid: str,
@@ -232,6 +265,13 @@ class Core:
                 return self.store_result(
                     rid, source, pattern_id, params, run, fragments, timings, glb
                 )
+            except Exception as exc:
+                log.error("storing result %s failed: %s", rid, exc, exc_info=exc)
+                if self.on_store_failure is not None:
+                    self.on_store_failure(exc)
+                if isinstance(exc, StoreError):
+                    raise
+                raise StoreError(f"cannot store result {rid}: {exc}") from exc
             finally:
                 with self._lock:
                     for key in ids:

@@ -42,6 +42,11 @@ class Metrics:
             ["check"],
             registry=self.registry,
         )
+        self.store_failures = Counter(
+            "cleave_store_write_failures_total",
+            "Finished results that could not be stored (the client got a problem)",
+            registry=self.registry,
+        )
         self.cache_hits = Counter(
             "cleave_result_cache_hits_total",
             "Fracture results served from the store",

@@ -121,7 +121,9 @@ async def _fracture(
             whole = run.result_glb()
             seconds = time.perf_counter() - started
             metrics.fractured(seconds, len(made), run.fallback)
-            core.store_later(rid, source, pattern_id, params, run, made, {"total": seconds}, whole)
+            core.store_later(
+                rid, source, pattern_id, params, run, made, {"total": seconds}, whole
+            ).result()  # written through: the ID the response names is stored
             return whole
 
         return immutable(request, tag, await core.pool.run(compute), GLB, headers)
@@ -174,7 +176,8 @@ async def _fracture(
             timings = {"first_fragment": first_at, "last_fragment": total}
             metrics.fractured(total, len(made), holder[0].fallback)
             core.replays.put(rid, b"".join(f.frame for f in made))
-            core.store_later(rid, source, pattern_id, params, holder[0], made, timings)
+            # written through: TAIL acknowledges a stored result (a failure is a FAIL)
+            await core.store_through(rid, source, pattern_id, params, holder[0], made, timings)
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)
         except Exception as exc:
             yield frames.failure(domain_problem(exc, path))
