@@ -10,11 +10,10 @@ import contextlib
 import logging
 import math
 import threading
-from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel
@@ -26,6 +25,7 @@ from cleave.api.errors import ProblemError
 from cleave.api.jobs import Job, JobManager
 from cleave.api.schemas import pattern_spec_args
 from cleave.api.workers import WorkPool
+from cleave.cache import LRU
 from cleave.errors import (
     FractureError,
     NotFoundError,
@@ -51,32 +51,27 @@ STORE_WRITERS = 4
 MIN_RELATIVE_LENGTH = 1e-6
 MAX_RELATIVE_LENGTH = 1e6
 
-K = TypeVar("K")
-V = TypeVar("V")
+
+def _mesh_bytes(mesh: PreparedMesh) -> int:
+    """What a prepared mesh holds in memory, roughly (its surface's arrays and hulls)."""
+    s = mesh.surface
+    arrays: list[np.ndarray[Any, Any]] = [
+        s.positions,
+        s.triangles,
+        s.corner_normals,
+        s.materials,
+        s.generated,
+    ]
+    if s.corner_uvs is not None:
+        arrays.append(s.corner_uvs)
+    hulls = sum(h.vertices.nbytes + h.triangles.nbytes for h in mesh.hulls)
+    return int(sum(a.nbytes for a in arrays) + hulls)
 
 
-class LRU(Generic[K, V]):
-    """A small thread-safe least-recently-used cache."""
-
-    def __init__(self, size: int) -> None:
-        self.size = size
-        self._data: OrderedDict[K, V] = OrderedDict()
-        self._lock = threading.Lock()
-
-    def get(self, key: K) -> V | None:
-        with self._lock:
-            value = self._data.get(key)
-            if value is not None:
-                self._data.move_to_end(key)
-            return value
-
-    def put(self, key: K, value: V) -> V:
-        with self._lock:
-            self._data[key] = value
-            self._data.move_to_end(key)
-            while len(self._data) > self.size:
-                self._data.popitem(last=False)
-        return value
+def _pattern_bytes(pattern: cp.Pattern) -> int:
+    """What a pattern's cells hold in memory, roughly."""
+    c = pattern.cells
+    return int(c.vertices.nbytes + c.face_vertices.nbytes + c.face_normals.nbytes + 64 * c.count)
 
 
 def spec_key(spec: cp.PatternSpec) -> str:
@@ -100,10 +95,11 @@ class Core:
         self.store = store
         self.pool = WorkPool(settings.worker_count, settings.queue_size, settings.retry_after)
         self.jobs = JobManager(self.pool, settings.job_history)
-        self.patterns: LRU[str, cp.Pattern] = LRU(32)
-        self.meshes: LRU[str, PreparedMesh] = LRU(16)
+        # bounded by entries and by bytes (a few big meshes or replays cannot fill RAM)
+        self.patterns: LRU[str, cp.Pattern] = LRU(32, _pattern_bytes, 256 << 20)
+        self.meshes: LRU[str, PreparedMesh] = LRU(16, _mesh_bytes, 1 << 30)
         #: Encoded FRAG frames of recent results, for fast cached replays.
-        self.replays: LRU[str, bytes] = LRU(8)
+        self.replays: LRU[str, bytes] = LRU(8, len, 256 << 20)
         #: Results (and their fragments) being written in the background -> the write.
         self.pending: dict[str, Future[Artifact]] = {}
         # Results are written through (the stream's TAIL and the GLB wait for their

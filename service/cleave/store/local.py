@@ -24,6 +24,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
+from cleave.cache import LRU
 from cleave.errors import NotFoundError, StoreError
 from cleave.store.base import KINDS, Artifact, Kind, Store, check_id
 from cleave_geometry.atomic import write_atomic
@@ -31,6 +32,16 @@ from cleave_geometry.canonical import canonical_json
 
 INDEX = "index.jsonl"
 _TMP_PREFIX = ".tmp-"
+
+#: Kinds whose whole records stay in memory: they are listed with their metadata, and
+#: few. The others (results, fragments, sources: many, with heavy metadata such as the
+#: fragments' collision shapes) keep only their identity in the index and the journal;
+#: their records are read when asked for, through a cache bounded in bytes.
+LISTED: tuple[Kind, ...] = ("patterns", "meshes", "variants")
+RECORD_CACHE_ENTRIES = 4096
+RECORD_CACHE_BYTES = 64 << 20
+#: The metadata of an index entry whose record has not been read (compared by identity).
+_UNREAD: dict[str, Any] = {}
 
 
 class LocalStore(Store):
@@ -41,6 +52,9 @@ class LocalStore(Store):
         self.durable = durable
         self._lock = threading.RLock()
         self._index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
+        self._records: LRU[tuple[str, str], tuple[Artifact, int]] = LRU(
+            RECORD_CACHE_ENTRIES, lambda hit: hit[1], RECORD_CACHE_BYTES
+        )
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             for kind in KINDS:
@@ -80,8 +94,10 @@ class LocalStore(Store):
                     data_path.unlink(missing_ok=True)
             raise StoreError(f"cannot store {kind[:-1]} {id}: {exc.strerror or exc}") from exc
         with self._lock:
-            self._index[kind][id] = artifact
-            self._journal({"op": "put", **_record(artifact)})
+            self._index[kind][id] = _slim(artifact)
+            if kind not in LISTED:
+                self._records.put((kind, id), (artifact, len(record)))
+            self._journal({"op": "put", **_record(_slim(artifact))})
         return artifact
 
     def get(self, kind: Kind, id: str) -> bytes:
@@ -98,22 +114,36 @@ class LocalStore(Store):
         check_id(kind, id)
         with self._lock:
             hit = self._index[kind].get(id)
-        if hit is not None:  # the common case, on every request: no path objects
-            return hit
+        if hit is not None and hit.meta is not _UNREAD:
+            return hit  # the common case, on every request: no path objects
+        cached = self._records.get((kind, id))
+        if cached is not None:
+            return cached[0]
         _, record_path = self._paths(kind, id)
-        # Written by another process sharing the directory: read the record itself.
-        artifact = _read_record(record_path)
-        if artifact is None or artifact.kind != kind or artifact.id != id:
+        # Not read yet, or written by another process sharing the directory.
+        read = _read_record_sized(record_path)
+        if read is None or read[0].kind != kind or read[0].id != id:
             raise NotFoundError(f"no {kind[:-1]} {id}")
+        artifact = read[0]
         with self._lock:
-            self._index[kind][id] = artifact
+            self._index[kind][id] = _slim(artifact)
+        if kind not in LISTED:
+            self._records.put((kind, id), read)
         return artifact
 
     def list(self, kind: Kind) -> list[Artifact]:
         if kind not in KINDS:
             raise NotFoundError(f"unknown artifact kind {kind!r}")
         with self._lock:
-            return [self._index[kind][k] for k in sorted(self._index[kind])]
+            ids = sorted(self._index[kind])
+        if kind in LISTED:
+            with self._lock:
+                return [self._index[kind][k] for k in ids if k in self._index[kind]]
+        out = []
+        for k in ids:  # records read on demand (these kinds are not listed by the API)
+            with contextlib.suppress(NotFoundError):
+                out.append(self.info(kind, k))
+        return out
 
     def delete(self, kind: Kind, id: str) -> None:
         data_path, record_path = self._paths(kind, id)
@@ -125,6 +155,7 @@ class LocalStore(Store):
             except OSError as exc:
                 raise StoreError(f"cannot delete {kind[:-1]} {id}: {exc.strerror}") from exc
             self._index[kind].pop(id, None)
+            self._records.pop((kind, id))
             self._journal({"op": "delete", "kind": kind, "id": id})
 
     def rebuild_index(self) -> int:
@@ -135,7 +166,7 @@ class LocalStore(Store):
                 for record_path in sorted((self.root / kind).glob("*/*.json")):
                     artifact = _read_record(record_path)
                     if artifact is not None and artifact.kind == kind:
-                        index[kind][artifact.id] = artifact
+                        index[kind][artifact.id] = _slim(artifact)
             self._index = index
             lines = [
                 canonical_json({"op": "put", **_record(a)}, spaced=True).decode() + "\n"
@@ -188,6 +219,13 @@ class LocalStore(Store):
             on_disk = {p.stem for p in (self.root / kind).glob("*/*.json")}
             if on_disk != set(index[kind]):
                 return False
+        for kind in LISTED:  # a journal of an older store may lack them: read them now
+            for key, artifact in list(index[kind].items()):
+                if artifact.meta is _UNREAD:
+                    record = _read_record(self._paths(kind, key)[1])
+                    if record is None:
+                        return False
+                    index[kind][key] = record
         self._index = index
         if len(lines) > 2 * sum(len(v) for v in index.values()) + 100:
             self.rebuild_index()  # compact a journal mostly made of superseded lines
@@ -204,20 +242,45 @@ class LocalStore(Store):
 
 
 def _record(a: Artifact) -> dict[str, Any]:
-    return {"kind": a.kind, "id": a.id, "size": a.size, "sha256": a.sha256, "meta": a.meta}
+    out = {"kind": a.kind, "id": a.id, "size": a.size, "sha256": a.sha256}
+    if a.meta is not _UNREAD:
+        out["meta"] = a.meta
+    return out
+
+
+def _slim(a: Artifact) -> Artifact:
+    """What the index keeps of ``a``: all of it for listed kinds, else its identity."""
+    if a.kind in LISTED or a.meta is _UNREAD:
+        return a
+    return Artifact(a.kind, a.id, a.size, a.sha256, _UNREAD)
 
 
 def _artifact(entry: dict[str, Any]) -> Artifact:
     kind = entry["kind"]
     if kind not in KINDS:
         raise KeyError(kind)
-    return Artifact(kind, entry["id"], int(entry["size"]), str(entry["sha256"]), entry["meta"])
+    meta = entry.get("meta", _UNREAD)
+    if not isinstance(meta, dict):
+        raise TypeError("meta")
+    return _slim(Artifact(kind, entry["id"], int(entry["size"]), str(entry["sha256"]), meta))
 
 
-def _read_record(path: Path) -> Artifact | None:
+def _read_record_sized(path: Path) -> tuple[Artifact, int] | None:
+    """The record at ``path`` (its whole metadata) and its size in bytes."""
     try:
-        return _artifact(json.loads(path.read_bytes()))
+        raw = path.read_bytes()
+        entry = json.loads(raw)
+        kind = entry["kind"]
+        if kind not in KINDS or not isinstance(entry["meta"], dict):
+            return None
+        art = Artifact(kind, entry["id"], int(entry["size"]), str(entry["sha256"]), entry["meta"])
+        return art, len(raw)
     except FileNotFoundError:
         return None
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def _read_record(path: Path) -> Artifact | None:
+    read = _read_record_sized(path)
+    return None if read is None else read[0]
