@@ -144,3 +144,24 @@ def test_large_object(store: Store) -> None:
     assert art.size == len(data)
     got = store.get("meshes", MESH)
     assert len(got) == len(data) and got == data
+
+
+def test_job_states_are_replaced_and_shared(opener: Opener) -> None:
+    """Job states are the store's only mutable records: the last write wins, a second
+    instance reads it, an unknown job is None and a malformed ID is not found."""
+    one, two = opener(), opener()
+    job = "job_" + "ab" * 12
+    assert one.get_job(job) is None
+    one.put_job(job, {"id": job, "status": "running", "progress": 0.25}, durable=False)
+    one.put_job(job, {"id": job, "status": "succeeded", "progress": 1.0, "result": {"n": 1}})
+    assert two.get_job(job) == {
+        "id": job,
+        "status": "succeeded",
+        "progress": 1.0,
+        "result": {"n": 1},
+    }
+    for bad in ("job_../../etc", "mesh_" + "0" * 32, "job_" + "0" * 23):
+        with pytest.raises(NotFoundError):
+            one.put_job(bad, {})
+        with pytest.raises(NotFoundError):
+            one.get_job(bad)

@@ -94,7 +94,7 @@ class Core:
         self.settings = settings
         self.store = store
         self.pool = WorkPool(settings.worker_count, settings.queue_size, settings.retry_after)
-        self.jobs = JobManager(self.pool, settings.job_history)
+        self.jobs = JobManager(self.pool, settings.job_history, store)
         # bounded by entries and by bytes (a few big meshes or replays cannot fill RAM)
         self.patterns: LRU[str, cp.Pattern] = LRU(32, _pattern_bytes, 256 << 20)
         self.meshes: LRU[str, PreparedMesh] = LRU(16, _mesh_bytes, 1 << 30)
@@ -202,6 +202,7 @@ class Core:
         """Stop the workers; finish pending store writes."""
         self.pool.shutdown()
         self._writer.shutdown(wait=True)
+        self.jobs.shutdown()
 
     def flush(self, timeout: float = 60.0) -> None:
         """Block until every background store write has finished (benchmarks, tests)."""

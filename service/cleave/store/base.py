@@ -4,6 +4,11 @@ An artifact is a byte string (the file: a pattern, a prepared mesh, a GLB) plus 
 JSON metadata object (what listings and ``GET`` metadata show). Both are written once;
 writing the same ID again is a no-op (content addressing: same ID, same bytes). Only
 ``delete`` removes an artifact.
+
+Beside the artifacts, a store keeps small *mutable* job states (``put_job``/``get_job``):
+the JSON of a preparation or variant job, replaced as the job advances, so that any
+replica sharing the store answers ``GET /v1/jobs/{id}`` and a restart does not lose a
+job's outcome.
 """
 
 from __future__ import annotations
@@ -22,11 +27,20 @@ KINDS: tuple[Kind, ...] = ("patterns", "meshes", "results", "fragments", "source
 #: Every ID the store accepts: a short lowercase prefix, ``_``, then hex digits. Nothing
 #: else (no ``/``, no ``.``) can reach a file path.
 ID_RE = re.compile(r"^[a-z]{1,8}_[0-9a-f]{8,64}$")
+#: A job's ID (its state is a mutable record, not an artifact).
+JOB_ID_RE = re.compile(r"^job_[0-9a-f]{24}$")
 
 
 def is_valid_id(value: str) -> bool:
     """True if ``value`` has the shape of a store ID."""
     return bool(ID_RE.fullmatch(value))
+
+
+def check_job_id(value: str) -> str:
+    """``value`` if it is a well-formed job ID; :class:`NotFoundError` if not."""
+    if not JOB_ID_RE.fullmatch(value):
+        raise NotFoundError(f"{value!r} is not a valid job ID")
+    return value
 
 
 def check_id(kind: str, value: str) -> str:
@@ -90,3 +104,12 @@ class Store(ABC):
     def rebuild_index(self) -> int:
         """Rebuild any index from the artifacts themselves; returns the artifact count."""
         return sum(len(self.list(k)) for k in KINDS)
+
+    @abstractmethod
+    def put_job(self, id: str, state: dict[str, Any], *, durable: bool = True) -> None:
+        """Write job ``id``'s state, replacing the earlier one, atomically (``durable``:
+        flushed to disk before returning; progress updates may skip it)."""
+
+    @abstractmethod
+    def get_job(self, id: str) -> dict[str, Any] | None:
+        """Job ``id``'s last written state, or ``None``."""

@@ -26,7 +26,7 @@ from typing import Any
 
 from cleave.cache import LRU
 from cleave.errors import NotFoundError, StoreError
-from cleave.store.base import KINDS, Artifact, Kind, Store, check_id
+from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, check_job_id
 from cleave_geometry.atomic import write_atomic
 from cleave_geometry.canonical import canonical_json
 
@@ -179,7 +179,28 @@ class LocalStore(Store):
                 raise StoreError(f"cannot write the store index: {exc.strerror}") from exc
             return sum(len(v) for v in index.values())
 
+    def put_job(self, id: str, state: dict[str, Any], *, durable: bool = True) -> None:
+        path = self._job_path(id)
+        try:
+            path.parent.mkdir(exist_ok=True)
+            self._write_atomic(path, canonical_json(state), durable)
+        except OSError as exc:
+            raise StoreError(f"cannot store job {id}: {exc.strerror or exc}") from exc
+
+    def get_job(self, id: str) -> dict[str, Any] | None:
+        try:
+            state = json.loads(self._job_path(id).read_bytes())
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError) as exc:
+            raise StoreError(f"cannot read job {id}: {exc}") from exc
+        return state if isinstance(state, dict) else None
+
     # -- internals -----------------------------------------------------------------
+
+    def _job_path(self, id: str) -> Path:
+        check_job_id(id)
+        return self.root / "jobs" / f"{id}.json"
 
     def _write_atomic(self, path: Path, data: bytes, durable: bool = True) -> None:
         # 0600, as the store's files always were; temporary names the store's clean-up

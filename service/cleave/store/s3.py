@@ -62,7 +62,7 @@ from botocore.exceptions import ConnectionError as BotoConnectionError
 
 from cleave.env import env_setting
 from cleave.errors import NotFoundError, StoreError
-from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, is_valid_id
+from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, check_job_id, is_valid_id
 from cleave_geometry.canonical import canonical_json
 
 if TYPE_CHECKING:
@@ -187,6 +187,33 @@ class S3Store(Store):
 
     def __repr__(self) -> str:
         return f"S3Store(s3://{self.bucket}/{self.prefix} at {self._where})"
+
+    # -- jobs ----------------------------------------------------------------------
+
+    def put_job(self, id: str, state: dict[str, Any], *, durable: bool = True) -> None:
+        key = f"{self.prefix}jobs/{check_job_id(id)}.json"
+        with self._errors(f"store job {id}"):
+            self._s3.put_object(
+                Bucket=self.bucket,
+                Key=key,
+                Body=canonical_json(state),
+                ContentType="application/json",
+            )
+
+    def get_job(self, id: str) -> dict[str, Any] | None:
+        key = f"{self.prefix}jobs/{check_job_id(id)}.json"
+        try:
+            with self._errors(f"read job {id}", missing_ok=True):
+                body = self._s3.get_object(Bucket=self.bucket, Key=key)["Body"]
+                with body:
+                    raw = body.read()
+        except _MissingError:
+            return None
+        try:
+            state = json.loads(raw)
+        except ValueError:
+            raise StoreError(f"the stored state of job {id} is unreadable") from None
+        return state if isinstance(state, dict) else None
 
     # -- keys ----------------------------------------------------------------------
 
