@@ -14,9 +14,20 @@ from cleave.api.schemas import Health, Ready
 router = APIRouter(tags=["health"])
 
 
-@router.get("/healthz", operation_id="getHealth", summary="Liveness", response_model=Health)
-async def healthz() -> dict[str, Any]:
-    return {"status": "ok"}
+_HEALTHY = b'{"status":"ok"}'
+
+
+@router.get(
+    "/healthz",
+    operation_id="getHealth",
+    summary="Liveness",
+    response_class=Response,
+    responses={200: {"model": Health, "description": "Successful Response"}},
+)
+async def healthz() -> Response:
+    # prebuilt bytes, no response model to validate: the cheapest route (the swap
+    # benchmark's reference)
+    return Response(_HEALTHY, media_type="application/json")
 
 
 @router.get(
