@@ -29,7 +29,7 @@ from cleave.api.config import Settings
 from cleave.api.json_limit import MAX_JSON_VALUES
 from cleave.api.sample import sample_obj
 from cleave.api.schemas import MAX_JSON_BYTES
-from cleave.api.testing import LiveServer, start_server
+from tests.live_server import LiveServer, start_server
 
 KEY = "k3y"
 JSON = {"content-type": "application/json"}

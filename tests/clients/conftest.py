@@ -7,7 +7,7 @@ from collections.abc import Iterator
 import pytest
 
 from cleave.api.config import Settings
-from cleave.api.testing import LiveServer, start_server
+from tests.live_server import LiveServer, start_server
 
 __all__ = ["LiveServer"]
 

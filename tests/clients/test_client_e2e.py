@@ -213,8 +213,8 @@ def test_async_client(live: LiveServer) -> None:
 
 def test_concurrent_requests_over_capacity_get_503(tmp_path: Any) -> None:
     from cleave.api.config import Settings
-    from cleave.api.testing import start_server
     from cleave_client import OverloadedError
+    from tests.live_server import start_server
 
     server = start_server(
         Settings(store=str(tmp_path / "store"), warm=False, workers=1, queue_size=1, retry_after=3)

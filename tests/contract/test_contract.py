@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from cleave.api.config import Settings
-from cleave.api.testing import LiveServer, start_server
 from tests.conftest import mesh_path
+from tests.live_server import LiveServer, start_server
 
 ROOT = Path(__file__).resolve().parents[2]
 API_KEY = "contract-key"

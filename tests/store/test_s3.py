@@ -20,11 +20,11 @@ from click.testing import CliRunner
 from cleave.api.app import create_app
 from cleave.api.config import Settings
 from cleave.api.sample import sample_obj
-from cleave.api.testing import start_server
 from cleave.cli import cli
 from cleave.errors import NotFoundError, StoreError
 from cleave.store import open_store
 from cleave.store.s3 import S3AccessError, S3Options, S3Store, S3UnreachableError, parse_url
+from tests.live_server import start_server
 from tests.store.conftest import Minio, free_port
 
 with warnings.catch_warnings():

@@ -12,7 +12,7 @@ import httpx
 import pytest
 
 from cleave.api.config import Settings
-from cleave.api.testing import LiveServer, start_server
+from tests.live_server import LiveServer, start_server
 from tests.viewer.conftest import REPO
 
 ASSETS = ("viewer.js", "vendor.js", "viewer.css")

@@ -1,4 +1,4 @@
-"""A real server in this process, for tests and benchmarks: uvicorn in a thread on
+"""A real server in this process, for the tests: uvicorn in a thread on
 127.0.0.1 and an ephemeral port, started and stopped with bounded waits."""
 
 from __future__ import annotations
