@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.cleave-installed
 
-.PHONY: setup test-setup run test test-all long-test lint typecheck unit bench clean
+.PHONY: setup test-setup run test test-all long-test schemathesis-large lint typecheck unit bench clean
 
 setup: $(STAMP)
 
@@ -51,6 +51,11 @@ LONG_CHECKS :=
 LONG_CHECKS += long-test
 long-test: test-setup
 	$(BIN)/pytest -q -m long
+
+# Schemathesis at 120 examples per operation (the default run takes 40).
+LONG_CHECKS += schemathesis-large
+schemathesis-large: test-setup
+	CLEAVE_SCHEMATHESIS_EXAMPLES=120 $(BIN)/pytest -q -s tests/api/test_schemathesis.py
 
 include $(sort $(wildcard mk/*.mk))
 

@@ -1,11 +1,14 @@
 """Schemathesis against the app: no 5xx, and no response that contradicts the spec.
 
-The example count per operation is bounded so the suite stays fast (see the budget in
-the README); the app runs with small limits so generated patterns are cheap.
+The example count per operation is bounded so the default suite stays fast (40 per
+operation, ~900 cases); ``CLEAVE_SCHEMATHESIS_EXAMPLES`` raises it (``make
+schemathesis-large``: 120 per operation, in ``make test-all``). The app runs with small
+limits so generated patterns are cheap.
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import warnings
@@ -24,8 +27,9 @@ with warnings.catch_warnings():
 from cleave.api.app import create_app
 from cleave.api.config import Settings
 
-MAX_EXAMPLES = 40
+MAX_EXAMPLES = int(os.environ.get("CLEAVE_SCHEMATHESIS_EXAMPLES", "40"))
 API_KEY = "schemathesis-key"
+_CASES = [0]  # cases run in this process
 #: Every check runs except ``positive_data_acceptance``: some domain rules cannot be
 #: written in JSON Schema (a zero impact direction, pattern points outside the region, grid
 #: dims whose product is not the cell count); the app refuses those with a documented 422.
@@ -63,6 +67,9 @@ def _started() -> Iterator[None]:
     with TestClient(APP):
         yield
     shutil.rmtree(_STORE, ignore_errors=True)
+    if MAX_EXAMPLES >= 120 and _CASES[0]:  # the large run (one process): its total
+        print(f"\nschemathesis: {_CASES[0]} cases, no server error")
+        assert _CASES[0] >= 1000, f"only {_CASES[0]} schemathesis cases ran"
 
 
 @pytest.mark.slow  # every operation, up to 8 s each
@@ -74,4 +81,5 @@ def _started() -> Iterator[None]:
     derandomize=True,
 )
 def test_api_conforms(case: Any) -> None:
+    _CASES[0] += 1
     case.call_and_validate(headers={"X-API-Key": API_KEY}, excluded_checks=EXCLUDED)
