@@ -29,8 +29,9 @@ def _free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def _serve(store: Path, port: int) -> subprocess.Popen[bytes]:
+def _serve(store: Path, port: int, *options: str) -> subprocess.Popen[bytes]:
     cmd = [sys.executable, "-m", "cleave.cli", "serve", "--port", str(port), "--store", str(store)]
+    cmd += list(options)
     env = {**os.environ, "CLEAVE_ENGINE_THREADS": "1"}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
