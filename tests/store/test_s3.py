@@ -257,11 +257,27 @@ def test_two_service_instances_share_one_bucket(
                 "/v1/meshes?name=rock", content=sample_obj(), headers={"content-type": "model/obj"}
             )
             assert job.status_code == 202, job.text
-            mid = wait_job(a, job.headers["location"])["result"]["mesh_id"]
+            # the job ran on one, it is polled on the other (job states are in the bucket)
+            mid = wait_job(b, job.headers["location"])["result"]["mesh_id"]
             info = b.get(f"/v1/meshes/{mid}")
             assert info.status_code == 200 and info.json()["name"] == "rock"
             assert b.get(f"/v1/meshes/{mid}/file").content.startswith(b"CLVMESH\n")
             assert [m["id"] for m in b.get("/v1/meshes").json()["meshes"]] == [mid]
+            # the same fracture on both replicas: the same result and the same bytes
+            body = {"pattern": pid, "impact": [0.0, 0.0, 0.7], "seed": 5}
+            glb = {"accept": "model/gltf-binary"}
+            r1 = a.post(f"/v1/meshes/{mid}/fracture", json=body, headers=glb)
+            r2 = b.post(f"/v1/meshes/{mid}/fracture", json={**body, "seed": 6}, headers=glb)
+            assert r1.status_code == r2.status_code == 200, (r1.text, r2.text)
+            for r, other in ((r1, b), (r2, a)):
+                rid = r.headers["cleave-result"]
+                assert other.get(f"/v1/results/{rid}/glb").content == r.content
+            # a variant set built on one replica is swapped on the other
+            build = a.post(f"/v1/meshes/{mid}/variants", json={"pattern": pid, "count": 2})
+            assert build.status_code == 202, build.text
+            vset = wait_job(b, build.headers["location"])["result"]
+            swap = b.post(f"/v1/meshes/{mid}/swap", json={"impact": [0.0, 0.0, 0.7]})
+            assert swap.status_code == 200, (swap.text, vset)
     finally:
         one.stop()
         two.stop()
