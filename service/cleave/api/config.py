@@ -55,6 +55,12 @@ class Settings:
     retry_after: int = 2
     #: Keep this many finished jobs for ``GET /v1/jobs/{id}``.
     job_history: int = 1000
+    #: Stored results (with their fragments) not read for this many days are removed by
+    #: the retention sweep (0: kept); patterns, meshes and variant sets are always kept.
+    retention_days: int = field(default=0, metadata={"minimum": 0})
+    #: The stored results' total bytes the sweep keeps, the least recently read removed
+    #: first (0: no limit).
+    retention_bytes: int = field(default=0, metadata={"minimum": 0})
     #: Warm the engine (compile kernels, load patterns) before accepting requests.
     warm: bool = True
     #: Seed the store with the built-in patterns and the sample mesh at start-up.

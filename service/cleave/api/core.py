@@ -10,6 +10,7 @@ import contextlib
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from cleave.api import backend
 from cleave.api.config import Settings
 from cleave.api.errors import ProblemError
 from cleave.api.jobs import Job, JobManager
+from cleave.api.retention import Retention
 from cleave.api.schemas import pattern_spec_args
 from cleave.api.workers import WorkPool
 from cleave.cache import LRU
@@ -95,6 +97,8 @@ class Core:
         self.store = store
         self.pool = WorkPool(settings.worker_count, settings.queue_size, settings.retry_after)
         self.jobs = JobManager(self.pool, settings.job_history, store)
+        self.retention = Retention(store, settings.retention_days, settings.retention_bytes)
+        self.retention.start()
         # bounded by entries and by bytes (a few big meshes or replays cannot fill RAM)
         self.patterns: LRU[str, cp.Pattern] = LRU(32, _pattern_bytes, 256 << 20)
         self.meshes: LRU[str, PreparedMesh] = LRU(16, _mesh_bytes, 1 << 30)
@@ -203,6 +207,7 @@ class Core:
         self.pool.shutdown()
         self._writer.shutdown(wait=True)
         self.jobs.shutdown()
+        self.retention.stop()
 
     def flush(self, timeout: float = 60.0) -> None:
         """Block until every background store write has finished (benchmarks, tests)."""
@@ -223,7 +228,10 @@ class Core:
         """A result's or fragment's metadata once any background write of it is done
         (:class:`NotFoundError` if absent)."""
         await self.settle(id)
-        return self.store.info(kind, id)
+        art = self.store.info(kind, id)
+        if kind == "results":
+            self.retention.read(id)
+        return art
 
     async def store_through(
         self,
@@ -473,6 +481,7 @@ class Core:
             "id": rid,
             "source": source,
             "pattern_id": pattern_id,
+            "stored_at": round(time.time(), 3),
             "request": params.to_json(),
             "fragments": [f.id for f in fragments],
             "engine": {

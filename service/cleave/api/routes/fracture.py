@@ -106,6 +106,7 @@ async def _fracture(
     await core.settle(rid)
     cached = core.store.exists("results", rid)
     if cached:
+        core.retention.read(rid)
         metrics.cache_hits.inc()
     if media == GLB:
         tag = f"{rid}.glb"
