@@ -79,6 +79,25 @@ def test_first_writer_wins_across_replicas(minio: Minio, s3_prefix: str) -> None
     assert listed.get("Contents", []) == []
 
 
+def test_heavy_records_are_cached_up_to_a_bound(
+    minio: Minio, s3_prefix: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Fragments (many, heavy metadata) are cached up to CACHED_RECORDS per kind, the
+    least recently remembered dropped; listings and reads still see every one."""
+    import cleave.store.s3 as s3
+
+    monkeypatch.setattr(s3, "CACHED_RECORDS", 3)
+    store = minio.store(s3_prefix)
+    ids = ["frg_" + hashlib.sha256(bytes([i])).hexdigest()[:24] for i in range(6)]
+    for i, fid in enumerate(ids):
+        store.put("fragments", fid, b"glb %d" % i, {"n": i})
+        store.put("patterns", "pat_" + fid[4:] + "0" * 8, b"p", {"n": i})
+    assert len(store._cache["fragments"]) == 3
+    assert len(store._cache["patterns"]) == 6  # listed kinds: all of them
+    assert [a.meta["n"] for a in store.list("fragments")] == [ids.index(f) for f in sorted(ids)]
+    assert all(store.info("fragments", f).meta == {"n": i} for i, f in enumerate(ids))
+
+
 def test_an_artifact_exists_only_once_its_record_is_written(minio: Minio, s3_prefix: str) -> None:
     store = minio.store(s3_prefix)
     digest = hashlib.sha256(b"half written").hexdigest()

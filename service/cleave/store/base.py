@@ -23,6 +23,9 @@ from cleave.errors import NotFoundError
 Kind = Literal["patterns", "meshes", "results", "fragments", "sources", "variants"]
 #: ``sources`` holds each fragment's mesh (a prepared-mesh artifact) for repeated fracture.
 KINDS: tuple[Kind, ...] = ("patterns", "meshes", "results", "fragments", "sources", "variants")
+#: The kinds the API lists with their metadata (few, small records): stores keep all their
+#: records in memory; of the others (many, with heavy metadata) only a bounded part.
+LISTED: tuple[Kind, ...] = ("patterns", "meshes", "variants")
 
 #: Every ID the store accepts: a short lowercase prefix, ``_``, then hex digits. Nothing
 #: else (no ``/``, no ``.``) can reach a file path.

@@ -26,18 +26,17 @@ from typing import Any
 
 from cleave.cache import LRU
 from cleave.errors import NotFoundError, StoreError
-from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, check_job_id
+from cleave.store.base import KINDS, LISTED, Artifact, Kind, Store, check_id, check_job_id
 from cleave_geometry.atomic import write_atomic
 from cleave_geometry.canonical import canonical_json
 
 INDEX = "index.jsonl"
 _TMP_PREFIX = ".tmp-"
 
-#: Kinds whose whole records stay in memory: they are listed with their metadata, and
-#: few. The others (results, fragments, sources: many, with heavy metadata such as the
-#: fragments' collision shapes) keep only their identity in the index and the journal;
-#: their records are read when asked for, through a cache bounded in bytes.
-LISTED: tuple[Kind, ...] = ("patterns", "meshes", "variants")
+# The LISTED kinds keep their whole records in memory. The others (results, fragments,
+# sources: many, with heavy metadata such as the fragments' collision shapes) keep only
+# their identity in the index and the journal; their records are read when asked for,
+# through a cache bounded in bytes.
 RECORD_CACHE_ENTRIES = 4096
 RECORD_CACHE_BYTES = 64 << 20
 #: The metadata of an index entry whose record has not been read (compared by identity).

@@ -62,8 +62,20 @@ from botocore.exceptions import ConnectionError as BotoConnectionError
 
 from cleave.env import env_setting
 from cleave.errors import NotFoundError, StoreError
-from cleave.store.base import KINDS, Artifact, Kind, Store, check_id, check_job_id, is_valid_id
+from cleave.store.base import (
+    KINDS,
+    LISTED,
+    Artifact,
+    Kind,
+    Store,
+    check_id,
+    check_job_id,
+    is_valid_id,
+)
 from cleave_geometry.canonical import canonical_json
+
+#: Records cached per kind that is not LISTED (results, fragments, sources).
+CACHED_RECORDS = 2048
 
 if TYPE_CHECKING:
     from mypy_boto3_s3 import S3Client
@@ -293,22 +305,23 @@ class S3Store(Store):
             raise NotFoundError(f"unknown artifact kind {kind!r}")
         now = time.monotonic()
         ids = sorted(self._list_ids(kind))
+        found: dict[str, Artifact] = {}
         with self._lock:
             cached = self._cache[kind]
             for gone in set(cached) - set(ids):
                 del cached[gone]
             for i in ids:  # listed just now: still there
                 if i in cached:
-                    cached[i] = (cached[i][0], now)
-            missing = [i for i in ids if i not in cached]
+                    found[i] = cached[i][0]
+                    cached[i] = (found[i], now)
+            missing = [i for i in ids if i not in found]
         if missing:
             with ThreadPoolExecutor(max_workers=min(8, len(missing))) as pool:
                 for artifact in pool.map(lambda i: self._fetch_record(kind, i), missing):
                     if artifact is not None:  # None: deleted since the listing
+                        found[artifact.id] = artifact
                         self._remember(artifact, now)
-        with self._lock:
-            cached = self._cache[kind]
-            return [cached[i][0] for i in ids if i in cached]
+        return [found[i] for i in ids if i in found]
 
     def delete(self, kind: Kind, id: str) -> None:
         record_key = self._record_key(kind, id)
@@ -335,10 +348,11 @@ class S3Store(Store):
 
     def _remember(self, artifact: Artifact, now: float | None = None) -> None:
         with self._lock:
-            self._cache[artifact.kind][artifact.id] = (
-                artifact,
-                time.monotonic() if now is None else now,
-            )
+            cached = self._cache[artifact.kind]
+            cached.pop(artifact.id, None)
+            cached[artifact.id] = (artifact, time.monotonic() if now is None else now)
+            if artifact.kind not in LISTED and len(cached) > CACHED_RECORDS:
+                del cached[next(iter(cached))]  # the least recently remembered
 
     def _forget(self, kind: Kind, id: str) -> None:
         with self._lock:
