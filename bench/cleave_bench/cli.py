@@ -63,12 +63,23 @@ def patterns_cmd(repeats: int, sizes: str) -> None:
 @click.option("--count", default=16, show_default=True, type=click.IntRange(1, 256))
 @click.option("--requests", default=2000, show_default=True, type=click.IntRange(10, 10**6))
 @click.option("--connections", default=32, show_default=True, type=click.IntRange(1, 1024))
-@click.option("--seconds", default=5.0, show_default=True, type=click.FloatRange(0.5, 600))
-def swap_cmd(count: int, requests: int, connections: int, seconds: float) -> None:
+@click.option("--seconds", default=3.0, show_default=True, type=click.FloatRange(0.5, 600))
+@click.option("--large", default=256, show_default=True, type=click.IntRange(0, 256))
+@click.option("--rounds", default=3, show_default=True, type=click.IntRange(1, 50))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None)
+def swap_cmd(
+    count: int,
+    requests: int,
+    connections: int,
+    seconds: float,
+    large: int,
+    rounds: int,
+    out: Path | None,
+) -> None:
     """Swap lookups over loopback HTTP vs GET /healthz: p50/p99 and requests/s."""
     from cleave_bench.swap import run
 
-    emit_json(run(count, requests, connections, seconds))
+    _write(run(count, requests, connections, seconds, large, rounds), out)
 
 
 @cli.command("table")

@@ -6,9 +6,12 @@ temporary store, seeded with the sample mesh); a variant set of the sample is bu
 through the API. The load generator is a minimal asyncio HTTP/1.1 keep-alive client (so
 the client costs little of the 2 cores the server also uses):
 
-* latency: sequential requests on one connection — p50 and p99;
-* throughput: ``connections`` concurrent keep-alive connections for ``seconds`` each —
-  requests/s; the ratio swap / healthz is the figure of merit.
+* latency: requests on one connection, the two routes taking turns — p50 and p99;
+* throughput: ``connections`` concurrent keep-alive connections for ``seconds``, the two
+  routes in alternating rounds — median requests/s; swap / healthz is the figure of merit.
+
+Every swap request has a fresh impact (near one of the set's sites); the cases are the
+small set by impact, the same with a ``direction``, and a set of ``large`` variants.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import random
 import socket
 import statistics
 import subprocess
@@ -26,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+
+from cleave_bench.stats import provenance
 
 
 def _free_port() -> int:
@@ -54,37 +60,42 @@ async def _roundtrip(reader: asyncio.StreamReader, writer: asyncio.StreamWriter,
     return status
 
 
-async def _latencies(port: int, raw: bytes, count: int) -> list[float]:
+async def _latencies(port: int, raws: dict[str, list[bytes]], count: int) -> dict[str, list[float]]:
+    """``count`` requests of each route on one keep-alive connection, the routes taking
+    turns request by request (each time the next of its bodies)."""
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
-    out = []
+    out: dict[str, list[float]] = {name: [] for name in raws}
     try:
-        for _ in range(count):
-            t = time.perf_counter()
-            status = await _roundtrip(reader, writer, raw)
-            out.append(time.perf_counter() - t)
-            if status != 200:
-                raise RuntimeError(f"benchmark request failed with HTTP {status}")
+        for i in range(count):
+            for name, bodies in raws.items():
+                t = time.perf_counter()
+                status = await _roundtrip(reader, writer, bodies[i % len(bodies)])
+                out[name].append(time.perf_counter() - t)
+                if status != 200:
+                    raise RuntimeError(f"benchmark request {name} failed with HTTP {status}")
     finally:
         writer.close()
     return out
 
 
-async def _throughput(port: int, raw: bytes, connections: int, seconds: float) -> float:
+async def _throughput(port: int, raws: list[bytes], connections: int, seconds: float) -> float:
     stop = time.perf_counter() + seconds
     done = [0]
 
-    async def worker() -> None:
+    async def worker(k: int) -> None:
         reader, writer = await asyncio.open_connection("127.0.0.1", port)
         try:
+            i = k
             while time.perf_counter() < stop:
-                if await _roundtrip(reader, writer, raw) != 200:
+                if await _roundtrip(reader, writer, raws[i % len(raws)]) != 200:
                     raise RuntimeError("benchmark request failed")
                 done[0] += 1
+                i += 1
         finally:
             writer.close()
 
     start = time.perf_counter()
-    await asyncio.gather(*(worker() for _ in range(connections)))
+    await asyncio.gather(*(worker(k) for k in range(connections)))
     return done[0] / (time.perf_counter() - start)
 
 
@@ -93,10 +104,65 @@ def _ms(values: list[float], q: float) -> float:
     return round(1e3 * ordered[min(len(ordered) - 1, int(q * len(ordered)))], 4)
 
 
-def run(
-    count: int = 16, requests: int = 2000, connections: int = 32, seconds: float = 5.0
+def _swaps(mesh_id: str, set_id: str, sites: list[dict[str, Any]], direction: bool) -> list[bytes]:
+    """64 swap requests at points near the set's sites (a fresh impact each time)."""
+    rng = random.Random(len(sites))
+    out = []
+    for k in range(64):
+        site = sites[k % len(sites)]
+        impact = [round(x + rng.uniform(-0.02, 0.02), 6) for x in site["site"]]
+        body: dict[str, Any] = {"impact": impact, "set": set_id}
+        if direction:
+            body["direction"] = [-x for x in site["normal"]]
+        out.append(_request("POST", f"/v1/meshes/{mesh_id}/swap", json.dumps(body).encode()))
+    return out
+
+
+def _build(http: httpx.Client, count: int, seed: int) -> tuple[str, str, list[dict[str, Any]]]:
+    res = http.post(
+        "/v1/meshes/sample/variants", json={"pattern": "uniform-64", "count": count, "seed": seed}
+    )
+    res.raise_for_status()
+    job = _wait_job(http, res.headers["location"])
+    mesh_id, set_id = job["result"]["mesh_id"], job["result"]["set_id"]
+    sets = http.get(f"/v1/meshes/{mesh_id}/variants").json()["sets"]
+    variants = next(s for s in sets if s["id"] == set_id)["variants"]
+    return mesh_id, set_id, variants
+
+
+def _case(
+    port: int, swaps: list[bytes], requests: int, connections: int, seconds: float, rounds: int
 ) -> dict[str, Any]:
-    """Start a server, build variants of the sample mesh, measure; the JSON report."""
+    health = [_request("GET", "/healthz")]
+    lat = asyncio.run(_latencies(port, {"healthz": health, "swap": swaps}, requests))
+    rates: dict[str, list[float]] = {"healthz": [], "swap": []}
+    for r in range(rounds):  # interleaved, the order alternating
+        order = [("healthz", health), ("swap", swaps)]
+        for name, raws in order if r % 2 == 0 else order[::-1]:
+            rates[name].append(asyncio.run(_throughput(port, raws, connections, seconds)))
+    h, w = statistics.median(rates["healthz"]), statistics.median(rates["swap"])
+    return {
+        "healthz_p50_ms": _ms(lat["healthz"], 0.5),
+        "healthz_p99_ms": _ms(lat["healthz"], 0.99),
+        "swap_p50_ms": _ms(lat["swap"], 0.5),
+        "swap_p99_ms": _ms(lat["swap"], 0.99),
+        "healthz_rps": round(h),
+        "swap_rps": round(w),
+        "ratio": round(w / h, 3),
+        "rps_samples": {k: [round(x) for x in v] for k, v in rates.items()},
+    }
+
+
+def run(
+    count: int = 16,
+    requests: int = 2000,
+    connections: int = 32,
+    seconds: float = 3.0,
+    large: int = 256,
+    rounds: int = 3,
+) -> dict[str, Any]:
+    """Start a server, build variant sets of the sample mesh, measure every case; the
+    JSON report."""
     port = _free_port()
     with tempfile.TemporaryDirectory(prefix="cleave-bench-swap-") as tmp:
         env = {**os.environ, "CLEAVE_STORE": str(Path(tmp) / "store")}
@@ -104,24 +170,21 @@ def run(
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
             base = f"http://127.0.0.1:{port}"
-            with httpx.Client(base_url=base, timeout=300) as http:
+            with httpx.Client(base_url=base, timeout=600) as http:
                 _wait_ready(http, proc)
-                res = http.post(
-                    "/v1/meshes/sample/variants", json={"pattern": "uniform-64", "count": count}
-                )
-                res.raise_for_status()
-                job = _wait_job(http, res.headers["location"])
-                mesh_id = job["result"]["mesh_id"]
-                sites = http.get(f"/v1/meshes/{mesh_id}/variants").json()["sets"][0]["variants"]
-            impact = [round(x + 0.01, 6) for x in sites[0]["site"]]
-            swap = _request(
-                "POST", f"/v1/meshes/{mesh_id}/swap", json.dumps({"impact": impact}).encode()
-            )
-            health = _request("GET", "/healthz")
-            lat_h = asyncio.run(_latencies(port, health, requests))
-            lat_s = asyncio.run(_latencies(port, swap, requests))
-            rate_h = asyncio.run(_throughput(port, health, connections, seconds))
-            rate_s = asyncio.run(_throughput(port, swap, connections, seconds))
+                mesh_id, small, small_sites = _build(http, count, 1)
+                plans = [
+                    (f"{count} variants, impact", small, small_sites, False),
+                    (f"{count} variants, impact and direction", small, small_sites, True),
+                ]
+                if large:
+                    _, big, big_sites = _build(http, large, 2)
+                    plans.append((f"{large} variants, impact", big, big_sites, False))
+            cases = []
+            for name, set_id, sites, direction in plans:
+                swaps = _swaps(mesh_id, set_id, sites, direction)
+                out = _case(port, swaps, requests, connections, seconds, rounds)
+                cases.append({"case": name, "variants": len(sites), **out})
         finally:
             proc.terminate()
             try:
@@ -130,22 +193,12 @@ def run(
                 proc.kill()
     return {
         "benchmark": "swap",
-        "variants": count,
-        "one_connection": {
-            "requests": requests,
-            "healthz_p50_ms": _ms(lat_h, 0.5),
-            "healthz_p99_ms": _ms(lat_h, 0.99),
-            "swap_p50_ms": _ms(lat_s, 0.5),
-            "swap_p99_ms": _ms(lat_s, 0.99),
-            "swap_mean_ms": round(1e3 * statistics.fmean(lat_s), 4),
-        },
-        "concurrent": {
-            "connections": connections,
-            "seconds": seconds,
-            "healthz_rps": round(rate_h),
-            "swap_rps": round(rate_s),
-            "ratio": round(rate_s / rate_h, 3),
-        },
+        "provenance": provenance(),
+        "one_connection_requests": requests,
+        "connections": connections,
+        "seconds_per_round": seconds,
+        "rounds": rounds,
+        "cases": cases,
         "goal": {"ratio": 0.8, "swap_p50_ms": 0.3},
     }
 

@@ -39,7 +39,32 @@ def fracture_table(report: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
-TABLES = {"fracture": fracture_table}
+def swap_table(report: dict[str, Any]) -> str:
+    """One row per case: p50/p99 on one connection, requests/s at N connections, ratio."""
+    rows = [
+        "| case | healthz p50 ms | swap p50 ms | swap p99 ms | healthz req/s | swap req/s | "
+        "swap / healthz |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for c in report["cases"]:
+        rows.append(
+            f"| {c['case']} | {c['healthz_p50_ms']:.3f} | {c['swap_p50_ms']:.3f} | "
+            f"{c['swap_p99_ms']:.3f} | {c['healthz_rps']:,} | {c['swap_rps']:,} | "
+            f"{c['ratio']:.2f}× |"
+        )
+    p = report["provenance"]
+    rows.append("")
+    rows.append(
+        f"{p['date']}, commit `{p['commit'][:12]}`, {p['cpu']} ({p['cores']} cores); "
+        f"{report['connections']} connections, {report['rounds']} alternating rounds of "
+        f"{report['seconds_per_round']:g} s per route (median); latency: "
+        f"{report['one_connection_requests']} requests per route on one connection, taking turns. "
+        f"Goal: ≥ {report['goal']['ratio']}× and p50 ≤ {report['goal']['swap_p50_ms']} ms."
+    )
+    return "\n".join(rows)
+
+
+TABLES = {"fracture": fracture_table, "swap": swap_table}
 
 
 def table(report: dict[str, Any]) -> str:

@@ -67,8 +67,11 @@ def test_performance_page_tables_are_generated_from_the_committed_json() -> None
             f"docs/performance.md is stale for {path.name}: run "
             f"`cleave-bench table {path.relative_to(REPO)} --doc docs/performance.md`"
         )
-        for case in report.get("cases", []):
-            assert all(len(s["samples_ms"]) >= 5 for s in case["sides"].values())
+        for case in report["cases"]:
+            if report["benchmark"] == "fracture":
+                assert all(len(s["samples_ms"]) >= 5 for s in case["sides"].values())
+            else:  # swap: both routes in every round
+                assert len(set(map(len, case["rps_samples"].values()))) == 1
 
 
 def test_fill_replaces_only_the_named_block() -> None:
