@@ -31,6 +31,13 @@ class LiveServer:
         self.thread.join(timeout=15)
 
 
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free now (for servers started in another process)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
 def start_server(settings: Settings, start_timeout: float = 180.0) -> LiveServer:
     """Start the app on 127.0.0.1:<free port>; return once it serves (start-up seeds and
     warms, hence the generous bound)."""

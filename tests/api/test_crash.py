@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import random
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -19,14 +18,9 @@ import httpx
 import pytest
 
 from cleave.api import frames
+from tests.live_server import free_port
 
 KILLS = 4
-
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def _serve(store: Path, port: int, *options: str) -> subprocess.Popen[bytes]:
@@ -70,7 +64,7 @@ def _stream_until_killed(base: str, seeds: list[int], acked: dict[str, int]) -> 
 @pytest.mark.slow  # four kills and restarts of a real server
 def test_acknowledged_results_survive_sigkill(tmp_path: Path) -> None:
     store = tmp_path / "store"
-    port = _free_port()
+    port = free_port()
     base = f"http://127.0.0.1:{port}"
     rng = random.Random(7)
     acked: dict[str, int] = {}

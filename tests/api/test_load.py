@@ -15,7 +15,8 @@ import httpx
 import pytest
 
 from cleave.api import frames
-from tests.api.test_crash import _free_port, _serve
+from tests.api.test_crash import _serve
+from tests.live_server import free_port
 
 CLIENTS = 16
 SECONDS = 24.0
@@ -30,7 +31,7 @@ def _rss_mb(pid: int) -> float:
 
 @pytest.mark.slow  # 24 s of load on a real server
 def test_sixteen_clients_get_answers_or_503_and_memory_levels_off(tmp_path: Path) -> None:
-    port = _free_port()
+    port = free_port()
     proc = _serve(tmp_path / "store", port, "--queue-size", "4", "--workers", "2")
     seeds = itertools.count()
     statuses: Counter[int] = Counter()

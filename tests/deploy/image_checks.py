@@ -35,8 +35,9 @@ from typing import Any
 
 import pytest
 
+from tests.live_server import free_port
+
 from .conftest import REPO
-from .test_entrypoint import free_port
 
 IMAGE = os.environ.get("CLEAVE_IMAGE", "localhost/cleave:test")
 TOOLS = Path(os.environ.get("TOOLS", REPO / ".tools" / "image"))

@@ -14,7 +14,6 @@ import os
 import re
 import shlex
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -26,17 +25,12 @@ import pytest
 import yaml
 
 import cleave_patterns as cp
+from tests.live_server import free_port
 
 from .conftest import BIN, DOCKER, REPO, Stage
 
 IMAGE_VENV = "/opt/venv"
 START_TIMEOUT = 300.0  # a cold kernel compile on a loaded 2-core machine
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 class ImageMap:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import time
 import urllib.error
@@ -22,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from cleave.store.s3 import S3Options, S3Store
+from tests.live_server import free_port
 
 REPO = Path(__file__).resolve().parents[2]
 MINIO = Path(os.environ.get("CLEAVE_MINIO") or REPO / ".tools" / "bin" / "minio")
@@ -71,12 +71,6 @@ def minio_binary() -> Path:
             pytrace=False,
         )
     return MINIO
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def _live(endpoint: str) -> bool:

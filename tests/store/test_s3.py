@@ -24,8 +24,8 @@ from cleave.cli import cli
 from cleave.errors import NotFoundError, StoreError
 from cleave.store import open_store
 from cleave.store.s3 import S3AccessError, S3Options, S3Store, S3UnreachableError, parse_url
-from tests.live_server import start_server
-from tests.store.conftest import Minio, free_port
+from tests.live_server import free_port, start_server
+from tests.store.conftest import Minio
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")

@@ -6,7 +6,6 @@ Playwright, which never downloads a browser of its own. Screenshots go to
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import time
 from collections.abc import Iterator
@@ -16,6 +15,8 @@ from typing import Any
 
 import httpx
 import pytest
+
+from tests.live_server import free_port
 
 REPO = Path(__file__).resolve().parents[2]
 CLEAVE = REPO / ".venv" / "bin" / "cleave"
@@ -42,19 +43,13 @@ class Server:
     api_key: str
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 @pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """``cleave serve`` in its own process on a free port, seeded and warm."""
     if not CLEAVE.exists():
         pytest.fail(f"{CLEAVE} is missing: run `make setup`")
     root = tmp_path_factory.mktemp("viewer-server")
-    port = _free_port()
+    port = free_port()
     args = ["serve", "--host", "127.0.0.1", "--port", str(port), "--store", str(root / "store")]
     log_path = root / "serve.log"
     url = f"http://127.0.0.1:{port}"

@@ -233,23 +233,6 @@ class Core:
             self.retention.read(id)
         return art
 
-    async def store_through(
-        self,
-        rid: str,
-        source: str,
-        pattern_id: str,
-        params: backend.FractureParams,
-        run: backend.Run,
-        fragments: list[backend.FragmentOut],
-        timings: dict[str, float],
-        glb: bytes | None = None,
-    ) -> Artifact:
-        """Store a finished result and return once it is stored (the stream's ``TAIL``
-        waits for this: an acknowledged result is in the store). A failure is logged,
-        counted and raised (:class:`StoreError`), so the client sees it."""
-        future = self.store_later(rid, source, pattern_id, params, run, fragments, timings, glb)
-        return await asyncio.wrap_future(future)
-
     def store_later(
         self,
         rid: str,
@@ -261,8 +244,11 @@ class Core:
         timings: dict[str, float],
         glb: bytes | None = None,
     ) -> Future[Artifact]:
-        """Write a finished result in the background; lookups of the result or its
-        fragments wait for it (:meth:`settle`), so none ever sees it half-written."""
+        """Write a finished result on a store writer; lookups of the result or its
+        fragments wait for it (:meth:`settle`), so none ever sees it half-written. The
+        fracture routes wait for the future before they acknowledge the result (the
+        stream's ``TAIL``, the GLB); a failure is logged, counted and raised as a
+        :class:`StoreError`, so the client sees it."""
         ids = [rid, *(f.id for f in fragments)]
 
         def write() -> Artifact:

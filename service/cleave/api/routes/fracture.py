@@ -178,7 +178,8 @@ async def _fracture(
             metrics.fractured(total, len(made), holder[0].fallback)
             core.replays.put(rid, b"".join(f.frame for f in made))
             # written through: TAIL acknowledges a stored result (a failure is a FAIL)
-            await core.store_through(rid, source, pattern_id, params, holder[0], made, timings)
+            stored = core.store_later(rid, source, pattern_id, params, holder[0], made, timings)
+            await asyncio.wrap_future(stored)
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)
         except Exception as exc:
             yield frames.failure(domain_problem(exc, path))
