@@ -30,8 +30,8 @@ import numpy as np
 
 from cleave.engine import FractureOptions, fracture, fracture_stream
 from cleave.engine import _manifold as mf
+from cleave.engine.cut.reference import source_manifold
 from cleave.engine.fracture import FractureStream, as_source
-from cleave.engine.kernel_manifold import source_manifold
 from cleave.prep import prepare_mesh
 from cleave.prep.model import PreparedMesh
 from cleave_bench.meshes import mesh_path, refine

@@ -6,8 +6,8 @@ import manifold3d as m3
 import numpy as np
 
 from cleave.engine import FractureResult, as_source
-from cleave.engine.cells import AlignedCells
 from cleave.engine.fracture import FractureStream
+from cleave.engine.placement.cells import AlignedCells
 from cleave.prep.model import PreparedMesh
 
 

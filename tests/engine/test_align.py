@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cleave.engine import align
-from cleave.engine.inside import inside_mesh
-from cleave.engine.source import source_from_prepared
+from cleave.engine.source.inside import inside_mesh
+from cleave.engine.source.surface import source_from_prepared
 from cleave.errors import FractureError
 from tests.engine.conftest import prepared
 

@@ -13,7 +13,7 @@ import trimesh
 
 import cleave_patterns
 from cleave.engine import FractureOptions, fracture
-from cleave.engine.collision_report import collision_report
+from cleave.engine.collision.report import collision_report
 from cleave.engine.model import FractureResult
 from cleave.prep import prepare_mesh
 from cleave.prep.model import ConvexPiece, PreparedMesh

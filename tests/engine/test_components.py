@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cleave.engine._islands_kernel import components_masked, soup_components
-from cleave.engine.source import _edge_pairs
+from cleave.engine.islands._islands_kernel import components_masked, soup_components
+from cleave.engine.source.surface import _edge_pairs
 
 # a cube: 8 corners, 12 outward triangles (closed, oriented)
 _CUBE = np.array(

@@ -12,7 +12,7 @@ import trimesh
 
 import cleave_patterns
 from cleave.engine import fracture
-from cleave.engine.glb import render_arrays
+from cleave.engine.output.glb import render_arrays
 from cleave.prep.model import SurfaceMesh
 from tests.engine.conftest import centre, covering_scale, prepared
 

@@ -16,9 +16,9 @@ import trimesh
 
 import cleave_patterns
 from cleave.engine import FractureOptions, fracture
-from cleave.engine.glb import GlbNode, write_glb
-from cleave.engine.gltf_physics import BodyPhysics, principal_inertia
 from cleave.engine.model import SCHEMA_VERSION, FractureResult
+from cleave.engine.output.glb import GlbNode, write_glb
+from cleave.engine.output.gltf_physics import BodyPhysics, principal_inertia
 from cleave.prep import prepare_mesh
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
 

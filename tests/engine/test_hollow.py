@@ -14,7 +14,7 @@ import trimesh
 
 import cleave_patterns
 from cleave.engine import FractureOptions, FractureResult, as_source, fracture, fracture_stream
-from cleave.engine.physics import mass_properties
+from cleave.engine.physics.bodies import mass_properties
 from cleave.prep import topology as topo
 from cleave.prep.model import PreparedMesh, SurfaceMesh
 from cleave_patterns import Pattern

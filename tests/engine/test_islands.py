@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cleave.engine._manifold import Piece
-from cleave.engine.islands import merge_rows
+from cleave.engine.islands.merge import merge_rows
 from tests.engine.test_physics import _box
 
 

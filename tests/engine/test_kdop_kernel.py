@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from cleave.engine._kdop_kernel import (
+from cleave.engine.physics._kdop_kernel import (
     _argsort_small,
     kdop,
     kdop_corners,
@@ -13,7 +13,7 @@ from cleave.engine._kdop_kernel import (
     mass_many,
     piece_sums,
 )
-from cleave.engine.physics import (
+from cleave.engine.physics.bodies import (
     _MULT,
     _directions,
     _kdop_corners,
@@ -182,8 +182,8 @@ def test_kdop_many_is_kdop_row_by_row() -> None:
 def test_hull_kernels_are_the_numpy_definitions() -> None:
     from scipy.spatial import ConvexHull
 
-    from cleave.engine._kdop_kernel import hull_arrays, hull_normals
-    from cleave.engine.physics import _hull_piece
+    from cleave.engine.physics._kdop_kernel import hull_arrays, hull_normals
+    from cleave.engine.physics.bodies import _hull_piece
 
     rng = np.random.default_rng(4)
     for pts in (rng.normal(size=(50, 3)), np.round(rng.normal(size=(60, 3)) * 2)):

@@ -6,7 +6,7 @@ import numpy as np
 
 import cleave_patterns
 from cleave.engine import fracture
-from cleave.engine.physics import collision_hull, initial_velocity, mass_properties
+from cleave.engine.physics.bodies import collision_hull, initial_velocity, mass_properties
 from tests.engine.conftest import centre, covering_scale, prepared
 
 
@@ -94,7 +94,7 @@ def test_initial_velocity_falls_off_with_distance() -> None:
 
 def test_batched_physics_equals_one_fragment_at_a_time() -> None:
     """The one-pass physics of all fragments gives what the per-mesh functions give."""
-    from cleave.engine.physics import initial_velocities, piece_physics
+    from cleave.engine.physics.bodies import initial_velocities, piece_physics
 
     pm = prepared("spot.obj")
     pat = cleave_patterns.build("uniform-64")

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 
 import cleave_patterns
-from cleave.engine import kernel_fast
-from cleave.engine.align import Alignment
-from cleave.engine.cells import align_cells
+from cleave.engine.cut import fast as kernel_fast
+from cleave.engine.placement.align import Alignment
+from cleave.engine.placement.cells import align_cells
 
 
 def _alignment(spin: float) -> Alignment:

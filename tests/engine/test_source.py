@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cleave.engine.fracture import as_source
-from cleave.engine.source import _edge_pairs, spatially_ordered
+from cleave.engine.source.surface import _edge_pairs, spatially_ordered
 from cleave.errors import FractureError
 from cleave.prep.model import SurfaceMesh
 from tests.engine.conftest import prepared

@@ -17,7 +17,7 @@ import pytest
 
 import cleave_patterns
 from cleave.engine import FractureOptions, fracture
-from cleave.engine.loading import load_prepared
+from cleave.engine.source.loading import load_prepared
 from cleave.errors import FractureError
 from cleave.prep import DecomposeParams, PrepareParams, prepare_mesh
 from cleave.prep.materials import INTERIOR_NAME

@@ -22,12 +22,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from cleave.engine import _cap_kernel as capk
-from cleave.engine import _cut_kernel as ck
-from cleave.engine import _walk as _walk_mod
-from cleave.engine import _walk_kernel as wk
-from cleave.engine._walk import EAR_MAX, triangulate_regions
-from cleave.engine._walk_earcut import earclip
+from cleave.engine.cut import _cap_kernel as capk
+from cleave.engine.cut import _cut_kernel as ck
+from cleave.engine.cut import _walk_kernel as wk
+from cleave.engine.cut import walk as _walk_mod
+from cleave.engine.cut._walk_earcut import earclip
+from cleave.engine.cut.walk import EAR_MAX, triangulate_regions
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]

@@ -72,7 +72,7 @@ def fracture(
     """Fracture MESH (raw mesh, prepared on the fly, or a prepared artifact) into a GLB."""
     from cleave.engine import FractureOptions
     from cleave.engine import fracture as run
-    from cleave.engine.loading import load_prepared, resolve_pattern
+    from cleave.engine.source.loading import load_prepared, resolve_pattern
 
     t0 = time.perf_counter()
     prepared = load_prepared(mesh)
@@ -114,7 +114,7 @@ def fracture(
     summary["timings_ms"]["load_or_prepare"] = round(t_prep * 1e3, 3)
     summary["timings_ms"]["fracture_and_glb"] = round(t_frac * 1e3, 3)
     if as_json:
-        from cleave.engine.collision_report import collision_report
+        from cleave.engine.collision.report import collision_report
 
         summary["collision_check"] = collision_report(result.fragments, float(prepared.volume))
         emit_json(summary)

@@ -41,7 +41,7 @@ def build(
     as_json: bool,
 ) -> None:
     """Fracture MESH at COUNT sites spread over its surface; write GLBs + manifest."""
-    from cleave.engine.loading import load_prepared, resolve_pattern
+    from cleave.engine.source.loading import load_prepared, resolve_pattern
     from cleave.variants import build_variants, write_variant_dir
 
     prepared = load_prepared(mesh)

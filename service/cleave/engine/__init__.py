@@ -2,7 +2,6 @@
 physics data (library API; the CLI and the HTTP service call it)."""
 
 from cleave.engine._parallel import engine_threads, set_engine_threads
-from cleave.engine.align import Alignment, align
 from cleave.engine.fracture import (
     ENGINE_VERSION,
     FractureStream,
@@ -12,7 +11,8 @@ from cleave.engine.fracture import (
 )
 from cleave.engine.model import SCHEMA_VERSION, FractureResult, Fragment
 from cleave.engine.options import FractureOptions
-from cleave.engine.source import INTERIOR_MATERIAL, Source
+from cleave.engine.placement.align import Alignment, align
+from cleave.engine.source.surface import INTERIOR_MATERIAL, Source
 
 __all__ = [
     "ENGINE_VERSION",

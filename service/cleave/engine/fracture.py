@@ -10,20 +10,21 @@ from typing import Any
 
 import numpy as np
 
-from cleave.engine import kernel_fast, kernel_manifold
 from cleave.engine._gc import paused
 from cleave.engine._parallel import run_parts
-from cleave.engine.align import Alignment, Cover, align
-from cleave.engine.assemble import Assembled, assemble
-from cleave.engine.bonds import bond_graph
-from cleave.engine.cells import AlignedCells, align_cells
-from cleave.engine.collision import FragmentPart, compound_shapes
-from cleave.engine.islands import RawIsland, merge_tiny, order
-from cleave.engine.kernel_fast import FastCutError
+from cleave.engine.attributes.assemble import Assembled, assemble
+from cleave.engine.collision.shapes import FragmentPart, compound_shapes
+from cleave.engine.cut import fast as kernel_fast
+from cleave.engine.cut import reference as kernel_manifold
+from cleave.engine.cut.fast import FastCutError
+from cleave.engine.islands.merge import RawIsland, merge_tiny, order
 from cleave.engine.model import FractureResult, Fragment
 from cleave.engine.options import FractureOptions
-from cleave.engine.physics import PiecePhysics, initial_velocities, piece_physics
-from cleave.engine.source import Source, source_from_prepared, source_from_surface
+from cleave.engine.physics.bodies import PiecePhysics, initial_velocities, piece_physics
+from cleave.engine.physics.bonds import bond_graph
+from cleave.engine.placement.align import Alignment, Cover, align
+from cleave.engine.placement.cells import AlignedCells, align_cells
+from cleave.engine.source.surface import Source, source_from_prepared, source_from_surface
 from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
 from cleave_geometry.canonical import content_id

@@ -9,9 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.engine._gc import paused
-from cleave.engine.align import Alignment
-from cleave.engine.glb import GlbNode, write_glb
-from cleave.engine.gltf_physics import BodyPhysics, principal_inertia
+from cleave.engine.output.glb import GlbNode, write_glb
+from cleave.engine.output.gltf_physics import BodyPhysics, principal_inertia
+from cleave.engine.placement.align import Alignment
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 
 FloatArray = NDArray[np.float64]

@@ -16,8 +16,8 @@ import numpy as np
 
 from cleave.engine._manifold import Piece
 from cleave.engine._parallel import engine_ready
-from cleave.engine.islands import RawIsland, merge_tiny
-from cleave.engine.physics import collision_hull, mass_properties
+from cleave.engine.islands.merge import RawIsland, merge_tiny
+from cleave.engine.physics.bodies import collision_hull, mass_properties
 from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern
 

@@ -15,7 +15,7 @@ arrays with CSR offsets:
 :func:`walk` turns them into boundary loops (key lists; outer loops counter-clockwise,
 holes clockwise): where a chain ends on the polygon's boundary, the loop continues
 counter-clockwise along the boundary to the next chain start. This module is private;
-:mod:`cleave.engine.kernel_fast` is its entry point.
+:mod:`cleave.engine.cut.fast` is its entry point.
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
-from cleave.engine._kdop_kernel import (
+from cleave.engine._parallel import run_parts, split_weighted
+from cleave.engine.physics._kdop_kernel import (
     hull_arrays,
     hull_normals,
     kdop,
@@ -21,7 +22,6 @@ from cleave.engine._kdop_kernel import (
     polyhedral_integrals,
     support_box,
 )
-from cleave.engine._parallel import run_parts, split_weighted
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 
 FloatArray = NDArray[np.float64]
@@ -82,7 +82,7 @@ def piece_physics(meshes: Sequence[SurfaceMesh], density: float) -> list[PiecePh
     """:func:`mass_properties` and the exterior and cut (``generated``) areas of many
     closed meshes, bit-identical to :func:`mass_properties` but computed in two compiled
     passes: the sums of all meshes in one, their mass properties in one. (The collision
-    shapes are :mod:`cleave.engine.collision`'s.)"""
+    shapes are :mod:`cleave.engine.collision.shapes`'s.)"""
     if not meshes:
         return []
     k = len(meshes)

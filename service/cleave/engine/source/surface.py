@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine.uv import planar_uvs
+from cleave.engine.attributes.uv import planar_uvs
 from cleave.errors import FractureError
 from cleave.prep.materials import INTERIOR_NAME, InteriorStyle, MaterialSet
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh

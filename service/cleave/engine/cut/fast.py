@@ -14,18 +14,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine import _cap_kernel as cap_kernel
-from cleave.engine import _cut_kernel as ck
-from cleave.engine import _walk_kernel as wk
 from cleave.engine._gc import paused
 from cleave.engine._parallel import run_parts, split_even
-from cleave.engine._walk import WalkError, triangulate_regions
-from cleave.engine.cavities import CavityError, attach_cavities
-from cleave.engine.cells import AlignedCells
-from cleave.engine.inside import inside_mesh
-from cleave.engine.islands import RawIsland
-from cleave.engine.soup import SoupError, islands_from_soup
-from cleave.engine.source import Source
+from cleave.engine.cut import _cap_kernel as cap_kernel
+from cleave.engine.cut import _cut_kernel as ck
+from cleave.engine.cut import _walk_kernel as wk
+from cleave.engine.cut.cavities import CavityError, attach_cavities
+from cleave.engine.cut.walk import WalkError, triangulate_regions
+from cleave.engine.islands.merge import RawIsland
+from cleave.engine.islands.soup import SoupError, islands_from_soup
+from cleave.engine.placement.cells import AlignedCells
+from cleave.engine.source.inside import inside_mesh
+from cleave.engine.source.surface import Source
 
 FloatArray = NDArray[np.float64]
 

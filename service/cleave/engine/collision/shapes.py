@@ -30,12 +30,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine import _collision_kernel as kern
 from cleave.engine._parallel import run_parts, split_weighted
-from cleave.engine.cells import AlignedCells
-from cleave.engine.inside import inside_mesh, inside_surface
-from cleave.engine.kernel_fast import canonical_planes
-from cleave.engine.source import Source
+from cleave.engine.collision import _collision_kernel as kern
+from cleave.engine.cut.fast import canonical_planes
+from cleave.engine.placement.cells import AlignedCells
+from cleave.engine.source.inside import inside_mesh, inside_surface
+from cleave.engine.source.surface import Source
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 from cleave_geometry import _clip_kernel as clipk
 from cleave_geometry import _hull_kernel as hullk

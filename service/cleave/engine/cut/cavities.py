@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cleave.engine.islands import RawIsland, _merged_attrs, merge_rows
+from cleave.engine.islands.merge import RawIsland, _merged_attrs, merge_rows
 from cleave.errors import FractureError
 from cleave.prep.nesting import containers
 

@@ -2,7 +2,7 @@
 textures, samplers and images (the source's PNG / JPEG bytes in buffer views of the
 binary chunk), texture coordinates in glTF's convention, and tangents for normal maps.
 
-The writer (:mod:`cleave.engine.glb`) calls :func:`flip_v` and :func:`tangents` per node
+The writer (:mod:`cleave.engine.output.glb`) calls :func:`flip_v` and :func:`tangents` per node
 and :func:`add_materials` once. Output is byte-deterministic: textures, samplers and
 images are numbered by first use in material order.
 
@@ -51,7 +51,7 @@ class Chunk(Protocol):
 
 def flip_v(blob: NDArray[np.uint8], count: int) -> None:
     """Turn the UVs of a rendered node (``count`` vertices; see
-    :func:`cleave.engine._dedupe_kernel.render_vertices`) into glTF's ``(u, 1 - v)``."""
+    :func:`cleave.engine.output._dedupe_kernel.render_vertices`) into glTF's ``(u, 1 - v)``."""
     uv = blob[24 * count : 32 * count].view(np.float32).reshape(-1, 2)
     uv[:, 1] = np.float32(1.0) - uv[:, 1]
 

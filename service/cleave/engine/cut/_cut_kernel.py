@@ -11,7 +11,7 @@ vertex (closed fragments by construction), and each key's position is computed o
 
 Side tests use one plane per face for both of its cells (exactly negated; ties go to the
 lower cell index), so neighbouring cells agree on which side of a face a point lies.
-This module is private; :mod:`cleave.engine.kernel_fast` is its entry point.
+This module is private; :mod:`cleave.engine.cut.fast` is its entry point.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from cleave.engine._dedupe_kernel import dedupe
+from cleave.engine.output._dedupe_kernel import dedupe
 
 
 @nb.njit(cache=True)

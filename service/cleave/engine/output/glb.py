@@ -1,6 +1,6 @@
 """A minimal, byte-deterministic glTF 2.0 binary (GLB) writer: one node per fragment,
 one primitive per material, a summary in node ``extras`` and each node's rigid body as
-standard glTF physics (:mod:`cleave.engine.gltf_physics`)."""
+standard glTF physics (:mod:`cleave.engine.output.gltf_physics`)."""
 
 from __future__ import annotations
 
@@ -14,10 +14,10 @@ import numpy as np
 import orjson
 from numpy.typing import NDArray
 
-from cleave.engine._dedupe_kernel import render_vertices
 from cleave.engine._parallel import run_parts, split_weighted
-from cleave.engine.gltf_materials import add_materials, flip_v, normal_mapped, tangents
-from cleave.engine.gltf_physics import BodyPhysics, PhysicsWriter
+from cleave.engine.output._dedupe_kernel import render_vertices
+from cleave.engine.output.gltf_materials import add_materials, flip_v, normal_mapped, tangents
+from cleave.engine.output.gltf_physics import BodyPhysics, PhysicsWriter
 from cleave.prep.materials import MaterialSet
 from cleave.prep.model import SurfaceMesh
 
@@ -153,7 +153,7 @@ def write_glb(
     material_set: MaterialSet | None = None,
 ) -> bytes:
     """The GLB of ``nodes``; materials as ``material_set`` describes them (textures
-    embedded: :mod:`cleave.engine.gltf_materials`), else flat, ``interior`` as a cut
+    embedded: :mod:`cleave.engine.output.gltf_materials`), else flat, ``interior`` as a cut
     surface."""
     b = _Builder()
     physics = PhysicsWriter(b)

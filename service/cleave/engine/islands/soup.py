@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._islands_kernel import soup_components, split
 from cleave.engine._manifold import Piece
-from cleave.engine.assemble import attributes
-from cleave.engine.cells import AlignedCells
-from cleave.engine.islands import RawIsland
-from cleave.engine.source import Source
+from cleave.engine.attributes.assemble import attributes
+from cleave.engine.islands._islands_kernel import soup_components, split
+from cleave.engine.islands.merge import RawIsland
+from cleave.engine.placement.cells import AlignedCells
+from cleave.engine.source.surface import Source
 
 FloatArray = NDArray[np.float64]
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine.align import Alignment
+from cleave.engine.placement.align import Alignment
 from cleave_patterns import Pattern
 
 FloatArray = NDArray[np.float64]

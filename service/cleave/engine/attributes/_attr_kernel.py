@@ -167,7 +167,7 @@ def interior(
 
 @nb.njit(cache=True, inline="always")
 def tangent_basis(n0: float, n1: float, n2: float) -> tuple[float, ...]:
-    """:func:`cleave.engine.uv.plane_basis` of one unit normal, compiled: ``(u, v)`` with
+    """:func:`cleave.engine.attributes.uv.plane_basis` of one unit normal, compiled: ``(u, v)`` with
     ``u = n × e`` (``e`` the axis of ``n``'s smallest component) made unit, ``v = n × u``."""
     m0, m1, m2 = abs(n0), abs(n1), abs(n2)
     e0, e1, e2 = 0.0, 0.0, 0.0

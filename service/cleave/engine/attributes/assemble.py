@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._attr_kernel import exterior, interior
 from cleave.engine._manifold import Piece
 from cleave.engine._parallel import run_parts, split_even
-from cleave.engine.cells import AlignedCells
-from cleave.engine.source import Source
+from cleave.engine.attributes._attr_kernel import exterior, interior
+from cleave.engine.placement.cells import AlignedCells
+from cleave.engine.source.surface import Source
 from cleave.prep.model import SurfaceMesh
 
 FloatArray = NDArray[np.float64]

@@ -7,7 +7,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from cleave.engine._kdop_kernel import edge_cross
+from cleave.engine.physics._kdop_kernel import edge_cross
 
 
 @nb.njit(cache=True)

@@ -8,7 +8,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine.source import Source
+from cleave.engine.source.surface import Source
 
 FloatArray = NDArray[np.float64]
 

@@ -11,10 +11,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.engine import _manifold as mf
-from cleave.engine.cavities import attach_cavities
-from cleave.engine.cells import AlignedCells
-from cleave.engine.islands import RawIsland
-from cleave.engine.source import Source
+from cleave.engine.cut.cavities import attach_cavities
+from cleave.engine.islands.merge import RawIsland
+from cleave.engine.placement.cells import AlignedCells
+from cleave.engine.source.surface import Source
 
 
 def source_manifold(source: Source) -> mf.Manifold:

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._islands_kernel import fuse, touching
 from cleave.engine._manifold import Piece
-from cleave.engine.assemble import Attributes
+from cleave.engine.attributes.assemble import Attributes
+from cleave.engine.islands._islands_kernel import fuse, touching
 
 
 def merge_rows(a: Piece, b: Piece) -> tuple[Piece, NDArray[np.bool_] | None]:

@@ -1,4 +1,4 @@
-"""Numba kernels of the compound collision shapes (see :mod:`cleave.engine.collision`).
+"""Numba kernels of the compound collision shapes (see :mod:`cleave.engine.collision.shapes`).
 
 A *slot* is one candidate shape of a fragment: a hull of the source's decomposition,
 within one of the fragment's regions. Per fragment, every triangle is paired with the

@@ -1,5 +1,5 @@
 """Numba kernels of the fast cut's cap set-up: welded Voronoi vertex keys and face boxes.
-This module is private; :mod:`cleave.engine.kernel_fast` is its entry point.
+This module is private; :mod:`cleave.engine.cut.fast` is its entry point.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from cleave.engine._islands_kernel import find_root, union_lower
+from cleave.engine.islands._islands_kernel import find_root, union_lower
 
 
 @nb.njit(cache=True)

@@ -7,7 +7,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from cleave.engine._kdop_kernel import triangle_area
+from cleave.engine.physics._kdop_kernel import triangle_area
 
 
 @nb.njit(cache=True, nogil=True)

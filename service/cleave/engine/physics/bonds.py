@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._bonds_kernel import contact_pairs
-from cleave.engine.assemble import Assembled
-from cleave.engine.cells import AlignedCells
+from cleave.engine.attributes.assemble import Assembled
+from cleave.engine.physics._bonds_kernel import contact_pairs
+from cleave.engine.placement.cells import AlignedCells
 
 ContactKey = tuple[str, int, int]
 

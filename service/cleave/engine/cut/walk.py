@@ -1,9 +1,9 @@
 """Triangulation of the fast cut's planar regions (the loops of
-:func:`cleave.engine._walk_kernel.walk`), all regions at once.
+:func:`cleave.engine.cut._walk_kernel.walk`), all regions at once.
 
 A region without loops has no triangles, a single three-key loop is its own triangle.
 Every other region is projected on its plane; a single loop is ear-clipped with
-certified orientations (:mod:`cleave.engine._walk_earcut`), and so is each loop of a
+certified orientations (:mod:`cleave.engine.cut._walk_earcut`), and so is each loop of a
 region whose loops are all counter-clockwise (separate pieces of one cell face); the
 regions with holes, and the loops the ear clipper gives up on, are moved apart and
 triangulated by one call of manifold3d's triangulator (polygons with holes).
@@ -18,8 +18,8 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._attr_kernel import tangent_basis
-from cleave.engine._walk_earcut import earclip
+from cleave.engine.attributes._attr_kernel import tangent_basis
+from cleave.engine.cut._walk_earcut import earclip
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -32,7 +32,7 @@ class WalkError(Exception):
 @nb.njit(cache=True)
 def _basis(normals: np.ndarray, r: int, out: np.ndarray) -> None:
     """``out`` (3, 2): columns u, v, the tangent basis of
-    :func:`cleave.engine.uv.plane_basis` for the normal ``normals[r]``."""
+    :func:`cleave.engine.attributes.uv.plane_basis` for the normal ``normals[r]``."""
     n0, n1, n2 = normals[r, 0], normals[r, 1], normals[r, 2]
     ln = (n0 * n0 + n1 * n1 + n2 * n2) ** 0.5
     u0, u1, u2, v0, v1, v2 = tangent_basis(n0 / ln, n1 / ln, n2 / ln)

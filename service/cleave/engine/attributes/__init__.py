@@ -1,0 +1,1 @@
+"""Render attributes of cut pieces: exterior attributes from the source, interior UVs."""

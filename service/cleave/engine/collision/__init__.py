@@ -1,0 +1,1 @@
+"""Compound collision shapes: convex pieces of the decomposition ∩ cells, and their fit."""

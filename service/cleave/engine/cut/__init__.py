@@ -1,0 +1,1 @@
+"""The cut: the mesh split among the broken cells (locate, clip, caps), fast and reference paths."""

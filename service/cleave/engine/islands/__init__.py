@@ -1,0 +1,1 @@
+"""Islands: connected pieces per cell, the remainder, tiny pieces merged."""

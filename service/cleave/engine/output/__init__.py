@@ -1,0 +1,1 @@
+"""Output: the GLB writer, its materials and standard glTF physics."""

@@ -1,0 +1,1 @@
+"""Physics of fragments: mass properties, initial velocities, the bond graph."""

@@ -1,0 +1,1 @@
+"""The pattern placed in the mesh frame: alignment to the impact, aligned cells."""

@@ -1,0 +1,1 @@
+"""What a fracture cuts: the source surface, its inputs, point-in-mesh queries."""
