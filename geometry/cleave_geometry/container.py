@@ -27,7 +27,7 @@ import json
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 from numpy.typing import NDArray
@@ -139,26 +139,41 @@ def unpack(fmt: ContainerFormat, data: bytes) -> tuple[dict[str, Any], dict[str,
     out: dict[str, NDArray[Any]] = {}
     for entry, spec in zip(table, fmt.arrays, strict=True):
         name, dtype = spec.name, spec.dtype
-        if not isinstance(entry, dict) or entry.get("name") != name or entry.get("dtype") != dtype:
-            raise err(f"{what} array table: expected {name!r} ({dtype})")
-        shape = entry.get("shape")
-        offset = entry.get("offset")
-        if (
-            not isinstance(shape, list)
-            or len(shape) != 1 + len(spec.tail)
-            or not all(isinstance(d, int) and d >= 0 for d in shape)
-            or tuple(shape[1:]) != spec.tail
-            or not isinstance(offset, int)
-            or offset < 0
-            or offset % ALIGN
-        ):
-            raise err(f"{what} array {name!r} has a bad shape or offset")
+        shape, offset = _table_entry(fmt, spec, entry)
         count = int(np.prod(shape))
         if start + offset + count * np.dtype(dtype).itemsize > end:
             raise err(f"{what} array {name!r} runs past the end of the file")
         arr = np.frombuffer(data, dtype=dtype, count=count, offset=start + offset)
         out[name] = arr.reshape(shape)
     return header, out
+
+
+def _table_entry(fmt: ContainerFormat, spec: ArraySpec, entry: Any) -> tuple[list[int], int]:
+    """The shape and offset of ``spec``'s entry in a header's array table, checked."""
+    err, what = fmt.format_error, fmt.what
+    name, dtype = spec.name, spec.dtype
+    if not isinstance(entry, dict) or entry.get("name") != name or entry.get("dtype") != dtype:
+        raise err(f"{what} array table: expected {name!r} ({dtype})")
+    shape = entry.get("shape")
+    offset = entry.get("offset")
+    if not _is_shape(shape, spec.tail) or not _is_offset(offset):
+        raise err(f"{what} array {name!r} has a bad shape or offset")
+    return shape, offset
+
+
+def _is_shape(shape: Any, tail: tuple[int, ...]) -> TypeGuard[list[int]]:
+    """True if ``shape`` is a list of sizes ``[n, *tail]``."""
+    return (
+        isinstance(shape, list)
+        and len(shape) == 1 + len(tail)
+        and all(isinstance(d, int) and d >= 0 for d in shape)
+        and tuple(shape[1:]) == tail
+    )
+
+
+def _is_offset(offset: Any) -> TypeGuard[int]:
+    """True if ``offset`` is a non-negative, aligned integer."""
+    return isinstance(offset, int) and offset >= 0 and not offset % ALIGN
 
 
 __all__ = ["ArraySpec", "ContainerFormat", "pack", "read_header", "unpack"]
