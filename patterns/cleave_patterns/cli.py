@@ -78,6 +78,13 @@ def _with_kind_options(func: Any) -> Any:
     return func
 
 
+def _output_option(text: str) -> Any:
+    """The required ``-o/--output`` option: the file to write, described by ``text``."""
+    return click.option(
+        "-o", "--output", "output", required=True, type=click.Path(dir_okay=False), help=text
+    )
+
+
 @pattern.command("new")
 @click.option(
     "--kind", "kind", required=True, metavar="KIND", help="generator: " + ", ".join(KINDS)
@@ -101,14 +108,7 @@ def _with_kind_options(func: Any) -> Any:
     help="pattern space: " + ", ".join(REGION_KINDS),
 )
 @_with_kind_options
-@click.option(
-    "-o",
-    "--output",
-    "output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="pattern file to write (.cpat)",
-)
+@_output_option("pattern file to write (.cpat)")
 @click.option("--json", "as_json", is_flag=True, help="print the pattern's summary as JSON")
 def new(
     kind: str,
@@ -227,14 +227,7 @@ def info(file: str, as_json: bool) -> None:
 
 @pattern.command("export")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option(
-    "-o",
-    "--output",
-    "output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="JSON file to write ('-' for stdout)",
-)
+@_output_option("JSON file to write ('-' for stdout)")
 def export(file: str, output: str) -> None:
     """Write every cell as JSON: {"cells": [{"site", "vertices", "faces", "neighbors"}, …]}."""
     pat = fmt.load(file)
@@ -247,14 +240,7 @@ def export(file: str, output: str) -> None:
 
 @pattern.command("preview")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option(
-    "-o",
-    "--output",
-    "output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="PNG file to write",
-)
+@_output_option("PNG file to write")
 @click.option(
     "--size",
     default=900,

@@ -156,21 +156,35 @@ def _validate(cells: VoronoiCells, spec: PatternSpec, arrays: dict[str, Any]) ->
     n = cells.sites.shape[0]
     if n != spec.cells:
         raise PatternFormatError(f"pattern has {n} sites but its header says {spec.cells} cells")
+    _check_layout(cells, n)
+    _check_finite(arrays)
+    face_cell = np.repeat(np.arange(n), np.diff(cells.cell_face_offsets))
+    fv_face = np.repeat(np.arange(len(cells.face_neighbors)), np.diff(cells.face_vertex_offsets))
+    _check_indices(cells, n, face_cell, fv_face)
+    _check_volumes(cells, spec.region.volume)
+    _check_planes(cells, face_cell, fv_face)
+    _check_bonds(cells, arrays)
 
-    def offsets_ok(off: NDArray[Any], total: int, count: int) -> bool:
-        return (
-            off.shape == (count + 1,)
-            and off[0] == 0
-            and off[-1] == total
-            and bool(np.all(np.diff(off) >= 0))
-        )
 
+def _offsets_ok(off: NDArray[Any], total: int, count: int) -> bool:
+    """True if ``off`` splits ``total`` items into ``count`` runs (from 0, non-decreasing)."""
+    return (
+        off.shape == (count + 1,)
+        and off[0] == 0
+        and off[-1] == total
+        and bool(np.all(np.diff(off) >= 0))
+    )
+
+
+def _check_layout(cells: VoronoiCells, n: int) -> None:
+    """The offset arrays, the lengths of the per-face and per-cell arrays, and the
+    least vertices per face (3) and faces per cell (4)."""
     nf = len(cells.face_neighbors)
-    if not offsets_ok(cells.cell_vertex_offsets, len(cells.vertices), n):
+    if not _offsets_ok(cells.cell_vertex_offsets, len(cells.vertices), n):
         raise PatternFormatError("pattern cell_vertex_offsets are inconsistent")
-    if not offsets_ok(cells.cell_face_offsets, nf, n):
+    if not _offsets_ok(cells.cell_face_offsets, nf, n):
         raise PatternFormatError("pattern cell_face_offsets are inconsistent")
-    if not offsets_ok(cells.face_vertex_offsets, len(cells.face_vertices), nf):
+    if not _offsets_ok(cells.face_vertex_offsets, len(cells.face_vertices), nf):
         raise PatternFormatError("pattern face_vertex_offsets are inconsistent")
     per_face = [cells.face_normals, cells.face_offsets, cells.face_areas]
     if any(len(a) != nf for a in per_face) or len(cells.volumes) != n or len(cells.centroids) != n:
@@ -179,6 +193,10 @@ def _validate(cells: VoronoiCells, spec: PatternSpec, arrays: dict[str, Any]) ->
         np.diff(cells.cell_face_offsets) < 4
     ):
         raise PatternFormatError("pattern has a face with < 3 vertices or a cell with < 4 faces")
+
+
+def _check_finite(arrays: dict[str, Any]) -> None:
+    """The floating-point arrays have finite values only."""
     for name in (
         "sites",
         "vertices",
@@ -191,23 +209,37 @@ def _validate(cells: VoronoiCells, spec: PatternSpec, arrays: dict[str, Any]) ->
     ):
         if not np.all(np.isfinite(arrays[name])):
             raise PatternFormatError(f"pattern array {name!r} has non-finite values")
-    face_cell = np.repeat(np.arange(n), np.diff(cells.cell_face_offsets))
-    fv_face = np.repeat(np.arange(nf), np.diff(cells.face_vertex_offsets))
+
+
+def _check_indices(
+    cells: VoronoiCells, n: int, face_cell: NDArray[Any], fv_face: NDArray[Any]
+) -> None:
+    """Face vertices index their cell's vertices; face neighbours are cells or < 0."""
     nverts = np.diff(cells.cell_vertex_offsets)[face_cell[fv_face]]
     if np.any(cells.face_vertices < 0) or np.any(cells.face_vertices >= nverts):
         raise PatternFormatError("pattern face vertex index out of range")
     if np.any(cells.face_neighbors < -1) or np.any(cells.face_neighbors >= n):
         raise PatternFormatError("pattern face neighbour index out of range")
+
+
+def _check_volumes(cells: VoronoiCells, region_volume: float) -> None:
+    """Every cell has a positive volume and together they fill the region."""
     if np.any(cells.volumes <= 0):
         raise PatternFormatError("pattern has a cell with non-positive volume")
-    region_volume = spec.region.volume
     if abs(float(np.sum(cells.volumes)) - region_volume) > 1e-9 * region_volume:
         raise PatternFormatError("pattern cell volumes do not add up to the region volume")
-    # Every face vertex lies on its face's plane.
+
+
+def _check_planes(cells: VoronoiCells, face_cell: NDArray[Any], fv_face: NDArray[Any]) -> None:
+    """Every face vertex lies on its face's plane."""
     gv = cells.face_vertices.astype(np.int64) + cells.cell_vertex_offsets[face_cell[fv_face]]
     dist = np.einsum("ij,ij->i", cells.vertices[gv], cells.face_normals[fv_face])
     if np.any(np.abs(dist - cells.face_offsets[fv_face]) > 1e-7):
         raise PatternFormatError("pattern face vertices do not lie on their planes")
+
+
+def _check_bonds(cells: VoronoiCells, arrays: dict[str, Any]) -> None:
+    """The stored bond graph is the one the cells give."""
     pairs, areas = bond_graph(cells)
     if not (
         np.array_equal(pairs, arrays["bond_pairs"])

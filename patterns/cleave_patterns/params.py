@@ -163,23 +163,32 @@ def _coerce(kind: str, spec: ParamSpec, value: Any, cells: int) -> Any:
             return None
         raise PatternError(f"{label} is required")
     if spec.type == "bool":
-        if not isinstance(value, bool):
-            raise PatternError(f"{label} must be true or false, got {value!r}")
-        return value
+        return _as_bool(label, value)
     if spec.type == "int":
         return _check_range(label, spec, _as_int(label, value))
     if spec.type == "float":
         return _check_range(label, spec, _as_float(label, value))
     if spec.type in ("vec3", "ivec3"):
-        if isinstance(value, str):
-            value = [v for v in value.replace(";", ",").split(",") if v.strip()]
-        if not isinstance(value, list | tuple) or len(value) != 3:
-            raise PatternError(f"{label} needs three numbers x,y,z, got {value!r}")
-        conv = _as_int if spec.type == "ivec3" else _as_float
-        return [_check_range(label, spec, conv(label, v)) for v in value]
+        return _as_vec3(label, spec, value)
     if spec.type == "points":
         return _as_points(label, value)
     raise AssertionError(spec.type)  # pragma: no cover
+
+
+def _as_bool(label: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise PatternError(f"{label} must be true or false, got {value!r}")
+    return value
+
+
+def _as_vec3(label: str, spec: ParamSpec, value: Any) -> list[Any]:
+    """Three range-checked numbers (integers for ``ivec3``) from a list or ``"x,y,z"``."""
+    if isinstance(value, str):
+        value = [v for v in value.replace(";", ",").split(",") if v.strip()]
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise PatternError(f"{label} needs three numbers x,y,z, got {value!r}")
+    conv = _as_int if spec.type == "ivec3" else _as_float
+    return [_check_range(label, spec, conv(label, v)) for v in value]
 
 
 def _as_int(label: str, value: Any) -> int:
