@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import click
 import numpy as np
@@ -23,6 +24,8 @@ from cleave_patterns.params import KIND_HELP, KINDS, PARAMS, ParamSpec
 from cleave_patterns.pattern import PatternSpec, generate
 from cleave_patterns.progress import progress_bar
 from cleave_patterns.region import REGION_KINDS
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 def _print_json(data: Any) -> None:
@@ -78,7 +81,7 @@ def _with_kind_options(func: Any) -> Any:
     return func
 
 
-def _output_option(text: str) -> Any:
+def _output_option(text: str) -> Callable[[F], F]:
     """The required ``-o/--output`` option: the file to write, described by ``text``."""
     return click.option(
         "-o", "--output", "output", required=True, type=click.Path(dir_okay=False), help=text
