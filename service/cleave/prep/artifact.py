@@ -80,28 +80,11 @@ def mesh_id(source_sha256: str, params: dict[str, Any]) -> str:
 def to_bytes(prepared: PreparedMesh) -> bytes:
     """Serialise ``prepared`` canonically (timings — ``seconds``, ``timings`` — are not stored)."""
     s = prepared.surface
-    hv = [h.vertices for h in prepared.hulls]
-    ht = [h.triangles for h in prepared.hulls]
-    grid = prepared.grid
-    images = [] if s.material_set is None else [i.data for i in s.material_set.images()]
     values: dict[str, NDArray[Any]] = {
-        "positions": s.positions,
-        "triangles": s.triangles,
-        "corner_uvs": s.corner_uvs if s.corner_uvs is not None else np.zeros((0, 3, 2)),
-        "corner_normals": s.corner_normals,
-        "materials": s.materials,
-        "generated": s.generated.astype(np.uint8),
-        "hull_vertex_offsets": np.cumsum([0] + [len(v) for v in hv]),
-        "hull_vertices": np.concatenate(hv) if hv else np.zeros((0, 3)),
-        "hull_triangle_offsets": np.cumsum([0] + [len(t) for t in ht]),
-        "hull_triangles": np.concatenate(ht) if ht else np.zeros((0, 3)),
-        "grid_origin": grid.origin if grid else np.zeros(0),
-        "grid_cell": grid.cell if grid else np.zeros(0),
-        "grid_dims": grid.dims if grid else np.zeros(0),
-        "grid_starts": grid.starts if grid else np.zeros(0),
-        "grid_items": grid.items if grid else np.zeros(0),
-        "image_offsets": np.cumsum([0] + [len(d) for d in images]),
-        "image_data": np.frombuffer(b"".join(images), dtype=np.uint8),
+        **_surface_arrays(s),
+        **_hull_arrays(prepared.hulls),
+        **_grid_arrays(prepared.grid),
+        **_image_arrays(s),
     }
     decomposition = {
         k: v for k, v in prepared.decomposition.items() if k not in ("seconds", "timings")
@@ -122,6 +105,50 @@ def to_bytes(prepared: PreparedMesh) -> bytes:
         "source": prepared.source,
     }
     return pack(CONTAINER, header, values)
+
+
+def _surface_arrays(s: SurfaceMesh) -> dict[str, NDArray[Any]]:
+    """The surface's arrays (corner UVs empty when it has none)."""
+    return {
+        "positions": s.positions,
+        "triangles": s.triangles,
+        "corner_uvs": s.corner_uvs if s.corner_uvs is not None else np.zeros((0, 3, 2)),
+        "corner_normals": s.corner_normals,
+        "materials": s.materials,
+        "generated": s.generated.astype(np.uint8),
+    }
+
+
+def _hull_arrays(hulls: tuple[ConvexPiece, ...]) -> dict[str, NDArray[Any]]:
+    """The hulls' vertices and triangles, each concatenated, with their offsets."""
+    hv = [h.vertices for h in hulls]
+    ht = [h.triangles for h in hulls]
+    return {
+        "hull_vertex_offsets": np.cumsum([0] + [len(v) for v in hv]),
+        "hull_vertices": np.concatenate(hv) if hv else np.zeros((0, 3)),
+        "hull_triangle_offsets": np.cumsum([0] + [len(t) for t in ht]),
+        "hull_triangles": np.concatenate(ht) if ht else np.zeros((0, 3)),
+    }
+
+
+def _grid_arrays(grid: TriangleGrid | None) -> dict[str, NDArray[Any]]:
+    """The triangle grid's arrays (all empty without a grid)."""
+    return {
+        "grid_origin": grid.origin if grid else np.zeros(0),
+        "grid_cell": grid.cell if grid else np.zeros(0),
+        "grid_dims": grid.dims if grid else np.zeros(0),
+        "grid_starts": grid.starts if grid else np.zeros(0),
+        "grid_items": grid.items if grid else np.zeros(0),
+    }
+
+
+def _image_arrays(s: SurfaceMesh) -> dict[str, NDArray[Any]]:
+    """The texture images' file bytes, concatenated, with their offsets."""
+    images = [] if s.material_set is None else [i.data for i in s.material_set.images()]
+    return {
+        "image_offsets": np.cumsum([0] + [len(d) for d in images]),
+        "image_data": np.frombuffer(b"".join(images), dtype=np.uint8),
+    }
 
 
 def is_artifact(data: bytes) -> bool:

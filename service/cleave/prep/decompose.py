@@ -63,10 +63,30 @@ def decompose(
     manifold: Any, params: DecomposeParams, progress: ProgressCallback | None = None
 ) -> tuple[tuple[ConvexPiece, ...], dict[str, Any]]:
     """Convex pieces covering ``manifold`` and the report (pieces, coverage, excess, seconds)."""
-    import manifold3d
-
     start = time.perf_counter()
     total = float(manifold.volume())
+    done = _split(manifold, params, total, progress)
+    if not done:  # only degenerate components: one hull of everything
+        done.append((manifold, manifold.hull()))
+    chosen = [h for _, h in done]
+    if params.merge_tolerance > 0:
+        chosen = merge_hulls(chosen, params.merge_tolerance * total)
+    if progress is not None:
+        progress(0.9)
+    pieces = [_budget(h, params.max_vertices) for h in chosen]
+    pieces.sort(key=lambda c: tuple(np.round(c.vertices.mean(axis=0), 12)))
+    report = _report(manifold, pieces, total, start)
+    if progress is not None:
+        progress(1.0)
+    return tuple(pieces), report
+
+
+def _split(
+    manifold: Any, params: DecomposeParams, total: float, progress: ProgressCallback | None
+) -> list[tuple[Any, Any]]:
+    """The pieces of ``manifold``, each with its hull: the most wasteful hull's piece is
+    split first, until every hull is within ``tolerance`` or the piece cap is reached.
+    Reports progress up to 0.8."""
     heap: list[tuple[float, int, Any, Any]] = []
     counter = 0
     done: list[Any] = []
@@ -102,20 +122,18 @@ def decompose(
             reported = max(reported, min(0.8, 0.8 * max(count, 1.0 - waste / initial)))
             progress(reported)
     done.extend((p, h) for _, _, p, h in heap)
-    if not done:  # only degenerate components: one hull of everything
-        done.append((manifold, manifold.hull()))
-    chosen = [h for _, h in done]
-    if params.merge_tolerance > 0:
-        chosen = merge_hulls(chosen, params.merge_tolerance * total)
-    if progress is not None:
-        progress(0.9)
-    pieces = [_budget(h, params.max_vertices) for h in chosen]
-    pieces.sort(key=lambda c: tuple(np.round(c.vertices.mean(axis=0), 12)))
+    return done
+
+
+def _report(manifold: Any, pieces: list[ConvexPiece], total: float, start: float) -> dict[str, Any]:
+    """How well the hulls of ``pieces`` cover ``manifold`` (and its cavities)."""
+    import manifold3d
+
     hulls = [manifold3d.Manifold.hull_points(c.vertices) for c in pieces]
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
     inside = float((union ^ manifold).volume())
     n_cavities, space = cavities(manifold)
-    report = {
+    return {
         "method": "recursive plane splitting, hull merging, convex hulls (manifold3d)",
         "pieces": len(pieces),
         "max_piece_vertices": max(len(c.vertices) for c in pieces),
@@ -127,9 +145,6 @@ def decompose(
         else float((union ^ space).volume()) / float(space.volume()),
         "seconds": round(time.perf_counter() - start, 3),
     }
-    if progress is not None:
-        progress(1.0)
-    return tuple(pieces), report
 
 
 def merge_hulls(hulls: list[Any], max_added: float) -> list[Any]:

@@ -125,18 +125,26 @@ def estimate_triangles(data: bytes, fmt: str) -> int:
 
 
 def _gltf_triangles(data: bytes, fmt: str) -> int:
-    if fmt == "glb":
-        if len(data) < 20:
-            raise MeshFormatError(f"truncated GLB: {len(data)} bytes, header needs 20")
-        _magic, _version, length, chunk_len, _chunk_type = struct.unpack_from("<4sIIII", data, 0)
-        if length > len(data) or 20 + chunk_len > len(data):
-            raise MeshFormatError(
-                f"truncated GLB: header declares {max(length, 20 + chunk_len)} bytes "
-                f"but the file has {len(data)}"
-            )
-        raw = data[20 : 20 + chunk_len]
-    else:
-        raw = data
+    return _indexed_triangles(_gltf_document(_gltf_json(data, fmt)))
+
+
+def _gltf_json(data: bytes, fmt: str) -> bytes:
+    """The JSON of a ``.gltf`` file or of a GLB's first chunk."""
+    if fmt != "glb":
+        return data
+    if len(data) < 20:
+        raise MeshFormatError(f"truncated GLB: {len(data)} bytes, header needs 20")
+    _magic, _version, length, chunk_len, _chunk_type = struct.unpack_from("<4sIIII", data, 0)
+    if length > len(data) or 20 + chunk_len > len(data):
+        raise MeshFormatError(
+            f"truncated GLB: header declares {max(length, 20 + chunk_len)} bytes "
+            f"but the file has {len(data)}"
+        )
+    return data[20 : 20 + chunk_len]
+
+
+def _gltf_document(raw: bytes) -> dict[str, object]:
+    """The parsed glTF JSON, refused before parsing if it has too many values."""
     values = sum(raw.count(c) for c in (b"[", b"{", b",", b":"))
     if values > MAX_GLTF_JSON_VALUES:  # counted in a few ms; parsing them takes seconds
         raise MeshLimitError(
@@ -151,6 +159,11 @@ def _gltf_triangles(data: bytes, fmt: str) -> int:
         raise MeshFormatError("malformed glTF JSON: it is nested too deeply") from None
     if not isinstance(doc, dict):
         raise MeshFormatError("malformed glTF JSON: the document is not an object")
+    return doc
+
+
+def _indexed_triangles(doc: dict[str, object]) -> int:
+    """The triangles of the document's indexed primitives (index count // 3)."""
     # Every member is checked for its type: a wrong-typed one counts nothing here (the
     # importer refuses it later with a proper message).
     accessors = _members(doc, "accessors")
@@ -159,14 +172,20 @@ def _gltf_triangles(data: bytes, fmt: str) -> int:
         if not isinstance(mesh, dict):
             continue
         for prim in _members(mesh, "primitives"):
-            index = prim.get("indices") if isinstance(prim, dict) else None
-            if isinstance(index, bool) or not isinstance(index, int):
-                continue
-            accessor = accessors[index] if 0 <= index < len(accessors) else None
-            count = accessor.get("count", 0) if isinstance(accessor, dict) else 0
-            if isinstance(count, int) and not isinstance(count, bool) and count > 0:
-                total += count // 3
+            total += _primitive_triangles(prim, accessors)
     return total
+
+
+def _primitive_triangles(prim: object, accessors: list[object]) -> int:
+    """Index count // 3 of one primitive; 0 if it has no valid index accessor."""
+    index = prim.get("indices") if isinstance(prim, dict) else None
+    if isinstance(index, bool) or not isinstance(index, int):
+        return 0
+    accessor = accessors[index] if 0 <= index < len(accessors) else None
+    count = accessor.get("count", 0) if isinstance(accessor, dict) else 0
+    if isinstance(count, int) and not isinstance(count, bool) and count > 0:
+        return count // 3
+    return 0
 
 
 def _members(obj: dict[str, object], key: str) -> list[object]:

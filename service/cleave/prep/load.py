@@ -373,32 +373,54 @@ def _collect(scene: Any) -> list[_Part]:
         faces = np.asarray(geom.faces, dtype=np.int64)
         if faces.size == 0:
             continue
-        if vertices.ndim != 2 or vertices.shape[1] != 3:
-            raise MeshFormatError("malformed mesh: vertices do not have three coordinates")
-        if faces.ndim != 2 or faces.shape[1] != 3:
-            raise MeshFormatError("malformed mesh: faces are not triangles")
-        if faces.min() < 0 or faces.max() >= len(vertices):
-            raise MeshFormatError(
-                f"malformed mesh: a face references vertex {int(faces.max())} "
-                f"but there are only {len(vertices)} vertices"
-            )
-        if not np.all(np.isfinite(vertices)):
-            raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
+        _check_geometry(vertices, faces)
         uv = _uv_of(geom, len(vertices))
-        normals = None
-        if "vertex_normals" in geom._cache:
-            candidate = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
-            if candidate.shape == vertices.shape and np.all(np.isfinite(candidate)):
-                normals = candidate
+        normals = _cached_normals(geom, vertices)
         matrix = np.asarray(transform, dtype=np.float64)
         if not np.allclose(matrix, np.eye(4)):
-            vertices = vertices @ matrix[:3, :3].T + matrix[:3, 3]
-            if normals is not None:
-                normals = normals @ np.linalg.inv(matrix[:3, :3])
-            if np.linalg.det(matrix[:3, :3]) < 0:
-                faces = faces[:, ::-1].copy()
+            vertices, faces, normals = _to_world(matrix, vertices, faces, normals)
         parts.append(_Part(_material_name(geom, str(geom_name)), vertices, faces, uv, normals))
     return parts
+
+
+def _check_geometry(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> None:
+    """Refuse vertices that are not finite 3-vectors and faces that are not triangles of them."""
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise MeshFormatError("malformed mesh: vertices do not have three coordinates")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise MeshFormatError("malformed mesh: faces are not triangles")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise MeshFormatError(
+            f"malformed mesh: a face references vertex {int(faces.max())} "
+            f"but there are only {len(vertices)} vertices"
+        )
+    if not np.all(np.isfinite(vertices)):
+        raise MeshFormatError("malformed mesh: vertex coordinates contain NaN or infinity")
+
+
+def _cached_normals(geom: Any, vertices: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """The file's vertex normals (trimesh caches the ones it read), if finite, one per vertex."""
+    if "vertex_normals" in geom._cache:
+        candidate = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
+        if candidate.shape == vertices.shape and np.all(np.isfinite(candidate)):
+            return candidate
+    return None
+
+
+def _to_world(
+    matrix: NDArray[np.float64],
+    vertices: NDArray[np.float64],
+    faces: NDArray[np.int64],
+    normals: NDArray[np.float64] | None,
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64] | None]:
+    """Vertices, faces and normals moved by the node transform ``matrix`` (a mirroring
+    one reverses the faces' winding)."""
+    vertices = vertices @ matrix[:3, :3].T + matrix[:3, 3]
+    if normals is not None:
+        normals = normals @ np.linalg.inv(matrix[:3, :3])
+    if np.linalg.det(matrix[:3, :3]) < 0:
+        faces = faces[:, ::-1].copy()
+    return vertices, faces, normals
 
 
 def _uv_of(geom: Any, count: int) -> NDArray[np.float64] | None:

@@ -80,23 +80,52 @@ def repair(mesh: RawMesh) -> Repaired:
     closed = bool(np.all(table.counts == 2))
     flips, conflicts = topo.orientation_flips(tris, table)
     if closed and keep.all() and not flips.any() and conflicts == 0:
-        valid = _valid_as_is(mesh.positions, tris, table)
-        if valid is not None:
-            return Repaired(
-                positions=mesh.positions,
-                triangles=tris,
-                corner_uvs=mesh.corner_uvs,
-                corner_normals=mesh.corner_normals,
-                materials=mesh.materials,
-                generated=np.zeros(len(tris), bool),
-                material_names=mesh.material_names,
-                volume=topo.signed_volume(mesh.positions, tris),
-                repairs=[],
-                unchanged=True,
-                shells=len(valid.depth),
-                cavities=int(np.count_nonzero(~valid.outward)),
-            )
+        as_is = _as_is(mesh, tris, table)
+        if as_is is not None:
+            return as_is
     source = _Source(mesh, keep)
+    count, labels = _sheet_labels(tris, table, conflicts, repairs)
+    if flips.any():
+        repairs.append(f"re-wound {int(np.count_nonzero(flips))} triangles consistently")
+    tris = np.where(flips[:, None], tris[:, ::-1], tris)
+    sheets = [
+        _make_sheet(mesh, tris, source.materials, np.flatnonzero(labels == s)) for s in range(count)
+    ]
+    loops = sum(s.loops for s in sheets)
+    if loops:
+        caps = sum(len(s.tri) - int(np.count_nonzero(s.tri >= 0)) for s in sheets)
+        repairs.append(f"filled {loops} holes (boundary loops) with {caps} generated triangles")
+    solid = _solid_sheets(sheets, repairs)
+    return _assemble(source, solid, repairs, _orient_by_nesting(solid, repairs))
+
+
+def _as_is(mesh: RawMesh, tris: NDArray[np.int64], table: topo.EdgeTable) -> Repaired | None:
+    """``mesh`` unchanged if its closed, consistently wound shells face the way their
+    nesting says; None if some shell must be turned or may cross another."""
+    valid = _valid_as_is(mesh.positions, tris, table)
+    if valid is None:
+        return None
+    return Repaired(
+        positions=mesh.positions,
+        triangles=tris,
+        corner_uvs=mesh.corner_uvs,
+        corner_normals=mesh.corner_normals,
+        materials=mesh.materials,
+        generated=np.zeros(len(tris), bool),
+        material_names=mesh.material_names,
+        volume=topo.signed_volume(mesh.positions, tris),
+        repairs=[],
+        unchanged=True,
+        shells=len(valid.depth),
+        cavities=int(np.count_nonzero(~valid.outward)),
+    )
+
+
+def _sheet_labels(
+    tris: NDArray[np.int64], table: topo.EdgeTable, conflicts: int, repairs: list[str]
+) -> tuple[int, topo.IntArray]:
+    """The number of sheets and each triangle's sheet; refuses triangle soups and
+    non-orientable meshes."""
     nm = int(np.count_nonzero(table.non_manifold))
     if nm:
         repairs.append(f"split {nm} non-manifold edges into separate sheets")
@@ -110,16 +139,12 @@ def repair(mesh: RawMesh) -> Repaired:
         raise MeshError(
             f"the mesh is non-orientable ({conflicts} edges cannot be wound consistently)"
         )
-    if flips.any():
-        repairs.append(f"re-wound {int(np.count_nonzero(flips))} triangles consistently")
-    tris = np.where(flips[:, None], tris[:, ::-1], tris)
-    sheets = [
-        _make_sheet(mesh, tris, source.materials, np.flatnonzero(labels == s)) for s in range(count)
-    ]
-    loops = sum(s.loops for s in sheets)
-    if loops:
-        caps = sum(len(s.tri) - int(np.count_nonzero(s.tri >= 0)) for s in sheets)
-        repairs.append(f"filled {loops} holes (boundary loops) with {caps} generated triangles")
+    return count, labels
+
+
+def _solid_sheets(sheets: list[_Sheet], repairs: list[str]) -> list[_Sheet]:
+    """The sheets that enclose a volume (the flat ones dropped and reported); refuses a
+    mesh with none."""
     solid = [s for s in sheets if not _is_flat(s)]
     flat = len(sheets) - len(solid)
     if not solid:
@@ -138,7 +163,7 @@ def repair(mesh: RawMesh) -> Repaired:
             f"{100 * lost / max(total, 1e-300):.2g} % of the surface area; {reused} of them "
             "coincide with hole caps, which keep their attributes as visible surface)"
         )
-    return _assemble(source, solid, repairs, _orient_by_nesting(solid, repairs))
+    return solid
 
 
 class _Source:
