@@ -220,35 +220,35 @@ class LocalStore(Store):
         path = self.root / INDEX
         if not path.is_file():
             return False
-        index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
-        try:
-            lines = path.read_text(encoding="utf-8").splitlines()
-            for line in lines:
-                entry = json.loads(line)
-                kind = entry["kind"]
-                if entry["op"] == "put":
-                    index[kind][entry["id"]] = _artifact(entry)
-                elif entry["op"] == "delete":
-                    index[kind].pop(entry["id"], None)
-                else:
-                    return False
-        except (OSError, ValueError, KeyError, TypeError):
+        journal = _read_journal(path)
+        if journal is None:
             return False
-        # The journal must agree with the records on disk (a crash may lose a line).
+        index, lines = journal
+        if not self._agrees_with_disk(index) or not self._load_unread_records(index):
+            return False
+        self._index = index
+        if len(lines) > 2 * sum(len(v) for v in index.values()) + 100:
+            self.rebuild_index()  # compact a journal mostly made of superseded lines
+        return True
+
+    def _agrees_with_disk(self, index: dict[str, dict[str, Artifact]]) -> bool:
+        """True if the journal's index names the records on disk (a crash may lose a line)."""
         for kind in KINDS:
             on_disk = {p.stem for p in (self.root / kind).glob("*/*.json")}
             if on_disk != set(index[kind]):
                 return False
-        for kind in LISTED:  # a journal of an older store may lack them: read them now
+        return True
+
+    def _load_unread_records(self, index: dict[str, dict[str, Artifact]]) -> bool:
+        """Read into ``index`` the records of the listed kinds whose metadata the journal
+        lacks (a journal of an older store may); False if one cannot be read."""
+        for kind in LISTED:
             for key, artifact in list(index[kind].items()):
                 if artifact.meta is _UNREAD:
                     record = _read_record(self._paths(kind, key)[1])
                     if record is None:
                         return False
                     index[kind][key] = record
-        self._index = index
-        if len(lines) > 2 * sum(len(v) for v in index.values()) + 100:
-            self.rebuild_index()  # compact a journal mostly made of superseded lines
         return True
 
     def _clean(self) -> None:
@@ -273,6 +273,25 @@ def _slim(a: Artifact) -> Artifact:
     if a.kind in LISTED or a.meta is _UNREAD:
         return a
     return Artifact(a.kind, a.id, a.size, a.sha256, _UNREAD)
+
+
+def _read_journal(path: Path) -> tuple[dict[str, dict[str, Artifact]], list[str]] | None:
+    """The index the journal at ``path`` records, and its lines; None if it is unreadable."""
+    index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+        for line in lines:
+            entry = json.loads(line)
+            kind = entry["kind"]
+            if entry["op"] == "put":
+                index[kind][entry["id"]] = _artifact(entry)
+            elif entry["op"] == "delete":
+                index[kind].pop(entry["id"], None)
+            else:
+                return None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return index, lines
 
 
 def _artifact(entry: dict[str, Any]) -> Artifact:

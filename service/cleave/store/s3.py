@@ -432,27 +432,7 @@ class S3Store(Store):
         try:
             yield
         except ClientError as exc:
-            error = exc.response.get("Error", {})
-            code = str(error.get("Code", ""))
-            status = exc.response.get("ResponseMetadata", {}).get("HTTPStatusCode", 0)
-            if missing_ok and (code in _MISSING_CODES or code == "NoSuchBucket" or status == 404):
-                raise _MissingError from None
-            if conflict_ok and (
-                status in (409, 412) or code in ("BucketAlreadyOwnedByYou", "PreconditionFailed")
-            ):
-                raise _ConflictError from None
-            if code in _ACCESS_CODES or status == 403:
-                raise S3AccessError(
-                    f"cannot {what}: access to s3://{self.bucket} at {self._where} was "
-                    f"refused ({code or status}); check AWS_ACCESS_KEY_ID / "
-                    "AWS_SECRET_ACCESS_KEY"
-                ) from None
-            if code == "NoSuchBucket":
-                raise StoreError(
-                    f"cannot {what}: S3 bucket {self.bucket!r} does not exist at {self._where}"
-                ) from None
-            message = error.get("Message") or code or f"HTTP {status}"
-            raise StoreError(f"cannot {what} in s3://{self.bucket}: {message}") from None
+            raise self._client_error(exc, what, missing_ok, conflict_ok) from None
         except (NoCredentialsError, PartialCredentialsError):
             raise S3AccessError(
                 f"cannot {what}: no S3 credentials (set AWS_ACCESS_KEY_ID and "
@@ -464,6 +444,32 @@ class S3Store(Store):
             ) from None
         except BotoCoreError as exc:
             raise StoreError(f"cannot {what} in s3://{self.bucket}: {exc}") from None
+
+    def _client_error(
+        self, exc: ClientError, what: str, missing_ok: bool, conflict_ok: bool
+    ) -> Exception:
+        """The exception (or private signal) a botocore ``ClientError`` becomes."""
+        error = exc.response.get("Error", {})
+        code = str(error.get("Code", ""))
+        status = exc.response.get("ResponseMetadata", {}).get("HTTPStatusCode", 0)
+        if missing_ok and (code in _MISSING_CODES or code == "NoSuchBucket" or status == 404):
+            return _MissingError()
+        if conflict_ok and (
+            status in (409, 412) or code in ("BucketAlreadyOwnedByYou", "PreconditionFailed")
+        ):
+            return _ConflictError()
+        if code in _ACCESS_CODES or status == 403:
+            return S3AccessError(
+                f"cannot {what}: access to s3://{self.bucket} at {self._where} was "
+                f"refused ({code or status}); check AWS_ACCESS_KEY_ID / "
+                "AWS_SECRET_ACCESS_KEY"
+            )
+        if code == "NoSuchBucket":
+            return StoreError(
+                f"cannot {what}: S3 bucket {self.bucket!r} does not exist at {self._where}"
+            )
+        message = error.get("Message") or code or f"HTTP {status}"
+        return StoreError(f"cannot {what} in s3://{self.bucket}: {message}")
 
 
 class _MissingError(Exception):
