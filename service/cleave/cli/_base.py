@@ -1,15 +1,17 @@
-"""Shared CLI plumbing: one-line errors and JSON output."""
+"""Shared CLI plumbing: one-line errors, JSON output and options with a shown default."""
 
 from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
 
 import click
 
 from cleave_geometry.errors import CleaveError
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 class CleaveGroup(click.Group):
@@ -58,6 +60,13 @@ def _fail(message: str, code: int) -> None:
 def emit_json(data: Any) -> None:
     """Print ``data`` as indented JSON on stdout."""
     click.echo(json.dumps(data, indent=2, sort_keys=True, allow_nan=False))
+
+
+def option_with_default(
+    flag: str, kind: click.ParamType[Any, Any], default: Any, text: str
+) -> Callable[[F], F]:
+    """The option ``flag`` of type ``kind``, help ``text``, whose default ``--help`` shows."""
+    return click.option(flag, type=kind, default=default, show_default=True, help=text)
 
 
 def parse_vec3(value: str | None, name: str) -> tuple[float, float, float] | None:

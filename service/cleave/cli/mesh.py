@@ -11,7 +11,7 @@ from typing import Any
 
 import click
 
-from cleave.cli._base import emit_json
+from cleave.cli._base import emit_json, option_with_default
 from cleave.prep import (
     DecomposeParams,
     Limits,
@@ -33,19 +33,14 @@ def _read(path: str, limits: Limits) -> bytes:
 
 
 def _limit_options(func: Any) -> Any:
-    func = click.option(
+    func = option_with_default(
         "--max-triangles",
-        type=click.IntRange(1),
-        default=DEFAULT_MAX_TRIANGLES,
-        show_default=True,
-        help="refuse meshes with more triangles",
+        click.IntRange(1),
+        DEFAULT_MAX_TRIANGLES,
+        "refuse meshes with more triangles",
     )(func)
-    return click.option(
-        "--max-bytes",
-        type=click.IntRange(1),
-        default=DEFAULT_MAX_FILE_BYTES,
-        show_default=True,
-        help="refuse files larger than this",
+    return option_with_default(
+        "--max-bytes", click.IntRange(1), DEFAULT_MAX_FILE_BYTES, "refuse files larger than this"
     )(func)
 
 
@@ -120,33 +115,21 @@ def _print_prepared(report: dict[str, Any]) -> None:
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("-o", "--output", "out", type=click.Path(dir_okay=False), help="artifact path")
 @click.option("--json", "as_json", is_flag=True, help="print the summary as JSON")
-@click.option(
-    "--max-vertices",
-    type=click.IntRange(4, 255),
-    default=64,
-    show_default=True,
-    help="vertex budget per convex hull",
-)
-@click.option(
+@option_with_default("--max-vertices", click.IntRange(4, 255), 64, "vertex budget per convex hull")
+@option_with_default(
     "--tolerance",
-    type=click.FloatRange(0, 10, min_open=True),
-    default=DecomposeParams().tolerance,
-    show_default=True,
-    help="accepted hull excess per convex piece (relative)",
+    click.FloatRange(0, 10, min_open=True),
+    DecomposeParams().tolerance,
+    "accepted hull excess per convex piece (relative)",
 )
-@click.option(
-    "--max-pieces",
-    type=click.IntRange(1, 4096),
-    default=DecomposeParams().max_pieces,
-    show_default=True,
-    help="most convex pieces",
+@option_with_default(
+    "--max-pieces", click.IntRange(1, 4096), DecomposeParams().max_pieces, "most convex pieces"
 )
-@click.option(
+@option_with_default(
     "--merge-tolerance",
-    type=click.FloatRange(0, 1),
-    default=DecomposeParams().merge_tolerance,
-    show_default=True,
-    help="merge neighbouring hulls while a merge adds at most this fraction of the volume",
+    click.FloatRange(0, 1),
+    DecomposeParams().merge_tolerance,
+    "merge neighbouring hulls while a merge adds at most this fraction of the volume",
 )
 @_limit_options
 def prepare(
