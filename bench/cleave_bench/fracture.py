@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from cleave.engine import FractureOptions, fracture, fracture_stream
+from cleave.engine import FractureOptions, FractureRequest, fracture, fracture_stream
 from cleave.engine import _manifold as mf
 from cleave.engine.cut.reference import source_manifold
 from cleave.engine.fracture import FractureStream, as_source
@@ -59,7 +59,7 @@ def _surface_points(prepared: PreparedMesh, count: int, seed: int) -> list[Any]:
 def _local_radius(prepared: PreparedMesh, pattern: Pattern, impact: Any, seed: int) -> float:
     """The radius that breaks the ``20`` nearest cells that reach the mesh (found with an
     untimed full fracture)."""
-    full = fracture_stream(prepared, pattern, impact, None, None, None, seed)
+    full = fracture_stream(prepared, pattern, FractureRequest(impact, None, None, None, seed))
     reach = full.broken_cells
     d = np.sort(np.linalg.norm(full.cells.sites[reach] - full.alignment.origin, axis=1))
     k = min(20, len(d)) - 1
@@ -109,7 +109,11 @@ def _cleave_side(case: Case, options: FractureOptions | None, sink: list[Any]) -
     def side(r: int) -> None:
         rd = case.rounds[r]
         res = fracture(
-            case.prepared, case.pattern, rd.impact, None, rd.radius, None, rd.seed, options
+            case.prepared,
+            case.pattern,
+            FractureRequest(
+                rd.impact, None, rd.radius, None, rd.seed, options or FractureOptions()
+            ),
         )
         glb = res.to_glb()
         sink.append((res.summary(), len(glb)))
@@ -129,7 +133,9 @@ def _first_fracture(case: Case, repeats: int) -> dict[str, Any]:
     for _ in range(repeats):
         fresh = dataclasses.replace(case.prepared)
         t = time.perf_counter()
-        fracture(fresh, case.pattern, rd.impact, None, rd.radius, None, rd.seed).to_glb()
+        fracture(
+            fresh, case.pattern, FractureRequest(rd.impact, None, rd.radius, None, rd.seed)
+        ).to_glb()
         samples.append(1e3 * (time.perf_counter() - t))
     return spread(samples)
 
@@ -140,7 +146,9 @@ def run_case(case: Case, with_manifold: bool) -> dict[str, Any]:
     made: list[Any] = []
     slow: list[Any] = []
     streams = [
-        fracture_stream(case.prepared, case.pattern, rd.impact, None, rd.radius, None, rd.seed)
+        fracture_stream(
+            case.prepared, case.pattern, FractureRequest(rd.impact, None, rd.radius, None, rd.seed)
+        )
         for rd in case.rounds
     ]
     naive = [_naive(case.prepared, s) for s in streams]

@@ -92,7 +92,7 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
     import numpy as np
 
     from cleave.api import frames
-    from cleave.engine import FractureOptions, fracture_stream
+    from cleave.engine import FractureOptions, FractureRequest, fracture_stream
     from cleave.prep import from_bytes
     from cleave_patterns import build
 
@@ -136,7 +136,11 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
             }
 
         # Warm both sides once (seed 0), then measure repeats with fresh seeds.
-        list(fracture_stream(prepared, pattern, centre, direction, None, scale, 0).fragments())
+        list(
+            fracture_stream(
+                prepared, pattern, FractureRequest(centre, direction, None, scale, 0)
+            ).fragments()
+        )
         warm = http.post(url_fracture, json=body(0))
         warm.raise_for_status()
         http.get(f"/v1/results/{warm.headers['cleave-result']}")  # waits for the store write
@@ -153,7 +157,9 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
             seed = 1000 + i
             t0 = time.perf_counter()
             stream = fracture_stream(
-                prepared, pattern, centre, direction, None, scale, seed, FractureOptions()
+                prepared,
+                pattern,
+                FractureRequest(centre, direction, None, scale, seed, FractureOptions()),
             )
             first = None
             n = 0

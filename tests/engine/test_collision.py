@@ -12,7 +12,7 @@ import pytest
 import trimesh
 
 import cleave_patterns
-from cleave.engine import FractureOptions, fracture
+from cleave.engine import FractureOptions, FractureRequest, fracture
 from cleave.engine.collision.report import collision_report
 from cleave.engine.model import FractureResult
 from cleave.prep import prepare_mesh
@@ -88,7 +88,7 @@ CASES = [("torus", 24), ("l-shape", 16), ("hollow-box", 20)]
 def test_full_fracture_shapes_cover_fit_and_keep_apart(name: str, cells: int) -> None:
     pm = _mesh(name)
     impact = pm.bounds.mean(axis=0) + np.array([0.05, 0.02, 0.0])
-    r = fracture(pm, _pattern(cells), list(impact))
+    r = fracture(pm, _pattern(cells), FractureRequest(list(impact)))
     _check_shapes(r, 64, 128)
     report = _check_fit(r, pm)
     assert report["excess_median"] is not None and report["excess_median"] <= 0.10, report
@@ -100,7 +100,9 @@ def test_local_fracture_remainder_shapes(name: str, cells: int) -> None:
     lo, hi = pm.bounds
     impact = lo + np.array([0.25, 0.5, 0.5]) * (hi - lo)  # in the solid of each shape
     # the pattern covers the mesh from the impact: a radius of half its size breaks some
-    r = fracture(pm, _pattern(4 * cells), list(impact), radius=0.5 * float(np.max(hi - lo)))
+    r = fracture(
+        pm, _pattern(4 * cells), FractureRequest(list(impact), radius=0.5 * float(np.max(hi - lo)))
+    )
     assert any(f.remainder for f in r.fragments) and any(not f.remainder for f in r.fragments)
     _check_shapes(r, 64, 128)
     _check_fit(r, pm)
@@ -109,11 +111,13 @@ def test_local_fracture_remainder_shapes(name: str, cells: int) -> None:
 def test_shape_budget_and_count_options_hold() -> None:
     pm = _mesh("torus")
     opts = FractureOptions(hull_vertices=32, max_hulls=2)
-    r = fracture(pm, _pattern(12), [0.4, 0.0, 0.0], options=opts)
+    r = fracture(pm, _pattern(12), FractureRequest([0.4, 0.0, 0.0], options=opts))
     _check_shapes(r, 32, 2)
     _check_fit(r, pm)
     # a budget too small for a shape to keep within its cell still holds (and covers)
-    tiny = fracture(pm, _pattern(12), [0.4, 0.0, 0.0], options=FractureOptions(hull_vertices=8))
+    tiny = fracture(
+        pm, _pattern(12), FractureRequest([0.4, 0.0, 0.0], options=FractureOptions(hull_vertices=8))
+    )
     _check_shapes(tiny, 8, 128)
     report = collision_report(tiny.fragments, pm.volume)
     assert report["coverage_min"] is not None and report["coverage_min"] >= 0.999, report
@@ -125,7 +129,7 @@ def test_a_shape_never_leaves_its_cell() -> None:
     from cleave.engine.fracture import FractureStream
 
     pm = _mesh("torus")
-    st = FractureStream(pm, _pattern(24), [0.4, 0.0, 0.05])
+    st = FractureStream(pm, _pattern(24), FractureRequest([0.4, 0.0, 0.05]))
     cells = st.cells
     size = float(np.max(pm.bounds[1] - pm.bounds[0]))
     for f in st.result().fragments:
@@ -139,9 +143,9 @@ def test_a_shape_never_leaves_its_cell() -> None:
 
 def test_repeated_fracture_uses_the_fragments_own_shapes() -> None:
     pm = _mesh("l-shape")
-    first = fracture(pm, _pattern(8), [0.3, 0.3, 0.0])
+    first = fracture(pm, _pattern(8), FractureRequest([0.3, 0.3, 0.0]))
     parent = max(first.fragments, key=lambda f: f.volume)
-    child = fracture(parent, _pattern(8, seed=5), list(parent.center_of_mass))
+    child = fracture(parent, _pattern(8, seed=5), FractureRequest(list(parent.center_of_mass)))
     assert sum(f.volume for f in child.fragments) == pytest.approx(parent.volume, rel=1e-9)
     _check_shapes(child, 64, 128)
     report = collision_report(child.fragments, parent.volume)
@@ -151,8 +155,8 @@ def test_repeated_fracture_uses_the_fragments_own_shapes() -> None:
 
 def test_shapes_are_deterministic() -> None:
     pm = _mesh("torus")
-    a = fracture(pm, _pattern(24), [0.4, 0.0, 0.05])
-    b = fracture(pm, _pattern(24), [0.4, 0.0, 0.05])
+    a = fracture(pm, _pattern(24), FractureRequest([0.4, 0.0, 0.05]))
+    b = fracture(pm, _pattern(24), FractureRequest([0.4, 0.0, 0.05]))
     assert a.to_glb() == b.to_glb()
 
 
@@ -163,7 +167,9 @@ def test_bunny_meets_the_fit_targets(radius: float | None) -> None:
     with radius 0.03): median excess ≤ 10 %, p90 ≤ 30 %, remainders ≤ 15 %, every
     fragment ≥ 99.9 % covered, overlap ≤ 1 %."""
     pm = _mesh("stanford-bunny")
-    r = fracture(pm, cleave_patterns.build("uniform-200"), [0.0, 0.1, 0.0], radius=radius)
+    r = fracture(
+        pm, cleave_patterns.build("uniform-200"), FractureRequest([0.0, 0.1, 0.0], radius=radius)
+    )
     _check_shapes(r, 64, 128)
     report = _check_fit(r, pm)
     if radius is None:

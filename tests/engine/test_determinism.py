@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from cleave.api.sample import SAMPLE_FILENAME, sample_obj
-from cleave.engine import fracture
+from cleave.engine import FractureRequest, fracture, result_id
 from cleave.prep import prepare_mesh
 from cleave.prep.model import PreparedMesh
 from cleave.store import open_store
@@ -29,7 +29,7 @@ def _rock() -> PreparedMesh:
 
 
 def _glb(pattern: Pattern, radius: float | None = None) -> bytes:
-    return fracture(_rock(), pattern, IMPACT, None, radius, None, 3).to_glb()
+    return fracture(_rock(), pattern, FractureRequest(IMPACT, None, radius, None, 3)).to_glb()
 
 
 @pytest.mark.parametrize("name", ["uniform-64", "glass", "splinters"])
@@ -64,3 +64,16 @@ def test_another_process_makes_the_same_bytes() -> None:
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout == hashlib.sha256(_glb(build("uniform-64"))).hexdigest()
+
+
+def test_one_result_id_scheme_known_before_the_fracture() -> None:
+    """The engine stamps the ID the service computes beforehand (``result_id``); fragment
+    IDs follow from it, and any change to the request changes it."""
+    pattern = build("uniform-64")
+    request = FractureRequest(IMPACT, None, None, None, 3)
+    result = fracture(_rock(), pattern, request)
+    want = result_id(_rock().id, pattern.id, request)
+    assert result.id == want and want.startswith("res_") and len(want) == 36
+    assert all(f.id.startswith("frg_") for f in result.fragments)
+    assert result_id(_rock().id, pattern.id, FractureRequest(IMPACT, None, None, None, 4)) != want
+    assert result_id(_rock().id, pattern.id, FractureRequest(list(IMPACT), seed=3)) == want

@@ -18,7 +18,7 @@ import pytest
 import trimesh
 
 from cleave.api.sample import sample_obj
-from cleave.engine import FractureResult, fracture
+from cleave.engine import FractureRequest, FractureResult, fracture
 from cleave.prep import prepare_mesh
 from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern, build
@@ -61,7 +61,9 @@ def _fractures(name: str, rounds: int = 2) -> list[FractureResult]:
     for kind in KINDS:
         for seed in range(rounds):
             impact = tuple(float(x) for x in pos[rng.integers(len(pos))])
-            out.append(fracture(mesh, _pattern(kind), impact, None, None, None, seed))
+            out.append(
+                fracture(mesh, _pattern(kind), FractureRequest(impact, None, None, None, seed))
+            )
     return out
 
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 import cleave_patterns
-from cleave.engine import FractureOptions, as_source, fracture, fracture_stream
+from cleave.engine import FractureOptions, FractureRequest, as_source, fracture, fracture_stream
 from tests.engine.conftest import centre, covering_scale, prepared
 from tests.engine.invariants import (
     check_closed,
@@ -29,7 +31,9 @@ CLOSED = [
 def test_closed_meshes_keep_every_invariant(name: str, pattern: str) -> None:
     pm = prepared(name)
     pat = cleave_patterns.build(pattern)
-    stream = fracture_stream(pm, pat, centre(pm), (0.3, -0.2, 1.0), None, covering_scale(pm) / 2, 3)
+    stream = fracture_stream(
+        pm, pat, FractureRequest(centre(pm), (0.3, -0.2, 1.0), None, covering_scale(pm) / 2, 3)
+    )
     result = stream.result()
     assert result.fallback is None, result.fallback
     assert len(result.fragments) > 5
@@ -42,9 +46,9 @@ def test_closed_meshes_keep_every_invariant(name: str, pattern: str) -> None:
 def test_fast_kernel_matches_manifold_reference() -> None:
     pm = prepared("cow.obj")
     pat = cleave_patterns.build("uniform-64")
-    args = (pm, pat, centre(pm), (0.0, 0.0, 1.0), None, covering_scale(pm) / 2, 1)
-    fast = fracture(*args)
-    ref = fracture(*args, options=FractureOptions(kernel="manifold"))
+    req = FractureRequest(centre(pm), (0.0, 0.0, 1.0), None, covering_scale(pm) / 2, 1)
+    fast = fracture(pm, pat, req)
+    ref = fracture(pm, pat, replace(req, options=FractureOptions(kernel="manifold")))
     assert not fast.fallback
     vol = as_source(pm).volume
 
@@ -68,11 +72,7 @@ def test_exterior_uvs_match_the_input() -> None:
     r = fracture(
         pm,
         cleave_patterns.build("uniform-64"),
-        centre(pm),
-        (0, 0, 1),
-        None,
-        covering_scale(pm) / 2,
-        0,
+        FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 0),
     )
     stri = src.surface.positions[src.surface.triangles]
     checked = 0
@@ -110,7 +110,7 @@ def test_local_fracture_breaks_only_cells_within_the_radius() -> None:
     impact = pos[int(np.argmax(pos[:, 0]))]
     scale = covering_scale(pm) / 2
     radius = 0.25 * scale
-    stream = fracture_stream(pm, pat, impact, None, radius, scale, 0)
+    stream = fracture_stream(pm, pat, FractureRequest(impact, None, radius, scale, 0))
     r = stream.result()
     assert r.fallback is None, r.fallback
     d = np.linalg.norm(stream.cells.sites - impact, axis=1)
@@ -127,7 +127,9 @@ def test_local_fracture_breaks_only_cells_within_the_radius() -> None:
 def test_mesh_outside_the_pattern_stays_with_the_remainder() -> None:
     pm = prepared("fandisk.obj")
     pat = cleave_patterns.build("uniform-64")
-    stream = fracture_stream(pm, pat, centre(pm), (1, 0, 0), None, covering_scale(pm) / 6, 0)
+    stream = fracture_stream(
+        pm, pat, FractureRequest(centre(pm), (1, 0, 0), None, covering_scale(pm) / 6, 0)
+    )
     r = stream.result()
     rem = [f for f in r.fragments if f.remainder]
     assert rem and len(rem) < len(r.fragments)
@@ -139,11 +141,11 @@ def test_mesh_outside_the_pattern_stays_with_the_remainder() -> None:
 def test_tiny_pieces_are_merged_without_losing_mass() -> None:
     pm = prepared("cow.obj")
     pat = cleave_patterns.build("uniform-200")
-    args = (pm, pat, centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 1)
-    plain = fracture(*args)
+    req = FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 1)
+    plain = fracture(pm, pat, req)
     assert not plain.fallback
     threshold = 0.004
-    merged = fracture(*args, options=FractureOptions(min_volume=threshold))
+    merged = fracture(pm, pat, replace(req, options=FractureOptions(min_volume=threshold)))
     small = [f for f in plain.fragments if f.volume < threshold * pm.volume]
     assert small, "the test needs tiny pieces to merge"
     assert len(merged.fragments) < len(plain.fragments)
@@ -157,11 +159,7 @@ def test_a_cell_that_falls_apart_gives_one_fragment_per_island() -> None:
     r = fracture(
         pm,
         cleave_patterns.build("uniform-64"),
-        centre(pm),
-        (0, 0, 1),
-        None,
-        covering_scale(pm) / 2,
-        2,
+        FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 2),
     )
     by_cell: dict[int, list[int]] = {}
     for f in r.fragments:
@@ -182,11 +180,7 @@ def test_open_meshes_fracture_after_repair(name: str) -> None:
     stream = fracture_stream(
         pm,
         cleave_patterns.build("uniform-64"),
-        centre(pm),
-        (0, 0, 1),
-        None,
-        covering_scale(pm) / 2,
-        0,
+        FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 0),
     )
     r = stream.result()
     check_closed(r)
@@ -202,15 +196,13 @@ def test_repeated_fracture_of_a_fragment() -> None:
     first = fracture(
         pm,
         cleave_patterns.build("uniform-64"),
-        centre(pm),
-        (0, 0, 1),
-        None,
-        covering_scale(pm) / 2,
-        0,
+        FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 0),
     )
     big = max(first.fragments, key=lambda f: f.volume)
     c = big.center_of_mass
-    second = fracture(big, cleave_patterns.build("uniform-64"), c, (1, 0, 0), None, None, 5)
+    second = fracture(
+        big, cleave_patterns.build("uniform-64"), FractureRequest(c, (1, 0, 0), None, None, 5)
+    )
     assert all(f.parent_id == big.id for f in second.fragments)
     assert len(second.fragments) > 1
     total = sum(f.volume for f in second.fragments)
@@ -226,13 +218,13 @@ def test_repeated_fracture_of_a_fragment() -> None:
 def test_results_are_deterministic() -> None:
     pm = prepared("spot.obj")
     pat = cleave_patterns.build("impact-200")
-    a = fracture(pm, pat, centre(pm), None, None, None, 9)
-    b = fracture(pm, pat, centre(pm), None, None, None, 9)
+    a = fracture(pm, pat, FractureRequest(centre(pm), None, None, None, 9))
+    b = fracture(pm, pat, FractureRequest(centre(pm), None, None, None, 9))
     assert a.id == b.id
     assert [f.id for f in a.fragments] == [f.id for f in b.fragments]
     assert a.to_glb() == b.to_glb()
     assert all(fa.to_glb() == fb.to_glb() for fa, fb in zip(a.fragments, b.fragments, strict=True))
-    c = fracture(pm, pat, centre(pm), None, None, None, 10)
+    c = fracture(pm, pat, FractureRequest(centre(pm), None, None, None, 10))
     assert c.id != a.id
 
 
@@ -241,7 +233,9 @@ def test_sphere_region_stays_on_the_fast_path() -> None:
     pm = prepared("homer.obj")
     spec = cleave_patterns.PatternSpec.create("uniform", 150, 3, "sphere")
     pat = cleave_patterns.generate(spec)
-    stream = fracture_stream(pm, pat, centre(pm), (0.2, 0.5, -1), None, covering_scale(pm) / 2, 0)
+    stream = fracture_stream(
+        pm, pat, FractureRequest(centre(pm), (0.2, 0.5, -1), None, covering_scale(pm) / 2, 0)
+    )
     r = stream.result()
     assert r.fallback is None, r.fallback
     assert any(f.remainder for f in r.fragments)  # the ball does not cover the box corners
@@ -254,7 +248,9 @@ def test_a_mesh_inside_one_cell_is_one_fragment() -> None:
     pm = prepared("cow.obj")
     pat = cleave_patterns.build("uniform-64")
     # a huge pattern: the whole cow lies inside the cell around the impact
-    stream = fracture_stream(pm, pat, centre(pm), (0, 0, 1), None, 1e4 * covering_scale(pm), 0)
+    stream = fracture_stream(
+        pm, pat, FractureRequest(centre(pm), (0, 0, 1), None, 1e4 * covering_scale(pm), 0)
+    )
     r = stream.result()
     assert r.fallback is None, r.fallback
     assert len(r.fragments) == 1 and not r.fragments[0].remainder
@@ -287,10 +283,10 @@ def test_a_pattern_that_misses_the_mesh_leaves_it_whole(cells: int) -> None:
     pm = prepare_mesh(sample_obj(), "sample.obj")
     pat = generate(PatternSpec.create("uniform", cells, 0))
     # the sample rock spans about ±1; the pattern is small and far away
-    _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5], scale=0.1), pm)
-    _whole_mesh_is_the_remainder(fracture(pm, pat, [0, 0, 5], scale=1.0), pm)
+    _whole_mesh_is_the_remainder(fracture(pm, pat, FractureRequest([0, 0, 5], scale=0.1)), pm)
+    _whole_mesh_is_the_remainder(fracture(pm, pat, FractureRequest([0, 0, 5], scale=1.0)), pm)
     # by default the pattern is scaled to reach the whole mesh from the impact: no remainder
-    covered = fracture(pm, pat, [0, 0, 5])
+    covered = fracture(pm, pat, FractureRequest([0, 0, 5]))
     assert covered.fragments and not any(f.remainder for f in covered.fragments)
 
 
@@ -300,5 +296,8 @@ def test_small_pattern_beside_a_real_mesh_leaves_it_whole() -> None:
     far = [float(x) for x in hi + 3.0 * (hi - lo)]
     pat = cleave_patterns.build("uniform-64")
     _whole_mesh_is_the_remainder(
-        fracture(pm, pat, far, (1, 0, 0), None, 0.05 * float(np.linalg.norm(hi - lo)), 0), pm
+        fracture(
+            pm, pat, FractureRequest(far, (1, 0, 0), None, 0.05 * float(np.linalg.norm(hi - lo)), 0)
+        ),
+        pm,
     )

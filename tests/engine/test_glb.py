@@ -11,7 +11,7 @@ import pytest
 import trimesh
 
 import cleave_patterns
-from cleave.engine import fracture
+from cleave.engine import FractureRequest, fracture
 from cleave.engine.output.glb import render_arrays
 from cleave.prep.model import SurfaceMesh
 from tests.engine.conftest import centre, covering_scale, prepared
@@ -31,11 +31,7 @@ def test_glb_is_valid_and_loads_with_physics_extras(tmp_path: Path, gltf_validat
     r = fracture(
         pm,
         cleave_patterns.build("impact-200"),
-        centre(pm),
-        (0, 0, 1),
-        None,
-        covering_scale(pm) / 2,
-        4,
+        FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 4),
     )
     data = r.to_glb()
     path = tmp_path / "result.glb"
@@ -74,11 +70,7 @@ def test_single_fragment_glb_is_valid(tmp_path: Path, gltf_validate) -> None:  #
     r = fracture(
         pm,
         cleave_patterns.build("uniform-64"),
-        centre(pm),
-        None,
-        0.3 * covering_scale(pm),
-        covering_scale(pm) / 2,
-        0,
+        FractureRequest(centre(pm), None, 0.3 * covering_scale(pm), covering_scale(pm) / 2, 0),
     )
     rem = next(f for f in r.fragments if f.remainder)
     path = tmp_path / "one.glb"

@@ -15,7 +15,7 @@ import pytest
 import trimesh
 
 import cleave_patterns
-from cleave.engine import FractureOptions, fracture
+from cleave.engine import FractureOptions, FractureRequest, fracture
 from cleave.engine.model import SCHEMA_VERSION, FractureResult
 from cleave.engine.output.glb import GlbNode, write_glb
 from cleave.engine.output.gltf_physics import BodyPhysics, principal_inertia
@@ -101,7 +101,7 @@ def _box() -> PreparedMesh:
 @cache
 def _box_result() -> FractureResult:
     """A box fractured with the default (non-zero) velocities."""
-    return fracture(_box(), cleave_patterns.build("uniform-64"), [0.1, 0.05, 0.0])
+    return fracture(_box(), cleave_patterns.build("uniform-64"), FractureRequest([0.1, 0.05, 0.0]))
 
 
 def _scene_nodes(doc: dict[str, Any]) -> set[int]:
@@ -226,8 +226,7 @@ def test_frag_metadata_exposes_the_shapes_and_principal_inertia() -> None:
     r = fracture(
         _box(),
         cleave_patterns.build("uniform-64"),
-        [0.1, 0.05, 0.0],
-        options=FractureOptions(speed=0.0),
+        FractureRequest([0.1, 0.05, 0.0], options=FractureOptions(speed=0.0)),
     )
     for f in r.fragments:
         meta = f.metadata()

@@ -13,7 +13,14 @@ import pytest
 import trimesh
 
 import cleave_patterns
-from cleave.engine import FractureOptions, FractureResult, as_source, fracture, fracture_stream
+from cleave.engine import (
+    FractureOptions,
+    FractureRequest,
+    FractureResult,
+    as_source,
+    fracture,
+    fracture_stream,
+)
 from cleave.engine.physics.bodies import mass_properties
 from cleave.prep import topology as topo
 from cleave.prep.model import PreparedMesh, SurfaceMesh
@@ -142,7 +149,9 @@ def _run(name: str, pattern: Pattern, local: bool, kernel: str = "auto") -> Frac
     pm = _prepared(name)
     impact = SHAPES[name][2]
     radius, scale = (0.9, 1.0) if local else (None, 2.5)
-    return fracture(pm, pattern, impact, None, radius, scale, 3, FractureOptions(kernel=kernel))
+    return fracture(
+        pm, pattern, FractureRequest(impact, None, radius, scale, 3, FractureOptions(kernel=kernel))
+    )
 
 
 @pytest.mark.parametrize("local", [False, True], ids=["full", "local"])
@@ -188,7 +197,7 @@ def test_local_fracture_keeps_the_cavity_inside_the_remainder(kernel: str) -> No
     pm = _prepared("sphere")
     pattern = cleave_patterns.build("uniform-200")
     opts = FractureOptions(kernel=kernel)
-    result = fracture(pm, pattern, SHAPES["sphere"][2], None, 0.2, 0.5, 3, opts)
+    result = fracture(pm, pattern, FractureRequest(SHAPES["sphere"][2], None, 0.2, 0.5, 3, opts))
     assert not result.fallback and len(result.fragments) > 2
     rest = [f for f in result.fragments if f.remainder]
     assert len(rest) == 1
@@ -226,7 +235,11 @@ def test_a_cut_through_the_cavity_leaves_caps_with_holes(kernel: str) -> None:
     # (2 x 2) minus the cavity's (0.5 x 0.7), an annulus
     pm = _prepared("box")
     impact = (0.35, -0.15, 0.05)
-    r = fracture(pm, _halves(), impact, (0, 0, 1), None, 3.0, 0, FractureOptions(kernel=kernel))
+    r = fracture(
+        pm,
+        _halves(),
+        FractureRequest(impact, (0, 0, 1), None, 3.0, 0, FractureOptions(kernel=kernel)),
+    )
     assert not r.fallback
     assert len(r.fragments) == 2
     lower, upper = sorted(r.fragments, key=lambda f: f.center_of_mass[2])
@@ -244,7 +257,7 @@ def test_a_cut_through_the_cavity_leaves_caps_with_holes(kernel: str) -> None:
 
 def test_a_cut_through_the_spherical_cavity_leaves_annular_caps() -> None:
     pm = _prepared("sphere")
-    r = fracture(pm, _halves(), (0.1, 0.0, 0.2), (0.3, 0.2, 1.0), None, 2.5, 1)
+    r = fracture(pm, _halves(), FractureRequest((0.1, 0.0, 0.2), (0.3, 0.2, 1.0), None, 2.5, 1))
     assert not r.fallback and len(r.fragments) == 2
     normal = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
     offset = float(normal @ [0.1, 0.0, 0.2])
@@ -264,7 +277,7 @@ def test_a_cut_face_inside_the_wall_around_a_cavity_is_a_cap_with_a_hole(kernel:
     pm = prepare(combine(box((-1, -1, -1), (1, 1, 1), False), box(lo, hi, True)))
     impact = (0.2, 0.1, 0.03)
     opts = FractureOptions(kernel=kernel, min_volume=0.0)
-    r = fracture(pm, _halves(), impact, (0, 0, 1), None, 0.4, 0, opts)
+    r = fracture(pm, _halves(), FractureRequest(impact, (0, 0, 1), None, 0.4, 0, opts))
     assert not r.fallback
     cells = sorted((f for f in r.fragments if not f.remainder), key=lambda f: f.center_of_mass[2])
     rest = [f for f in r.fragments if f.remainder]
@@ -333,7 +346,7 @@ def test_mass_and_inertia_of_the_hollow_sphere(local: bool) -> None:
 
 def test_fracture_stream_of_a_hollow_mesh_is_deterministic() -> None:
     pm = _prepared("nested")
-    args = (pm, _small_pattern(), SHAPES["nested"][2], None, None, 2.5, 2)
-    a = [f.mesh.positions.tobytes() for f in fracture_stream(*args).fragments()]
-    b = [f.mesh.positions.tobytes() for f in fracture_stream(*args).fragments()]
+    req = FractureRequest(SHAPES["nested"][2], None, None, 2.5, 2)
+    a = [f.mesh.positions.tobytes() for f in fracture_stream(pm, _small_pattern(), req).fragments()]
+    b = [f.mesh.positions.tobytes() for f in fracture_stream(pm, _small_pattern(), req).fragments()]
     assert a == b

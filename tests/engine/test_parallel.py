@@ -10,7 +10,7 @@ import pytest
 
 import cleave_patterns
 from cleave.api.config import Settings
-from cleave.engine import _parallel, fracture
+from cleave.engine import FractureRequest, _parallel, fracture
 from cleave.errors import SettingError
 from tests.engine.conftest import centre, covering_scale, prepared
 
@@ -98,7 +98,9 @@ def test_fracture_bytes_do_not_depend_on_the_thread_count(
     out = []
     for threads in ("1", "2", "3"):
         monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
-        r = fracture(pm, pattern, centre(pm), None, None, covering_scale(pm) / 2, 3)
+        r = fracture(
+            pm, pattern, FractureRequest(centre(pm), None, None, covering_scale(pm) / 2, 3)
+        )
         assert not r.fallback
         out.append(r.to_glb())
     assert out[0] == out[1] == out[2]
@@ -139,7 +141,9 @@ def test_concurrent_fractures_give_the_bytes_of_sequential_ones(
     patterns = [cleave_patterns.build(n) for n in ("uniform-64", "glass", "bricks")]
 
     def one(i: int) -> bytes:
-        return fracture(pm, patterns[i % 3], centre(pm), None, None, None, i).to_glb()
+        return fracture(
+            pm, patterns[i % 3], FractureRequest(centre(pm), None, None, None, i)
+        ).to_glb()
 
     sequential = [one(i) for i in range(6)]
     with ThreadPoolExecutor(3) as pool:

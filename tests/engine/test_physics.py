@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import cleave_patterns
-from cleave.engine import fracture
+from cleave.engine import FractureRequest, fracture
 from cleave.engine.physics.bodies import collision_hull, initial_velocity, mass_properties
 from tests.engine.conftest import centre, covering_scale, prepared
 
@@ -61,11 +61,7 @@ def test_fragment_physics_and_bonds() -> None:
     r = fracture(
         pm,
         cleave_patterns.build("uniform-64"),
-        centre(pm),
-        (0, 0, 1),
-        None,
-        covering_scale(pm) / 2,
-        0,
+        FractureRequest(centre(pm), (0, 0, 1), None, covering_scale(pm) / 2, 0),
     )
     ids = {f.id: f for f in r.fragments}
     for f in r.fragments:
@@ -98,7 +94,7 @@ def test_batched_physics_equals_one_fragment_at_a_time() -> None:
 
     pm = prepared("spot.obj")
     pat = cleave_patterns.build("uniform-64")
-    r = fracture(pm, pat, centre(pm), None, None, covering_scale(pm), 3)
+    r = fracture(pm, pat, FractureRequest(centre(pm), None, None, covering_scale(pm), 3))
     meshes = [f.mesh for f in r.fragments]
     batch = piece_physics(meshes, 1000.0)
     assert len(batch) == len(meshes) > 10

@@ -41,7 +41,7 @@ import pytest
 import trimesh
 
 import cleave_patterns
-from cleave.engine import FractureOptions, fracture
+from cleave.engine import FractureOptions, FractureRequest, fracture
 from cleave.engine.model import FractureResult
 from cleave.prep import prepare_mesh
 from cleave.prep.model import ConvexPiece, PreparedMesh
@@ -167,7 +167,9 @@ def loaded(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Loaded]:
             pm = case.mesh()
             pattern = case.pattern()
             options = FractureOptions(speed=0.0, min_volume=case.min_volume)
-            r = fracture(pm, pattern, list(case.impact), radius=case.radius, options=options)
+            r = fracture(
+                pm, pattern, FractureRequest(list(case.impact), radius=case.radius, options=options)
+            )
             path = folder / f"{name}.glb"
             path.write_bytes(r.to_glb())
             lo, hi = pm.bounds

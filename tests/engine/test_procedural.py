@@ -15,7 +15,7 @@ import pytest
 import trimesh
 
 import cleave_patterns
-from cleave.engine import FractureResult, fracture_stream
+from cleave.engine import FractureRequest, FractureResult, fracture_stream
 from cleave.engine.fracture import FractureStream
 from cleave.prep import prepare_mesh
 from cleave.prep.model import PreparedMesh
@@ -79,11 +79,7 @@ def test_full_fracture_keeps_every_invariant(name: str, pattern: str) -> None:
     stream = fracture_stream(
         pm,
         cleave_patterns.build(pattern),
-        centre(pm),
-        (0.3, -0.2, 1.0),
-        None,
-        covering_scale(pm),
-        3,
+        FractureRequest(centre(pm), (0.3, -0.2, 1.0), None, covering_scale(pm), 3),
     )
     result = _check(stream, pm)
     assert len(result.fragments) > 5
@@ -97,7 +93,9 @@ def test_local_fracture_keeps_every_invariant(name: str) -> None:
     size = float(np.linalg.norm(hi - lo))
     impact = [float(x) for x in lo + [0.5, 0.5, 0.0] * (hi - lo)]  # the middle of the bottom
     stream = fracture_stream(
-        pm, cleave_patterns.build("uniform-200"), impact, (0, 0, 1), 0.25 * size, size, 1
+        pm,
+        cleave_patterns.build("uniform-200"),
+        FractureRequest(impact, (0, 0, 1), 0.25 * size, size, 1),
     )
     result = _check(stream, pm)
     broken = [f for f in result.fragments if f.cell >= 0]
@@ -109,7 +107,9 @@ def test_a_cell_across_the_gap_gives_one_fragment_per_island() -> None:
     """The plane z = 0.9 parts the U: the lower cell holds the base and the prongs' feet
     (one piece), the upper cell the two prong tops (two islands of one cell)."""
     pm = shape("u-shape")
-    stream = fracture_stream(pm, _halves(), (0.0, 0.0, 0.9), (0, 0, 1), None, 3.0, 0)
+    stream = fracture_stream(
+        pm, _halves(), FractureRequest((0.0, 0.0, 0.9), (0, 0, 1), None, 3.0, 0)
+    )
     result = _check(stream, pm)
     by_cell: dict[int, list[int]] = {}
     for f in result.fragments:

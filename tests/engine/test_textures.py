@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import cleave_patterns
-from cleave.engine import FractureOptions, fracture
+from cleave.engine import FractureOptions, FractureRequest, fracture
 from cleave.engine.source.loading import load_prepared
 from cleave.errors import FractureError
 from cleave.prep import DecomposeParams, PrepareParams, prepare_mesh
@@ -40,7 +40,11 @@ def _fracture(pm: PreparedMesh, options: FractureOptions | None = None, cells: i
     centre = [float(x) for x in 0.5 * (lo + hi)]
     scale = float(0.75 * np.linalg.norm(hi - lo))
     pattern = _pattern(cells)
-    return fracture(pm, pattern, centre, (0, 0, 1), None, scale, 0, options)
+    return fracture(
+        pm,
+        pattern,
+        FractureRequest(centre, (0, 0, 1), None, scale, 0, options or FractureOptions()),
+    )
 
 
 @cache
@@ -210,7 +214,7 @@ def test_interior_material_per_mesh_and_per_request(tmp_path: Path) -> None:
     assert options["interior_texture"] == "sha256:" + hashlib.sha256(inside).hexdigest()
     assert r.id != _fracture(pm).id  # part of the request's identity
     # repeated fracture of a fragment keeps its materials (and the request's interior)
-    again = fracture(r.fragments[0], _pattern(8), r.fragments[0].center_of_mass)
+    again = fracture(r.fragments[0], _pattern(8), FractureRequest(r.fragments[0].center_of_mass))
     names = [m["name"] for m in read_glb(again.to_glb())[0]["materials"]]
     assert names == ["wood", "stone"]
 

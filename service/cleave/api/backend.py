@@ -8,11 +8,14 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cleave.prep.model import PreparedMesh
+
+if TYPE_CHECKING:
+    from cleave.engine import FractureOptions, FractureRequest
 
 # -- mesh preparation ------------------------------------------------------------------
 
@@ -123,41 +126,33 @@ class FragmentOut:
         return cls(id, meta, glb, frames.fragment(meta, glb))
 
 
-@dataclass(frozen=True)
-class FractureParams:
-    """A fracture request, engine-side (from the API's ``FractureRequest``)."""
+def fracture_request(
+    impact: tuple[float, float, float],
+    direction: tuple[float, float, float] | None,
+    radius: float | None,
+    scale: float | None,
+    seed: int,
+    options: dict[str, Any],
+) -> FractureRequest:
+    """The engine's :class:`~cleave.engine.FractureRequest` of an API request (options
+    validated; FractureError)."""
+    from cleave.engine import FractureOptions, FractureRequest
 
-    impact: tuple[float, float, float]
-    direction: tuple[float, float, float] | None
-    radius: float | None
-    scale: float | None
-    seed: int
-    options: dict[str, Any]
-
-    def to_json(self) -> dict[str, Any]:
-        """Canonical JSON (part of the result ID)."""
-        return {
-            "impact": list(self.impact),
-            "direction": None if self.direction is None else list(self.direction),
-            "radius": self.radius,
-            "scale": self.scale,
-            "seed": self.seed,
-            "options": engine_options(self.options).to_json(),
-        }
+    return FractureRequest(impact, direction, radius, scale, seed, FractureOptions(**options))
 
 
-def engine_version() -> str:
-    """The engine's output version (part of every result ID)."""
-    from cleave.engine import ENGINE_VERSION, SCHEMA_VERSION
-
-    return f"{ENGINE_VERSION}.{SCHEMA_VERSION}"
-
-
-def engine_options(options: dict[str, Any]) -> Any:
+def engine_options(options: dict[str, Any]) -> FractureOptions:
     """The engine's :class:`~cleave.engine.FractureOptions` (validated; FractureError)."""
     from cleave.engine import FractureOptions
 
     return FractureOptions(**options)
+
+
+def result_id(source: str, pattern_id: str, request: FractureRequest) -> str:
+    """The result ID the engine will stamp on this fracture (computed without running it)."""
+    from cleave.engine import result_id
+
+    return result_id(source, pattern_id, request)
 
 
 def fragment_out(fragment: Any) -> FragmentOut:
@@ -171,26 +166,16 @@ class Run:
     """One fracture, run in a worker: iterate it for fragments as they are made, then
     :meth:`result_glb` and :meth:`sources` for storing the result."""
 
-    def __init__(self, target: PreparedMesh, pattern: Any, params: FractureParams) -> None:
+    def __init__(self, target: PreparedMesh, pattern: Any, request: FractureRequest) -> None:
         self.target = target
         self.pattern = pattern
-        self.params = params
+        self.request = request
         self.stream: Any = None
 
     def __iter__(self) -> Iterator[FragmentOut]:
         from cleave.engine import fracture_stream
 
-        p = self.params
-        self.stream = fracture_stream(
-            self.target,
-            self.pattern,
-            p.impact,
-            p.direction,
-            p.radius,
-            p.scale,
-            p.seed,
-            engine_options(p.options),
-        )
+        self.stream = fracture_stream(self.target, self.pattern, self.request)
         for fragment in self.stream.fragments():
             yield fragment_out(fragment)
 
@@ -230,15 +215,15 @@ class Run:
 
 def warm(mesh: PreparedMesh | None, pattern: Any) -> dict[str, Any]:
     """Compile and exercise the engine once on ``mesh``; what it reports about itself."""
+    from cleave.engine import ENGINE_VERSION, SCHEMA_VERSION
     from cleave.engine.warmup import warm_kernels
 
-    info: dict[str, Any] = {"version": engine_version()}
+    info: dict[str, Any] = {"version": f"{ENGINE_VERSION}.{SCHEMA_VERSION}"}
     warm_kernels()
     if mesh is not None and pattern is not None:
         top = np.asarray(mesh.bounds, dtype=np.float64)
         impact = (float(top[:, 0].mean()), float(top[:, 1].mean()), float(top[1, 2]))
-        params = FractureParams(impact, (0.0, 0.0, -1.0), None, None, 0, {})
-        run = Run(mesh, pattern, params)
+        run = Run(mesh, pattern, fracture_request(impact, (0.0, 0.0, -1.0), None, None, 0, {}))
         info["warm_fragments"] = sum(1 for _ in run)
         info["warm_ms"] = run.summary().get("timings_ms", {})
     return info

@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pydantic import BaseModel
@@ -38,9 +38,12 @@ from cleave.errors import (
 from cleave.parsing import parse_input, parse_input_as
 from cleave.prep.model import PreparedMesh
 from cleave.store import Artifact, Kind, Store
-from cleave_geometry.canonical import canonical_json, content_id
+from cleave_geometry.canonical import canonical_json
 from cleave_patterns.export import summary
 from cleave_patterns.format import pattern_id as _pattern_id
+
+if TYPE_CHECKING:
+    from cleave.engine import FractureRequest
 
 #: A pattern scale (or break radius) must be within these multiples of the mesh's size:
 #: smaller cells than a millionth of the mesh, or a pattern a million times larger, leave
@@ -238,7 +241,6 @@ class Core:
         rid: str,
         source: str,
         pattern_id: str,
-        params: backend.FractureParams,
         run: backend.Run,
         fragments: list[backend.FragmentOut],
         timings: dict[str, float],
@@ -253,9 +255,7 @@ class Core:
 
         def write() -> Artifact:
             try:
-                return self.store_result(
-                    rid, source, pattern_id, params, run, fragments, timings, glb
-                )
+                return self.store_result(rid, source, pattern_id, run, fragments, timings, glb)
             except Exception as exc:
                 log.error("storing result %s failed: %s", rid, exc, exc_info=exc)
                 if self.on_store_failure is not None:
@@ -418,16 +418,6 @@ class Core:
                     f"units across): {bounds} ({MIN_RELATIVE_LENGTH:g} times its size)"
                 )
 
-    def result_id(self, source: str, pattern_id: str, params: backend.FractureParams) -> str:
-        """The content ID of a fracture result: same request, same ID (and same bytes)."""
-        key = {
-            "source": source,
-            "pattern": pattern_id,
-            "request": params.to_json(),
-            "engine": backend.engine_version(),
-        }
-        return content_id("res_", key)
-
     def source_mesh(self, source: str) -> PreparedMesh:
         """The mesh to cut for a source ID: a prepared mesh, or a stored fragment's mesh
         (repeated fracture; the engine then records the fragment as the parent)."""
@@ -438,16 +428,15 @@ class Core:
             hit = self.meshes.put(source, backend.load_prepared(self.store.get("sources", source)))
         return hit
 
-    def run(self, source: str, pattern_id: str, params: backend.FractureParams) -> backend.Run:
+    def run(self, source: str, pattern_id: str, request: FractureRequest) -> backend.Run:
         """A fracture to iterate in a worker (nothing is computed until then)."""
-        return backend.Run(self.source_mesh(source), self.load_pattern(pattern_id), params)
+        return backend.Run(self.source_mesh(source), self.load_pattern(pattern_id), request)
 
     def store_result(
         self,
         rid: str,
         source: str,
         pattern_id: str,
-        params: backend.FractureParams,
         run: backend.Run,
         fragments: list[backend.FragmentOut],
         timings: dict[str, float],
@@ -468,7 +457,7 @@ class Core:
             "source": source,
             "pattern_id": pattern_id,
             "stored_at": round(time.time(), 3),
-            "request": params.to_json(),
+            "request": run.request.to_json(),
             "fragments": [f.id for f in fragments],
             "engine": {
                 k: summary.get(k)

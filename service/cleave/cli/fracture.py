@@ -70,7 +70,7 @@ def fracture(
     as_json: bool,
 ) -> None:
     """Fracture MESH (raw mesh, prepared on the fly, or a prepared artifact) into a GLB."""
-    from cleave.engine import FractureOptions
+    from cleave.engine import FractureOptions, FractureRequest
     from cleave.engine import fracture as run
     from cleave.engine.source.loading import load_prepared, resolve_pattern
 
@@ -91,16 +91,21 @@ def fracture(
             else base64.b64encode(interior_texture.read_bytes()).decode()
         ),
     )
+    point = parse_vec3(impact, "--impact")
+    if point is None:  # click makes --impact required
+        raise click.UsageError("--impact is required")
     t1 = time.perf_counter()
     result = run(
         prepared,
         pattern,
-        parse_vec3(impact, "--impact"),
-        parse_vec3(direction, "--direction"),
-        radius,
-        scale,
-        seed,
-        opts,
+        FractureRequest(
+            point,
+            parse_vec3(direction, "--direction"),
+            radius,
+            scale,
+            seed,
+            opts,
+        ),
     )
     glb = result.to_glb()
     t_frac = time.perf_counter() - t1

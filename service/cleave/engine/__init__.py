@@ -2,16 +2,11 @@
 physics data (library API; the CLI and the HTTP service call it)."""
 
 from cleave.engine._parallel import engine_threads, set_engine_threads
-from cleave.engine.fracture import (
-    ENGINE_VERSION,
-    FractureStream,
-    as_source,
-    fracture,
-    fracture_stream,
-)
+from cleave.engine.fracture import FractureStream, as_source, fracture, fracture_stream
 from cleave.engine.model import SCHEMA_VERSION, FractureResult, Fragment
 from cleave.engine.options import FractureOptions
 from cleave.engine.placement.align import Alignment, align
+from cleave.engine.request import ENGINE_VERSION, FractureRequest, result_id
 from cleave.engine.source.surface import INTERIOR_MATERIAL, Source
 
 __all__ = [
@@ -20,6 +15,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "Alignment",
     "FractureOptions",
+    "FractureRequest",
     "FractureResult",
     "FractureStream",
     "Fragment",
@@ -29,5 +25,6 @@ __all__ = [
     "engine_threads",
     "fracture",
     "fracture_stream",
+    "result_id",
     "set_engine_threads",
 ]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import math
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -14,28 +13,19 @@ from cleave.engine._gc import paused
 from cleave.engine._parallel import run_parts
 from cleave.engine.attributes.assemble import Assembled, assemble
 from cleave.engine.collision.shapes import FragmentPart, compound_shapes
-from cleave.engine.cut import fast as kernel_fast
-from cleave.engine.cut import reference as kernel_manifold
+from cleave.engine.cut import fast, reference
 from cleave.engine.cut.fast import FastCutError
 from cleave.engine.islands.merge import RawIsland, merge_tiny, order
 from cleave.engine.model import FractureResult, Fragment
-from cleave.engine.options import FractureOptions
 from cleave.engine.physics.bodies import PiecePhysics, initial_velocities, piece_physics
 from cleave.engine.physics.bonds import bond_graph
 from cleave.engine.placement.align import Alignment, Cover, align
 from cleave.engine.placement.cells import AlignedCells, align_cells
+from cleave.engine.request import ENGINE_VERSION, FractureRequest, result_id
 from cleave.engine.source.surface import Source, source_from_prepared, source_from_surface
 from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
-from cleave_geometry.canonical import content_id
 from cleave_patterns import Pattern
-
-#: Version of the cutting pipeline; part of every result's identity. 2: the source is
-#: cut in spatial order and faces in several loops are ear-clipped (other bytes than 1).
-#: 3: compound collision shapes, the default scale covers the mesh, hollow shells.
-#: 4: the shapes' skin scales about centroids summed in one pass (other last bits).
-#: 5: a pattern loaded from its file knows its region planes as the generated one does.
-ENGINE_VERSION = 5
 
 Target = PreparedMesh | Fragment | Source
 
@@ -53,7 +43,7 @@ def as_source(target: Target, uv_scale: float = 1.0) -> Source:
 
 def _fragment_id(result_id: str, cell: int, island: int) -> str:
     """``content_id("frg_", [result_id, cell, island], 24)``, the JSON written directly (the
-    result ID is ``frc_`` and hex digits: nothing to escape)."""
+    result ID is ``res_`` and hex digits: nothing to escape)."""
     raw = f'["{result_id}",{int(cell)},{int(island)}]'.encode()
     return "frg_" + hashlib.sha256(raw).hexdigest()[:24]
 
@@ -67,70 +57,34 @@ def _part(isl: RawIsland, assembled: Assembled) -> FragmentPart:
     return FragmentPart(isl.cell, tuple(isl.merged), assembled.mesh, src, piece.volume, cells)
 
 
-def _opt_vec(v: object | None) -> list[float] | None:
-    if v is None:
-        return None
-    try:
-        arr = np.asarray(v, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise FractureError("vectors must be three numbers") from exc
-    return [float(x) for x in arr]
-
-
 class FractureStream:
     """A fracture in progress: the cut is done on construction (``count`` is known); the
     fragments' physics data is computed as :meth:`fragments` yields them."""
 
-    def __init__(
-        self,
-        target: Target,
-        pattern: Pattern,
-        impact: object,
-        direction: object | None = None,
-        radius: float | None = None,
-        scale: float | None = None,
-        seed: int = 0,
-        options: FractureOptions | None = None,
-    ) -> None:
+    def __init__(self, target: Target, pattern: Pattern, request: FractureRequest) -> None:
         with paused():
-            self._start(target, pattern, impact, direction, radius, scale, seed, options)
+            self._start(target, pattern, request)
 
-    def _start(
-        self,
-        target: Target,
-        pattern: Pattern,
-        impact: object,
-        direction: object | None,
-        radius: float | None,
-        scale: float | None,
-        seed: int,
-        options: FractureOptions | None,
-    ) -> None:
+    def _start(self, target: Target, pattern: Pattern, request: FractureRequest) -> None:
         t0 = time.perf_counter()
-        self.options = opts = options or FractureOptions()
+        self.options = opts = request.options
         self.source = src = as_source(target, opts.interior_uv_scale).with_interior(
             opts.interior_style()
         )
-        if radius is not None and not (
-            isinstance(radius, int | float) and math.isfinite(radius) and radius > 0
-        ):
-            raise FractureError(f"radius must be a positive number, got {radius!r}")
+        radius = request.radius
         region = pattern.spec.region.polytope
         cover = Cover(src.hull_points(), region.normals, region.offsets)
-        self.alignment: Alignment = align(src.surface, impact, direction, scale, seed, cover)
+        self.alignment: Alignment = align(
+            src.surface, request.impact, request.direction, request.scale, request.seed, cover
+        )
         self.pattern_id = pattern.id
         self.request: dict[str, Any] = {
             "source": src.id,
             "pattern": pattern.id,
-            "impact": _opt_vec(impact),
-            "direction": _opt_vec(direction),
-            "radius": None if radius is None else float(radius),
-            "scale": None if scale is None else float(scale),
-            "seed": seed,
-            "options": opts.to_json(),
+            **request.to_json(),
             "engine": ENGINE_VERSION,
         }
-        self.id = content_id("frc_", self.request)
+        self.id = result_id(src.id, pattern.id, request)
         self.cells: AlignedCells = align_cells(pattern, self.alignment)
         if radius is None:
             self.broken = np.ones(self.cells.count, dtype=bool)
@@ -198,12 +152,12 @@ class FractureStream:
     def _cut(self) -> list[RawIsland]:
         if self.options.kernel == "auto":
             try:
-                return kernel_fast.cut(
+                return fast.cut(
                     self.source, self.cells, self.broken, self.options.interior_uv_scale
                 )
             except FastCutError as exc:
                 self.fallback = {"check": exc.check, "detail": exc.detail}
-        return kernel_manifold.cut(self.source, self.cells, self.broken, self.local)
+        return reference.cut(self.source, self.cells, self.broken, self.local)
 
     @property
     def broken_cells(self) -> list[int]:
@@ -277,31 +231,12 @@ class FractureStream:
         )
 
 
-def fracture_stream(
-    target: Target,
-    pattern: Pattern,
-    impact: object,
-    direction: object | None = None,
-    radius: float | None = None,
-    scale: float | None = None,
-    seed: int = 0,
-    options: FractureOptions | None = None,
-) -> FractureStream:
+def fracture_stream(target: Target, pattern: Pattern, request: FractureRequest) -> FractureStream:
     """Start a fracture; iterate ``.fragments()`` to receive them one by one."""
-    return FractureStream(target, pattern, impact, direction, radius, scale, seed, options)
+    return FractureStream(target, pattern, request)
 
 
-def fracture(
-    target: Target,
-    pattern: Pattern,
-    impact: object,
-    direction: object | None = None,
-    radius: float | None = None,
-    scale: float | None = None,
-    seed: int = 0,
-    options: FractureOptions | None = None,
-) -> FractureResult:
+def fracture(target: Target, pattern: Pattern, request: FractureRequest) -> FractureResult:
     """Fracture ``target`` (a prepared mesh, or a fragment for repeated fracture) with
-    ``pattern`` aligned at ``impact``; every fragment closed, with physics data."""
-    stream = FractureStream(target, pattern, impact, direction, radius, scale, seed, options)
-    return stream.result()
+    ``pattern`` aligned as ``request`` says; every fragment closed, with physics data."""
+    return FractureStream(target, pattern, request).result()

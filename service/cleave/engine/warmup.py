@@ -50,10 +50,11 @@ def first_fracture(mesh: PreparedMesh, pattern: Pattern) -> int:
     """Fracture ``mesh`` once from the top of its box and write the GLB: every stage's
     kernels; the number of fragments."""
     from cleave.engine.fracture import fracture
+    from cleave.engine.request import FractureRequest
 
     lo, hi = np.asarray(mesh.bounds, dtype=np.float64)
     impact = (float(0.5 * (lo[0] + hi[0])), float(0.5 * (lo[1] + hi[1])), float(hi[2]))
-    result = fracture(mesh, pattern, impact, (0.0, 0.0, -1.0), None, None, 0)
+    result = fracture(mesh, pattern, FractureRequest(impact, (0.0, 0.0, -1.0), None, None, 0))
     result.to_glb()
     return len(result.fragments)
 

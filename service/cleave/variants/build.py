@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine import FractureOptions, fracture
+from cleave.engine import FractureOptions, FractureRequest, fracture
 from cleave.errors import FractureError
 from cleave.prep.model import PreparedMesh
 from cleave.variants.sites import surface_sites
@@ -103,10 +103,13 @@ def build_variants(
     the direction); deterministic for the same inputs."""
     if not 1 <= count <= MAX_VARIANTS:
         raise FractureError(f"variant count must be between 1 and {MAX_VARIANTS}, got {count}")
+    opts = options or FractureOptions()
     sites, normals = surface_sites(prepared.surface, count, seed)
     variants = []
     for k in range(count):
-        result = fracture(prepared, pattern, sites[k], normals[k], radius, scale, seed, options)
+        result = fracture(
+            prepared, pattern, FractureRequest(sites[k], normals[k], radius, scale, seed, opts)
+        )
         glb = result.to_glb()
         tri = sum(f.mesh.triangle_count for f in result.fragments)
         variants.append(
@@ -114,7 +117,6 @@ def build_variants(
         )
         if progress is not None:
             progress((k + 1) / count)
-    opts = (options or FractureOptions()).to_json()
     recipe = {
         "v": VARIANTS_VERSION,
         "mesh": prepared.id,
@@ -123,7 +125,7 @@ def build_variants(
         "radius": radius,
         "scale": scale,
         "count": count,
-        "options": opts,
+        "options": opts.to_json(),
     }
     # Spaced separators: the form variant-set IDs were defined with (compact would
     # change every vset_ ID).
@@ -137,6 +139,6 @@ def build_variants(
         seed=seed,
         radius=radius,
         scale=scale,
-        options=opts,
+        options=opts.to_json(),
         variants=tuple(variants),
     )

@@ -7,7 +7,7 @@ import asyncio
 import time
 from collections.abc import AsyncIterator
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import APIRouter, Request, Response
 from starlette.responses import StreamingResponse
@@ -18,6 +18,9 @@ from cleave.api.deps import ArtifactId, CoreDep, JsonBody, MeshId, WriteAccess
 from cleave.api.errors import domain_problem
 from cleave.api.http import immutable, immutable_json, immutable_loaded, negotiate
 from cleave.api.schemas import FractureRequest
+
+if TYPE_CHECKING:
+    from cleave.engine import FractureRequest as EngineRequest
 
 GLB = "model/gltf-binary"
 OFFERED = [frames.MEDIA_TYPE, GLB]
@@ -42,14 +45,14 @@ FRACTURE_RESPONSES: dict[int | str, dict[str, Any]] = {
 }
 
 
-def _params(body: FractureRequest) -> backend.FractureParams:
-    return backend.FractureParams(
-        impact=body.impact,
-        direction=body.direction,
-        radius=body.radius,
-        scale=body.scale,
-        seed=body.seed,
-        options={} if body.options is None else body.options.model_dump(exclude_none=True),
+def _engine_request(body: FractureRequest) -> EngineRequest:
+    return backend.fracture_request(
+        body.impact,
+        body.direction,
+        body.radius,
+        body.scale,
+        body.seed,
+        {} if body.options is None else body.options.model_dump(exclude_none=True),
     )
 
 
@@ -99,8 +102,8 @@ async def _fracture(
     metrics = request.app.state.metrics
     core.check_lengths(source, body.scale, body.radius)  # before any work (422)
     pattern_id = await core.pattern_for(body.pattern)
-    params = _params(body)
-    rid = core.result_id(source, pattern_id, params)
+    engine_request = _engine_request(body)
+    rid = backend.result_id(source, pattern_id, engine_request)
     headers = {"Cleave-Result": rid}
     cells = core.pattern_info(pattern_id).meta.get("cells")
     await core.settle(rid)
@@ -117,13 +120,13 @@ async def _fracture(
         started = time.perf_counter()
 
         def compute() -> bytes:
-            run = core.run(source, pattern_id, params)
+            run = core.run(source, pattern_id, engine_request)
             made = list(run)
             whole = run.result_glb()
             seconds = time.perf_counter() - started
             metrics.fractured(seconds, len(made), run.fallback)
             core.store_later(
-                rid, source, pattern_id, params, run, made, {"total": seconds}, whole
+                rid, source, pattern_id, run, made, {"total": seconds}, whole
             ).result()  # written through: the ID the response names is stored
             return whole
 
@@ -148,7 +151,7 @@ async def _fracture(
     holder: list[backend.Run] = []
 
     def make() -> backend.Run:
-        holder.append(core.run(source, pattern_id, params))
+        holder.append(core.run(source, pattern_id, engine_request))
         return holder[0]
 
     items = core.pool.iterate(lambda: iter(make()))
@@ -178,7 +181,7 @@ async def _fracture(
             metrics.fractured(total, len(made), holder[0].fallback)
             core.replays.put(rid, b"".join(f.frame for f in made))
             # written through: TAIL acknowledges a stored result (a failure is a FAIL)
-            stored = core.store_later(rid, source, pattern_id, params, holder[0], made, timings)
+            stored = core.store_later(rid, source, pattern_id, holder[0], made, timings)
             await asyncio.wrap_future(stored)
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)
         except Exception as exc:
