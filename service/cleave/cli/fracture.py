@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from cleave.cli._base import emit_json, parse_vec3
+from cleave.cli._base import emit_json, option_with_default, parse_vec3
 
 
 @click.command("fracture")
@@ -22,19 +22,11 @@ from cleave.cli._base import emit_json, parse_vec3
 @click.option("--scale", type=float, default=None, help="pattern half-size (mesh units)")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option("--density", type=float, default=1000.0, show_default=True)
-@click.option(
-    "--hull-vertices",
-    type=click.IntRange(4, 255),
-    default=64,
-    show_default=True,
-    help="vertex budget of each collision shape",
+@option_with_default(
+    "--hull-vertices", click.IntRange(4, 255), 64, "vertex budget of each collision shape"
 )
-@click.option(
-    "--max-hulls",
-    type=click.IntRange(1, 256),
-    default=128,
-    show_default=True,
-    help="most collision shapes per fragment",
+@option_with_default(
+    "--max-hulls", click.IntRange(1, 256), 128, "most collision shapes per fragment"
 )
 @click.option("--uv-scale", type=float, default=1.0, show_default=True, help="interior UV scale")
 @click.option("--interior-name", default=None, help="name of the cut faces' material")
