@@ -159,21 +159,10 @@ def run_case(case: Case, with_manifold: bool) -> dict[str, Any]:
     if with_manifold:
         sides["manifold_pipeline"] = _cleave_side(case, MANIFOLD, slow)
     timed = interleave({k: _shift(v) for k, v in sides.items()}, len(case.rounds) - 1)
-    summaries = [s for s, _ in made[1:]]
     out: dict[str, Any] = {
-        "case": case.name,
-        "mesh": case.prepared.id,
-        "mesh_triangles": case.prepared.surface.triangle_count,
-        "cells": case.pattern.count,
-        "local": case.local,
-        "rounds": len(case.rounds) - 1,
-        "radius": [rd.radius for rd in case.rounds[1:]] if case.local else None,
+        **_describe(case),
         "sides": {k: spread(v) for k, v in timed.items()},
-        "fragments": statistics.median(s["fragments"] for s in summaries),
-        "broken_cells": statistics.median(len(s.broken_cells) for s in streams[1:]),
-        "glb_bytes": int(statistics.median(b for _, b in made[1:])),
-        "stages_ms": _median_stages(summaries),
-        "fallbacks": [s["fallback"] for s in summaries if s["fallback"]],
+        **_outputs(made[1:], streams[1:]),
         "first_fracture": _first_fracture(case, 3),
     }
     med = {k: v["median_ms"] for k, v in out["sides"].items()}
@@ -181,6 +170,32 @@ def run_case(case: Case, with_manifold: bool) -> dict[str, Any]:
     if with_manifold:
         out["ratio_vs_manifold_pipeline"] = round(med["manifold_pipeline"] / med["cleave"], 2)
     return out
+
+
+def _describe(case: Case) -> dict[str, Any]:
+    """What ``case`` fractures: mesh, cells, local or not, timed rounds and radii."""
+    return {
+        "case": case.name,
+        "mesh": case.prepared.id,
+        "mesh_triangles": case.prepared.surface.triangle_count,
+        "cells": case.pattern.count,
+        "local": case.local,
+        "rounds": len(case.rounds) - 1,
+        "radius": [rd.radius for rd in case.rounds[1:]] if case.local else None,
+    }
+
+
+def _outputs(made: list[Any], streams: list[FractureStream]) -> dict[str, Any]:
+    """Medians of what the timed ``cleave`` rounds made (``made``: summary and GLB size
+    per round; ``streams``: the same requests' streams)."""
+    summaries = [s for s, _ in made]
+    return {
+        "fragments": statistics.median(s["fragments"] for s in summaries),
+        "broken_cells": statistics.median(len(s.broken_cells) for s in streams),
+        "glb_bytes": int(statistics.median(b for _, b in made)),
+        "stages_ms": _median_stages(summaries),
+        "fallbacks": [s["fallback"] for s in summaries if s["fallback"]],
+    }
 
 
 def _shift(side: Callable[[int], object]) -> Callable[[int], object]:
