@@ -59,6 +59,12 @@ class FractureOptions:
 
     def __post_init__(self) -> None:
         self._check_interior()
+        self._check_numbers()
+        self._check_counts()
+        if self.kernel not in ("auto", "manifold"):
+            raise FractureError(f"kernel must be 'auto' or 'manifold', got {self.kernel!r}")
+
+    def _check_numbers(self) -> None:
         for name in ("density", "interior_uv_scale"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -71,6 +77,8 @@ class FractureOptions:
             raise FractureError(f"spread must be between 0 and 1, got {self.spread!r}")
         if self.falloff is not None and not (math.isfinite(self.falloff) and self.falloff > 0):
             raise FractureError(f"falloff must be a positive number, got {self.falloff!r}")
+
+    def _check_counts(self) -> None:
         if not isinstance(self.hull_vertices, int) or not 4 <= self.hull_vertices <= 255:
             raise FractureError(f"hull_vertices must be 4..255, got {self.hull_vertices!r}")
         if (
@@ -79,8 +87,6 @@ class FractureOptions:
             or not 1 <= self.max_hulls <= 256
         ):
             raise FractureError(f"max_hulls must be 1..256, got {self.max_hulls!r}")
-        if self.kernel not in ("auto", "manifold"):
-            raise FractureError(f"kernel must be 'auto' or 'manifold', got {self.kernel!r}")
 
     def _check_interior(self) -> None:
         name = self.interior_name

@@ -89,7 +89,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
             cells = np.concatenate([keep.cells_of_triangles(), live[i].cells_of_triangles()])
             keep.piece, rows = merge_rows(keep.piece, live[i].piece)
             keep.triangle_cells = cells if rows is None else cells[rows]
-            keep.attrs = _merged_attrs(keep.attrs, live[i].attrs, rows)
+            keep.attrs = merged_attrs(keep.attrs, live[i].attrs, rows)
             keep.merged = (*keep.merged, live[i].cell, *live[i].merged)
             keep.mean = keep.box = None
             boxes[target] = np.array(
@@ -106,7 +106,7 @@ def merge_tiny(islands: list[RawIsland], threshold: float, tol: float) -> list[R
             return live
 
 
-def _merged_attrs(
+def merged_attrs(
     a: Attributes | None, b: Attributes | None, rows: NDArray[np.bool_] | None
 ) -> Attributes | None:
     """The per-triangle attributes of a merged piece from its two parts' (each triangle

@@ -132,34 +132,48 @@ def inward_normal(surface: SurfaceMesh, point: FloatArray) -> FloatArray:
 
 
 def _point_triangle_distance(p: FloatArray, t: FloatArray) -> float:
+    """Distance from ``p`` to the triangle ``t`` (Ericson's closest-point regions)."""
     a, b, c = t
-    ab, ac, ap = b - a, c - a, p - a
-    d1, d2 = ab @ ap, ac @ ap
+    ab, ac = b - a, c - a
+    ap, bp, cp = p - a, p - b, p - c
+    d = (ab @ ap, ac @ ap, ab @ bp, ac @ bp, ab @ cp, ac @ cp)
+    corner = _nearest_corner(d, ap, bp, cp)
+    if corner is not None:
+        return corner
+    return float(np.linalg.norm(p - _nearest_edge_or_face(a, b, c, d)))
+
+
+def _nearest_corner(
+    d: tuple[float, ...], ap: FloatArray, bp: FloatArray, cp: FloatArray
+) -> float | None:
+    """The distance to the corner whose Voronoi region holds the point, if one does."""
+    d1, d2, d3, d4, d5, d6 = d
     if d1 <= 0 and d2 <= 0:
         return float(np.linalg.norm(ap))
-    bp = p - b
-    d3, d4 = ab @ bp, ac @ bp
     if d3 >= 0 and d4 <= d3:
         return float(np.linalg.norm(bp))
-    cp = p - c
-    d5, d6 = ab @ cp, ac @ cp
     if d6 >= 0 and d5 <= d6:
         return float(np.linalg.norm(cp))
+    return None
+
+
+def _nearest_edge_or_face(
+    a: FloatArray, b: FloatArray, c: FloatArray, d: tuple[float, ...]
+) -> FloatArray:
+    """The closest point on an edge (if the point is in its region) or on the face."""
+    d1, d2, d3, d4, d5, d6 = d
+    ab, ac = b - a, c - a
     vc = d1 * d4 - d3 * d2
     if vc <= 0 and d1 >= 0 and d3 <= 0:
-        v = d1 / (d1 - d3)
-        return float(np.linalg.norm(p - (a + v * ab)))
+        return np.asarray(a + d1 / (d1 - d3) * ab)
     vb = d5 * d2 - d1 * d6
     if vb <= 0 and d2 >= 0 and d6 <= 0:
-        w = d2 / (d2 - d6)
-        return float(np.linalg.norm(p - (a + w * ac)))
+        return np.asarray(a + d2 / (d2 - d6) * ac)
     va = d3 * d6 - d5 * d4
     if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
-        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        return float(np.linalg.norm(p - (b + w * (c - b))))
+        return np.asarray(b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))
     denom = 1.0 / (va + vb + vc)
-    v, w = vb * denom, vc * denom
-    return float(np.linalg.norm(p - (a + ab * v + ac * w)))
+    return np.asarray(a + ab * (vb * denom) + ac * (vc * denom))
 
 
 def spin_angle(seed: int) -> float:
