@@ -476,13 +476,13 @@ def test_a_5xx_keeps_the_connection(
     """A genuine bug stays a 500, with the reference logged: the body names it, and the
     keep-alive connection is not reset."""
     app = servers["open"].app
-    core = app.state.core
-    original = core.pattern_info
+    patterns = app.state.core.patterns
+    original = patterns.info
 
     def broken(pid: str) -> Any:
         raise RuntimeError("a bug")
 
-    core.pattern_info = broken
+    patterns.info = broken
     try:
         client = clients["open"]
         r = client.get("/v1/patterns/pat_" + "1" * 32)
@@ -491,4 +491,4 @@ def test_a_5xx_keeps_the_connection(
         assert body["reference"] in body["detail"] and "a bug" not in r.text
         assert client.get("/healthz").status_code == 200  # same connection, still open
     finally:
-        core.pattern_info = original
+        patterns.info = original

@@ -95,7 +95,7 @@ def startup(core: Core) -> None:
     t = time.perf_counter()
     if core.settings.seed:
         log.info("start-up: seeding the built-in patterns and the sample mesh")
-        core.seed_builtins()
+        core.patterns.seed_builtins()
         meshes.seed_sample(core)
         log.info("start-up: seeded in %.1f s", time.perf_counter() - t)
     if core.settings.warm:

@@ -13,34 +13,24 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import BaseModel
 
-import cleave_patterns as cp
 from cleave.api import backend
 from cleave.api.config import Settings
-from cleave.api.errors import ProblemError
 from cleave.api.jobs import Job, JobManager
 from cleave.api.retention import Retention
-from cleave.api.schemas import pattern_spec_args
+from cleave.api.services.patterns import Patterns
 from cleave.api.workers import WorkPool
 from cleave.cache import LRU
 from cleave.errors import (
     FractureError,
-    NotFoundError,
-    PatternError,
-    PatternFormatError,
     StoreError,
 )
-from cleave.parsing import parse_input, parse_input_as
+from cleave.parsing import parse_input
 from cleave.prep.model import PreparedMesh
 from cleave.store import Artifact, Kind, Store
-from cleave_geometry.canonical import canonical_json
-from cleave_patterns.export import summary
-from cleave_patterns.format import pattern_id as _pattern_id
 
 if TYPE_CHECKING:
     from cleave.engine import FractureRequest
@@ -73,25 +63,6 @@ def _mesh_bytes(mesh: PreparedMesh) -> int:
     return int(sum(a.nbytes for a in arrays) + hulls)
 
 
-def _pattern_bytes(pattern: cp.Pattern) -> int:
-    """What a pattern's cells hold in memory, roughly."""
-    c = pattern.cells
-    return int(c.vertices.nbytes + c.face_vertices.nbytes + c.face_normals.nbytes + 64 * c.count)
-
-
-def spec_key(spec: cp.PatternSpec) -> str:
-    """A canonical string for a validated spec (same parameters, same key)."""
-    return canonical_json(spec.to_json()).decode("ascii")
-
-
-@dataclass(frozen=True)
-class Created:
-    """An artifact and whether this request created it."""
-
-    artifact: Artifact
-    created: bool
-
-
 class Core:
     """Shared service state (one per app)."""
 
@@ -103,7 +74,6 @@ class Core:
         self.retention = Retention(store, settings.retention_days, settings.retention_bytes)
         self.retention.start()
         # bounded by entries and by bytes (a few big meshes or replays cannot fill RAM)
-        self.patterns: LRU[str, cp.Pattern] = LRU(32, _pattern_bytes, 256 << 20)
         self.meshes: LRU[str, PreparedMesh] = LRU(16, _mesh_bytes, 1 << 30)
         #: Encoded FRAG frames of recent results, for fast cached replays.
         self.replays: LRU[str, bytes] = LRU(8, len, 256 << 20)
@@ -115,95 +85,11 @@ class Core:
         self.on_job_done: Callable[[Job], None] | None = None
         #: called with the exception when a result's write fails (metrics)
         self.on_store_failure: Callable[[BaseException], None] | None = None
-        self._spec_ids: dict[str, str] = {}
-        self._names: dict[str, str] = {}  # built-in pattern name -> ID
         self.mesh_aliases: dict[str, str] = {}
         self.warm = False
         self.engine_info: dict[str, Any] = {}
         self._lock = threading.Lock()
-        for art in store.list("patterns"):
-            if "spec_key" in art.meta:
-                self._spec_ids[art.meta["spec_key"]] = art.id
-            if art.meta.get("name"):
-                self._names[art.meta["name"]] = art.id
-
-    # -- patterns ------------------------------------------------------------------
-
-    def _store_pattern(self, pattern: cp.Pattern, data: bytes, name: str | None = None) -> Created:
-        pid = _pattern_id(data)
-        key = spec_key(pattern.spec)
-        existed = self.store.exists("patterns", pid)
-        meta = {**summary(pattern, len(data)), "spec_key": key, "name": name}
-        art = self.store.put("patterns", pid, data, meta)
-        self.patterns.put(pid, pattern)
-        with self._lock:
-            self._spec_ids.setdefault(key, pid)
-            if name:
-                self._names[name] = pid
-        return Created(art, not existed)
-
-    def create_pattern(self, spec: cp.PatternSpec, name: str | None = None) -> Created:
-        """Generate (or find) the pattern for ``spec``; run in a worker."""
-        known = self._spec_ids.get(spec_key(spec))
-        if known is not None and self.store.exists("patterns", known):
-            return Created(self.store.info("patterns", known), False)
-        pattern = cp.generate(spec)
-        return self._store_pattern(pattern, cp.to_bytes(pattern), name)
-
-    def check_pattern_size(self, spec: cp.PatternSpec) -> None:
-        """Refuse a generation request over the service's cell limit (before any work)."""
-        limit = self.settings.max_pattern_cells
-        if spec.cells > limit and self._spec_ids.get(spec_key(spec)) is None:
-            raise ProblemError(
-                422,
-                f"cells ({spec.cells}) is over this service's generation limit of {limit}; "
-                "generate the pattern offline (cleave pattern new) and upload the file",
-                slug="pattern-too-large",
-                title="Pattern over the service limits",
-                limit=limit,
-            )
-
-    def upload_pattern(self, data: bytes) -> Created:
-        """Validate and store a pattern file; run in a worker."""
-        pattern = parse_input_as(PatternFormatError, "pattern file", cp.from_bytes, data)
-        return self._store_pattern(pattern, data)
-
-    def pattern_info(self, pid: str) -> Artifact:
-        """Metadata of a stored pattern."""
-        return self.store.info("patterns", pid)
-
-    def load_pattern(self, pid: str) -> cp.Pattern:
-        """The stored pattern ``pid`` (cached)."""
-        hit = self.patterns.get(pid)
-        if hit is not None:
-            return hit
-        return self.patterns.put(pid, cp.from_bytes(self.store.get("patterns", pid)))
-
-    def resolve_pattern(self, ref: str) -> str:
-        """A pattern ID for ``ref``: an ID, or a built-in name (generated if needed)."""
-        if cp.is_pattern_id(ref):
-            self.store.info("patterns", ref)
-            return ref
-        known = self._names.get(ref)
-        if known is not None:
-            return known
-        try:
-            entry = cp.builtin(ref)
-        except PatternError:
-            raise NotFoundError(
-                f"no pattern {ref!r}: not a pattern ID (pat_ + 32 hex digits) nor a "
-                f"built-in name ({', '.join(b.name for b in cp.BUILTINS)})"
-            ) from None
-        return self.create_pattern(entry.spec, entry.name).artifact.id
-
-    def seed_builtins(self, progress: Callable[[float], None] | None = None) -> None:
-        """Store every built-in pattern (generated once per process)."""
-        for i, entry in enumerate(cp.BUILTINS):
-            if entry.name not in self._names:
-                pattern = cp.build(entry.name)
-                self._store_pattern(pattern, cp.to_bytes(pattern), entry.name)
-            if progress is not None:
-                progress((i + 1) / len(cp.BUILTINS))
+        self.patterns = Patterns(settings, store, self.pool)
 
     def shutdown(self) -> None:
         """Stop the workers; finish pending store writes."""
@@ -364,21 +250,6 @@ class Core:
 
     # -- fracture ------------------------------------------------------------------
 
-    async def pattern_for(self, ref: str | BaseModel) -> str:
-        """The pattern ID for a fracture request's ``pattern`` (ID, name or parameters)."""
-        if isinstance(ref, str):
-            if cp.is_pattern_id(ref) or ref in self._names:
-                return self.resolve_pattern(ref)
-            return await self.pool.run(self.resolve_pattern, ref)
-        kind, cells, seed, region, extra = pattern_spec_args(ref)
-        spec = cp.PatternSpec.create(kind, cells, seed, region, **extra)
-        known = self._spec_ids.get(spec_key(spec))
-        if known is not None:
-            return known
-        self.check_pattern_size(spec)
-        created = await self.pool.run(self.create_pattern, spec)
-        return created.artifact.id
-
     def source_size(self, source: str) -> float | None:
         """The size (largest bounding-box side) of a mesh or stored fragment, from its
         stored metadata (``None`` if the metadata does not say)."""
@@ -430,7 +301,7 @@ class Core:
 
     def run(self, source: str, pattern_id: str, request: FractureRequest) -> backend.Run:
         """A fracture to iterate in a worker (nothing is computed until then)."""
-        return backend.Run(self.source_mesh(source), self.load_pattern(pattern_id), request)
+        return backend.Run(self.source_mesh(source), self.patterns.load(pattern_id), request)
 
     def store_result(
         self,

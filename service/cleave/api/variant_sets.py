@@ -48,7 +48,7 @@ class VariantSets:
 
         def run(progress: Callable[[float], None]) -> dict[str, Any]:
             prepared = core.load_mesh(mesh_id)
-            pattern = core.load_pattern(pattern_id)
+            pattern = core.patterns.load(pattern_id)
             vset = build_variants(
                 prepared, pattern, count, seed, radius, scale, engine_options, progress
             )

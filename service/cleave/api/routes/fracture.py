@@ -101,11 +101,11 @@ async def _fracture(
 ) -> Response:
     metrics = request.app.state.metrics
     core.check_lengths(source, body.scale, body.radius)  # before any work (422)
-    pattern_id = await core.pattern_for(body.pattern)
+    pattern_id = await core.patterns.id_for(body.pattern)
     engine_request = _engine_request(body)
     rid = backend.result_id(source, pattern_id, engine_request)
     headers = {"Cleave-Result": rid}
-    cells = core.pattern_info(pattern_id).meta.get("cells")
+    cells = core.patterns.info(pattern_id).meta.get("cells")
     await core.settle(rid)
     cached = core.store.exists("results", rid)
     if cached:
@@ -254,10 +254,5 @@ def warm(core: Core) -> None:
     mesh = None
     if "sample" in core.mesh_aliases:
         mesh = core.load_mesh(core.mesh_aliases["sample"])
-    pattern = None
-    for art in core.store.list("patterns"):
-        if art.meta.get("name"):
-            loaded = core.load_pattern(art.id)
-            if art.meta["name"] == "uniform-64":
-                pattern = loaded
+    pattern = core.patterns.load_named().get("uniform-64")
     core.engine_info = backend.warm(mesh if pattern is not None else None, pattern)

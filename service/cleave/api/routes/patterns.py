@@ -65,7 +65,7 @@ async def create_pattern(request: Request, core: CoreDep, _auth: WriteAccess) ->
         raise UnsupportedMediaTypeError(kind, [JSON, PATTERN_MEDIA])
     body = await read_body(request, core.settings.max_body_bytes)
     if kind == PATTERN_MEDIA:
-        result = await core.pool.run(core.upload_pattern, body)
+        result = await core.pool.run(core.patterns.upload, body)
     else:
         try:
             params = _params.validate_json(body)
@@ -83,8 +83,8 @@ async def create_pattern(request: Request, core: CoreDep, _auth: WriteAccess) ->
             ) from None
         kind_name, cells, seed, region, extra = pattern_spec_args(params)
         spec = cp.PatternSpec.create(kind_name, cells, seed, region, **extra)
-        core.check_pattern_size(spec)
-        result = await core.pool.run(core.create_pattern, spec)
+        core.patterns.check_size(spec)
+        result = await core.pool.run(core.patterns.create, spec)
     art = result.artifact
     return JSONResponse(
         _info(art.meta),
@@ -100,7 +100,7 @@ async def create_pattern(request: Request, core: CoreDep, _auth: WriteAccess) ->
     response_model=PatternList,
 )
 async def list_patterns(core: CoreDep) -> dict[str, Any]:
-    return {"patterns": [_info(a.meta) for a in core.store.list("patterns")]}
+    return {"patterns": [_info(a.meta) for a in core.patterns.stored()]}
 
 
 @router.get(
@@ -111,7 +111,7 @@ async def list_patterns(core: CoreDep) -> dict[str, Any]:
     responses={304: {"description": "not modified"}, 404: {"description": "unknown pattern"}},
 )
 async def get_pattern(pattern_id: PatternId, request: Request, core: CoreDep) -> Response:
-    art = core.pattern_info(pattern_id)
+    art = core.patterns.info(pattern_id)
     return immutable_json(request, f"{art.id}.json", _info(art.meta))
 
 
@@ -127,12 +127,12 @@ async def get_pattern(pattern_id: PatternId, request: Request, core: CoreDep) ->
     },
 )
 async def download_pattern(pattern_id: PatternId, request: Request, core: CoreDep) -> Response:
-    art = core.pattern_info(pattern_id)
+    art = core.patterns.info(pattern_id)
     tag = f"{art.id}.cpat"
     return await immutable_loaded(
         request,
         tag,
-        partial(core.store.get, "patterns", art.id),
+        partial(core.patterns.file, art.id),
         PATTERN_MEDIA,
         {"Content-Disposition": f'attachment; filename="{art.id}.cpat"'},
     )
@@ -151,13 +151,13 @@ async def download_pattern(pattern_id: PatternId, request: Request, core: CoreDe
     response_class=Response,
 )
 async def get_pattern_cells(pattern_id: PatternId, request: Request, core: CoreDep) -> Response:
-    art = core.pattern_info(pattern_id)
+    art = core.patterns.info(pattern_id)
     tag = f"{art.id}.cells"
     probe = immutable(request, tag, b"", JSON)
     if probe.status_code == 304:
         return probe
 
     def build() -> dict[str, Any]:
-        return cells_json(core.load_pattern(art.id))
+        return cells_json(core.patterns.load(art.id))
 
     return immutable_json(request, tag, await core.pool.run(build))

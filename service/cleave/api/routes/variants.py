@@ -154,7 +154,7 @@ async def build_variants(
 ) -> Response:
     mid = core.resolve_mesh(mesh_id)
     core.check_lengths(mid, body.scale, body.radius)  # before any work (422)
-    pid = await core.pattern_for(body.pattern)
+    pid = await core.patterns.id_for(body.pattern)
     opts = {} if body.options is None else body.options.model_dump(exclude_none=True)
     job = sets.start_build(mid, pid, body.count, body.seed, body.radius, body.scale, opts)
     return JSONResponse(job.to_json(), status_code=202, headers={"Location": f"/v1/jobs/{job.id}"})
