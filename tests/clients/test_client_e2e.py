@@ -78,31 +78,40 @@ def test_fracture_streams_fragments_as_they_arrive(live: LiveServer, bunny: dict
         assert timings["first_fragment"] < timings["last_fragment"]
         # The first fragment reached the client before the server had made the last.
         assert arrivals[0] < timings["last_fragment"]
-        # The whole result, as one GLB, equals the stored one.
-        assert stream.result_id is not None
-        glb = client.download_result(stream.result_id)
-        trimesh.load(io.BytesIO(glb), file_type="glb")  # loads
-        (json_len,) = struct.unpack_from("<I", glb, 12)
-        doc = json.loads(glb[20 : 20 + json_len])
-        roots = [doc["nodes"][i] for i in doc["scenes"][doc.get("scene", 0)]["nodes"]]
-        assert [n["extras"]["id"] for n in roots] == [f.id for f in fragments]
-        same = client.fracture_glb(bunny["id"], "uniform-200", impact, direction=[0, -1, 0], seed=5)
-        assert same == glb
-        # A cached replay streams the same fragments.
-        with client.fracture(
-            bunny["id"], "uniform-200", impact, direction=[0, -1, 0], seed=5
-        ) as again:
-            replay = list(again)
-        assert again.header["cached"] is True
-        assert [f.meta for f in replay] == [f.meta for f in fragments]
-        # Repeated fracture of the largest fragment.
-        big = max(fragments, key=lambda f: f.volume)
-        with client.fracture_fragment(
-            big.id, "glass", big.meta["center_of_mass"], direction=[0, -1, 0]
-        ) as sub:
-            children = list(sub)
-        assert children and all(ch.parent_id == big.id for ch in children)
-        assert client.download_fragment(big.id)[:4] == b"glTF"
+        _check_the_stored_result(client, stream.result_id, fragments, bunny["id"], impact)
+        _check_replay_and_refracture(client, fragments, bunny["id"], impact)
+
+
+def _check_the_stored_result(
+    client: Client, result_id: str | None, fragments: list[Any], mesh: str, impact: list[float]
+) -> None:
+    """The whole result, as one GLB, is the stored one, node per fragment in order."""
+    assert result_id is not None
+    glb = client.download_result(result_id)
+    trimesh.load(io.BytesIO(glb), file_type="glb")  # loads
+    (json_len,) = struct.unpack_from("<I", glb, 12)
+    doc = json.loads(glb[20 : 20 + json_len])
+    roots = [doc["nodes"][i] for i in doc["scenes"][doc.get("scene", 0)]["nodes"]]
+    assert [n["extras"]["id"] for n in roots] == [f.id for f in fragments]
+    same = client.fracture_glb(mesh, "uniform-200", impact, direction=[0, -1, 0], seed=5)
+    assert same == glb
+
+
+def _check_replay_and_refracture(
+    client: Client, fragments: list[Any], mesh: str, impact: list[float]
+) -> None:
+    """A cached replay streams the same fragments; the largest fragment fractures again."""
+    with client.fracture(mesh, "uniform-200", impact, direction=[0, -1, 0], seed=5) as again:
+        replay = list(again)
+    assert again.header["cached"] is True
+    assert [f.meta for f in replay] == [f.meta for f in fragments]
+    big = max(fragments, key=lambda f: f.volume)
+    with client.fracture_fragment(
+        big.id, "glass", big.meta["center_of_mass"], direction=[0, -1, 0]
+    ) as sub:
+        children = list(sub)
+    assert children and all(ch.parent_id == big.id for ch in children)
+    assert client.download_fragment(big.id)[:4] == b"glTF"
 
 
 def test_patterns_through_the_client(live: LiveServer, tmp_path: Any) -> None:

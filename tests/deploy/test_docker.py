@@ -7,6 +7,7 @@ import re
 import subprocess
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -46,19 +47,21 @@ def test_no_parser_directive_pulls_a_frontend() -> None:
     assert not re.search(r"^#\s*syntax\s*=", text, re.M | re.I)
 
 
+def _copied_names(instructions: list[Any]) -> set[str]:
+    """The file names the ``COPY`` instructions among ``instructions`` copy."""
+    names = set()
+    for i in instructions:
+        if i.keyword == "COPY":
+            names |= {Path(src).name for src in i.args.split()[:-1] if not src.startswith("--")}
+    return names
+
+
 def test_dependencies_are_installed_before_the_sources_are_copied() -> None:
     ins = parse_dockerfile()[0].instructions
     deps = [n for n, i in enumerate(ins) if i.keyword == "RUN" and "-r requirements.txt" in i.args]
     assert len(deps) == 1, "one RUN installs the dependencies"
-    copied_before = {
-        Path(src).name
-        for i in ins[: deps[0]]
-        if i.keyword == "COPY"
-        for src in i.args.split()[:-1]
-        if not src.startswith("--")
-    }
     # the metadata and pins only: a source change leaves the dependency layer cached
-    assert copied_before == {"constraints.txt", "pyproject.toml", "requirements.py"}
+    assert _copied_names(ins[: deps[0]]) == {"constraints.txt", "pyproject.toml", "requirements.py"}
     sources = [n for n, i in enumerate(ins) if i.keyword == "COPY" and "service/" in i.args]
     assert sources and sources[0] > deps[0]
     (project,) = [i.args for i in ins if i.keyword == "RUN" and "'.[service]'" in i.args]

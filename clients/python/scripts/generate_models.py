@@ -77,15 +77,23 @@ class Writer:
             return self.named[key]
         members = schema.get("oneOf") or schema.get("anyOf")
         if members:
-            parts = [self.annotation(m, top) for m in members]
-            parts = [p for p in dict.fromkeys(parts) if p != "None"] + (
-                ["None"] if "None" in parts else []
-            )
-            return " | ".join(parts)
+            return self._union(members, top)
         if "const" in schema:
             return _literal([schema["const"]])
         if "enum" in schema:
             return _literal(schema["enum"])
+        return self._typed(schema, top)
+
+    def _union(self, members: list[dict[str, Any]], top: str | None) -> str:
+        """``A | B | None`` of the members' types (each once, ``None`` last)."""
+        parts = [self.annotation(m, top) for m in members]
+        parts = [p for p in dict.fromkeys(parts) if p != "None"] + (
+            ["None"] if "None" in parts else []
+        )
+        return " | ".join(parts)
+
+    def _typed(self, schema: dict[str, Any], top: str | None) -> str:
+        """The type of a schema by its ``type``: a scalar, a list or a dict."""
         kind = schema.get("type")
         if kind in SCALARS:
             return SCALARS[kind]
