@@ -96,7 +96,7 @@ def startup(core: Core) -> None:
     if core.settings.seed:
         log.info("start-up: seeding the built-in patterns and the sample mesh")
         core.patterns.seed_builtins()
-        meshes.seed_sample(core)
+        core.meshes.seed_sample()
         log.info("start-up: seeded in %.1f s", time.perf_counter() - t)
     if core.settings.warm:
         log.info(

@@ -47,7 +47,7 @@ class VariantSets:
         core = self.core
 
         def run(progress: Callable[[float], None]) -> dict[str, Any]:
-            prepared = core.load_mesh(mesh_id)
+            prepared = core.meshes.load(mesh_id)
             pattern = core.patterns.load(pattern_id)
             vset = build_variants(
                 prepared, pattern, count, seed, radius, scale, engine_options, progress
@@ -74,7 +74,7 @@ class VariantSets:
                 "location": f"/v1/meshes/{mesh_id}/variants",
             }
 
-        return core.jobs.submit("build-variants", run, core._count_job)
+        return core.jobs.submit("build-variants", run, core.job_done)
 
     def sets(self, mesh_id: str) -> list[Artifact]:
         """The stored sets of ``mesh_id``, oldest first."""

@@ -72,7 +72,7 @@ async def fracture_mesh(
     _json: JsonBody,
 ) -> Response:
     media = negotiate(request, OFFERED)
-    source = core.resolve_mesh(mesh_id)
+    source = core.meshes.resolve(mesh_id)
     return await _fracture(request, core, source, body, media)
 
 
@@ -100,7 +100,7 @@ async def _fracture(
     request: Request, core: Core, source: str, body: FractureRequest, media: str
 ) -> Response:
     metrics = request.app.state.metrics
-    core.check_lengths(source, body.scale, body.radius)  # before any work (422)
+    core.meshes.check_lengths(source, body.scale, body.radius)  # before any work (422)
     pattern_id = await core.patterns.id_for(body.pattern)
     engine_request = _engine_request(body)
     rid = backend.result_id(source, pattern_id, engine_request)
@@ -252,7 +252,7 @@ def warm(core: Core) -> None:
     """Load the built-in patterns and run one fracture of the sample mesh, so the first
     request finds compiled kernels and warm caches."""
     mesh = None
-    if "sample" in core.mesh_aliases:
-        mesh = core.load_mesh(core.mesh_aliases["sample"])
+    if "sample" in core.meshes.aliases:
+        mesh = core.meshes.load(core.meshes.aliases["sample"])
     pattern = core.patterns.load_named().get("uniform-64")
     core.engine_info = backend.warm(mesh if pattern is not None else None, pattern)

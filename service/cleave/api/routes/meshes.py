@@ -10,11 +10,9 @@ from starlette.datastructures import UploadFile
 from starlette.requests import Request as StarletteRequest
 from starlette.responses import JSONResponse
 
-from cleave.api.core import Core
 from cleave.api.deps import CoreDep, MeshId, WriteAccess
 from cleave.api.errors import ProblemError, UnsupportedMediaTypeError
 from cleave.api.http import immutable_json, immutable_loaded, media_type, read_body
-from cleave.api.sample import SAMPLE_FILENAME, SAMPLE_NAME, sample_obj
 from cleave.api.schemas import JobInfo, MeshInfo, MeshList
 
 router = APIRouter(prefix="/v1/meshes", tags=["meshes"])
@@ -123,7 +121,7 @@ async def upload_mesh(
     ),
 ) -> Response:
     data, filename, fmt = await _upload_parts(request, core.settings.max_body_bytes)
-    job = core.start_prepare(
+    job = core.meshes.start_prepare(
         data,
         filename=filename,
         fmt=format or fmt,
@@ -137,7 +135,7 @@ async def upload_mesh(
     "", operation_id="listMeshes", summary="List the prepared meshes", response_model=MeshList
 )
 async def list_meshes(core: CoreDep) -> dict[str, Any]:
-    return {"meshes": [_mesh_json(a.meta) for a in core.store.list("meshes")]}
+    return {"meshes": [_mesh_json(a.meta) for a in core.meshes.stored()]}
 
 
 @router.get(
@@ -148,7 +146,7 @@ async def list_meshes(core: CoreDep) -> dict[str, Any]:
     responses={304: {"description": "not modified"}, 404: {"description": "unknown mesh"}},
 )
 async def get_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response:
-    art = core.store.info("meshes", core.resolve_mesh(mesh_id))
+    art = core.meshes.info(core.meshes.resolve(mesh_id))
     return immutable_json(request, f"{art.id}.json", _mesh_json(art.meta))
 
 
@@ -164,9 +162,9 @@ async def get_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response
     },
 )
 async def download_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Response:
-    mid = core.resolve_mesh(mesh_id)
+    mid = core.meshes.resolve(mesh_id)
     return await immutable_loaded(
-        request, f"{mid}.bin", partial(core.store.get, "meshes", mid), ARTIFACT_MEDIA
+        request, f"{mid}.bin", partial(core.meshes.file, mid), ARTIFACT_MEDIA
     )
 
 
@@ -179,12 +177,5 @@ async def download_mesh(mesh_id: MeshId, request: Request, core: CoreDep) -> Res
     responses={401: {"description": "API key required"}, 404: {"description": "unknown mesh"}},
 )
 async def delete_mesh(mesh_id: MeshId, core: CoreDep, _auth: WriteAccess) -> Response:
-    core.delete_mesh(core.resolve_mesh(mesh_id))
+    core.meshes.delete(core.meshes.resolve(mesh_id))
     return Response(status_code=204)
-
-
-def seed_sample(core: Core) -> None:
-    """Prepare the sample rock into the store (once; same bytes, same ID)."""
-    if SAMPLE_NAME in core.mesh_aliases:
-        return
-    core.prepare_now(sample_obj(), filename=SAMPLE_FILENAME, fmt="obj", name=SAMPLE_NAME)

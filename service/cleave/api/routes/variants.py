@@ -152,8 +152,8 @@ async def build_variants(
     _auth: WriteAccess,
     _json: JsonBody,
 ) -> Response:
-    mid = core.resolve_mesh(mesh_id)
-    core.check_lengths(mid, body.scale, body.radius)  # before any work (422)
+    mid = core.meshes.resolve(mesh_id)
+    core.meshes.check_lengths(mid, body.scale, body.radius)  # before any work (422)
     pid = await core.patterns.id_for(body.pattern)
     opts = {} if body.options is None else body.options.model_dump(exclude_none=True)
     job = sets.start_build(mid, pid, body.count, body.seed, body.radius, body.scale, opts)
@@ -168,7 +168,7 @@ async def build_variants(
     responses={404: {"description": "unknown mesh, or no variant set yet"}},
 )
 async def list_variants(mesh_id: MeshId, core: CoreDep, sets: SetsDep) -> dict[str, Any]:
-    mid = core.resolve_mesh(mesh_id)
+    mid = core.meshes.resolve(mesh_id)
     current = sets.current_set(mid)
     return {
         "mesh_id": mid,
@@ -207,7 +207,7 @@ async def swap(mesh_id: MeshId, request: Request) -> Response:
         raise RequestValidationError(
             [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False)]
         ) from None
-    mid = core.resolve_mesh(mesh_id)
+    mid = core.meshes.resolve(mesh_id)
     sid, index = get_sets(request, core).index(mid, body.set)
     answer = index.pick(body.impact, body.direction).to_json()
     answer["set_id"] = sid
