@@ -16,19 +16,16 @@ then requests/s for a cached result (GLB and replayed stream) on one connection.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import socket
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
+
+from cleave_bench.server import served
 
 if TYPE_CHECKING:
     import httpx
@@ -39,58 +36,6 @@ if TYPE_CHECKING:
 
 def _median_ms(values: list[float]) -> float:
     return round(1e3 * statistics.median(values), 3)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
-@contextlib.contextmanager
-def _server(store: Path) -> Iterator[str]:
-    """``cleave serve`` in a child process; yields its base URL once it is ready."""
-    import httpx
-
-    port = _free_port()
-    cmd = [
-        sys.executable,
-        "-c",
-        "from cleave.cli import main; main()",
-        "serve",
-        "--host",
-        "127.0.0.1",
-        "--port",
-        str(port),
-        "--store",
-        str(store),
-        "--log-level",
-        "warning",
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 180
-        while True:
-            if proc.poll() is not None:
-                err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
-                raise click.ClickException(f"the server exited during start-up: {err[-500:]}")
-            try:
-                if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline:
-                raise click.ClickException("the server did not become ready within 180 s")
-            time.sleep(0.2)
-        yield url
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,9 +98,9 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
 
     with (
         tempfile.TemporaryDirectory(prefix="cleave-bench-") as tmp,
-        _server(Path(tmp) / "store") as url,
+        served(Path(tmp) / "store", 180) as server,
     ):
-        http = httpx.Client(base_url=url, timeout=300)
+        http = httpx.Client(base_url=server.url, timeout=300)
         t = time.perf_counter()
         mesh_id = _prepare(http, mesh)
         prepare_s = time.perf_counter() - t

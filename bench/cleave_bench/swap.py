@@ -18,12 +18,8 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import random
-import socket
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,13 +27,8 @@ from typing import Any
 
 import httpx
 
+from cleave_bench.server import served
 from cleave_bench.stats import provenance
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _request(method: str, path: str, body: bytes = b"") -> bytes:
@@ -163,34 +154,24 @@ def run(
 ) -> dict[str, Any]:
     """Start a server, build variant sets of the sample mesh, measure every case; the
     JSON report."""
-    port = _free_port()
-    with tempfile.TemporaryDirectory(prefix="cleave-bench-swap-") as tmp:
-        env = {**os.environ, "CLEAVE_STORE": str(Path(tmp) / "store")}
-        cmd = [sys.executable, "-m", "cleave.cli", "serve", "--port", str(port)]
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        try:
-            base = f"http://127.0.0.1:{port}"
-            with httpx.Client(base_url=base, timeout=600) as http:
-                _wait_ready(http, proc)
-                mesh_id, small, small_sites = _build(http, count, 1)
-                plans = [
-                    (f"{count} variants, impact", small, small_sites, False),
-                    (f"{count} variants, impact and direction", small, small_sites, True),
-                ]
-                if large:
-                    _, big, big_sites = _build(http, large, 2)
-                    plans.append((f"{large} variants, impact", big, big_sites, False))
-            cases = []
-            for name, set_id, sites, direction in plans:
-                swaps = _swaps(mesh_id, set_id, sites, direction)
-                out = _case(port, swaps, requests, connections, seconds, rounds)
-                cases.append({"case": name, "variants": len(sites), **out})
-        finally:
-            proc.terminate()
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+    with (
+        tempfile.TemporaryDirectory(prefix="cleave-bench-swap-") as tmp,
+        served(Path(tmp) / "store") as server,
+    ):
+        with httpx.Client(base_url=server.url, timeout=600) as http:
+            mesh_id, small, small_sites = _build(http, count, 1)
+            plans = [
+                (f"{count} variants, impact", small, small_sites, False),
+                (f"{count} variants, impact and direction", small, small_sites, True),
+            ]
+            if large:
+                _, big, big_sites = _build(http, large, 2)
+                plans.append((f"{large} variants, impact", big, big_sites, False))
+        cases = []
+        for name, set_id, sites, direction in plans:
+            swaps = _swaps(mesh_id, set_id, sites, direction)
+            out = _case(server.port, swaps, requests, connections, seconds, rounds)
+            cases.append({"case": name, "variants": len(sites), **out})
     return {
         "benchmark": "swap",
         "provenance": provenance(),
@@ -201,21 +182,6 @@ def run(
         "cases": cases,
         "goal": {"ratio": 0.8, "swap_p50_ms": 0.3},
     }
-
-
-def _wait_ready(http: httpx.Client, proc: subprocess.Popen[bytes], timeout: float = 300) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
-            raise RuntimeError(f"cleave serve exited: {err.strip()[-500:]}")
-        try:
-            if http.get("/readyz").status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.2)
-    raise RuntimeError("cleave serve did not become ready")
 
 
 def _wait_job(http: httpx.Client, location: str, timeout: float = 600) -> dict[str, Any]:
