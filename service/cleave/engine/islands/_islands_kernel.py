@@ -31,17 +31,12 @@ def union_lower(parent: np.ndarray, a: int, b: int) -> None:
 
 
 @nb.njit(cache=True, nogil=True)
-def components_masked(
-    tk: np.ndarray, lab: np.ndarray, n_keys: int, check: np.ndarray, joined: np.ndarray
-) -> Any:
-    """``(status, comp, count)``: status 0 when every checked directed edge of every
-    label occurs once and its reverse once (closed, consistently oriented,
-    edge-manifold), 1 for an edge used twice, 2 for an edge without its twin; ``comp``
-    numbers the edge-connected components of the triangles in order of first
-    appearance. Only the half-edges with ``check[t, k]`` (edge
-    ``tk[t, k] -> tk[t, (k + 1) % 3]``) are matched with their twins, among themselves,
-    and the row pairs ``joined`` are known to share a closed edge (they are joined
-    without a check)."""
+def _checked_half_edges(
+    tk: np.ndarray, check: np.ndarray, n_keys: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(start, he_to, he_tri)``: the half-edges with ``check[t, k]`` grouped by their
+    first key (row order within a group): each one's other key and triangle, and the
+    group starts (``n_keys + 1``)."""
     n = tk.shape[0]
     start = np.zeros(n_keys + 1, dtype=np.int64)
     m = 0
@@ -63,14 +58,18 @@ def components_masked(
                 fill[a] += 1
                 he_to[j] = tk[t, (k + 1) % 3]
                 he_tri[j] = t
-    parent = np.arange(n)
-    comp = np.empty(n, dtype=np.int64)
-    for i in range(joined.shape[0]):
-        union_lower(parent, joined[i, 0], joined[i, 1])
-    # each half-edge is matched once, from whichever side comes first: its twin must be
-    # the one reverse half-edge of its label (two candidates: an edge used twice)
-    mate = np.full(m, -1, dtype=np.int64)
-    for a in range(n_keys):
+    return start, he_to, he_tri
+
+
+@nb.njit(cache=True, nogil=True)
+def _join_twins(
+    start: np.ndarray, he_to: np.ndarray, he_tri: np.ndarray, lab: np.ndarray, parent: np.ndarray
+) -> int:
+    """Match every half-edge with its twin (the one reverse half-edge of its label) and
+    join their triangles in ``parent``: status 0, 1 for an edge used twice, 2 for an edge
+    without its twin. Each one is matched once, from whichever side comes first."""
+    mate = np.full(he_to.shape[0], -1, dtype=np.int64)
+    for a in range(start.shape[0] - 1):
         for j in range(start[a], start[a + 1]):
             if mate[j] >= 0:
                 continue
@@ -81,16 +80,24 @@ def components_masked(
             for jj in range(start[b], start[b + 1]):
                 if he_to[jj] == a and lab[he_tri[jj]] == lt:
                     if twin >= 0:
-                        return 1, comp, 0
+                        return 1
                     twin = jj
             if twin < 0:
-                return 2, comp, 0
+                return 2
             if mate[twin] >= 0:
-                return 1, comp, 0
+                return 1
             mate[j] = twin
             mate[twin] = j
             found = he_tri[twin]
             union_lower(parent, t, found)
+    return 0
+
+
+@nb.njit(cache=True, nogil=True)
+def _number_roots(parent: np.ndarray, comp: np.ndarray) -> int:
+    """``comp``: every row's tree in ``parent``, numbered in order of first appearance;
+    how many there are."""
+    n = comp.shape[0]
     ids = np.full(n, -1, dtype=np.int64)
     count = 0
     for t in range(n):
@@ -99,7 +106,31 @@ def components_masked(
             ids[r] = count
             count += 1
         comp[t] = ids[r]
-    return 0, comp, count
+    return count
+
+
+@nb.njit(cache=True, nogil=True)
+def components_masked(
+    tk: np.ndarray, lab: np.ndarray, n_keys: int, check: np.ndarray, joined: np.ndarray
+) -> Any:
+    """``(status, comp, count)``: status 0 when every checked directed edge of every
+    label occurs once and its reverse once (closed, consistently oriented,
+    edge-manifold), 1 for an edge used twice, 2 for an edge without its twin; ``comp``
+    numbers the edge-connected components of the triangles in order of first
+    appearance. Only the half-edges with ``check[t, k]`` (edge
+    ``tk[t, k] -> tk[t, (k + 1) % 3]``) are matched with their twins, among themselves,
+    and the row pairs ``joined`` are known to share a closed edge (they are joined
+    without a check)."""
+    n = tk.shape[0]
+    start, he_to, he_tri = _checked_half_edges(tk, check, n_keys)
+    parent = np.arange(n)
+    comp = np.empty(n, dtype=np.int64)
+    for i in range(joined.shape[0]):
+        union_lower(parent, joined[i, 0], joined[i, 1])
+    status = _join_twins(start, he_to, he_tri, lab, parent)
+    if status != 0:
+        return status, comp, 0
+    return 0, comp, _number_roots(parent, comp)
 
 
 @nb.njit(cache=True)
@@ -253,6 +284,123 @@ def known_edges(
 
 
 @nb.njit(cache=True, nogil=True)
+def _by_lower_key(
+    tk: np.ndarray, lab: np.ndarray, start: np.ndarray, hid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The half-edges ``hid`` grouped by lower key (``start``: the groups' prefix sums),
+    as ``(upper key, label, 2 * hid + (a < b))`` for edge ``a -> b``."""
+    m = hid.shape[0]
+    fill = start[:-1].copy()
+    ehi = np.empty(m, dtype=np.int32)
+    elab = np.empty(m, dtype=np.int64)
+    eh = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        h = hid[i]
+        t = h // 3
+        k = h - 3 * t
+        a = tk[t, k]
+        b = tk[t, (k + 1) % 3]
+        lo = min(a, b)
+        j = fill[lo]
+        fill[lo] = j + 1
+        ehi[j] = max(a, b)
+        elab[j] = lab[t]
+        eh[j] = 2 * h + (a < b)
+    return ehi, elab, eh
+
+
+@nb.njit(cache=True, nogil=True)
+def _pair_by_lower_key(
+    start: np.ndarray, ehi: np.ndarray, elab: np.ndarray, eh: np.ndarray, nbr: np.ndarray
+) -> tuple[bool, int]:
+    """Pair the half-edges grouped by :func:`_by_lower_key` by upper key and label (a
+    table indexed by key, reset after each group), entering each pair's rows in ``nbr``:
+    ``(ok, pairs)``; not ok at a third one, the same direction twice, or a self-loop."""
+    n_keys = start.shape[0] - 1
+    m = ehi.shape[0]
+    head = np.full(n_keys, -1, dtype=np.int32)
+    nxt = np.empty(m, dtype=np.int32)
+    paired = np.zeros(m, dtype=np.bool_)
+    npair = 0
+    for lo in range(n_keys):
+        e0 = start[lo]
+        e1 = start[lo + 1]
+        for e in range(e0, e1):
+            hi = ehi[e]
+            le = elab[e]
+            f = head[hi]
+            while f >= 0 and elab[f] != le:
+                f = nxt[f]
+            if f < 0:  # the first of its edge and label in this group
+                nxt[e] = head[hi]
+                head[hi] = e
+                continue
+            if paired[f] or (eh[f] & 1) == (eh[e] & 1) or hi == lo:
+                return False, npair
+            paired[f] = True
+            paired[e] = True
+            npair += 1
+            hf = eh[f] >> 1
+            he = eh[e] >> 1
+            tf = hf // 3
+            te = he // 3
+            nbr[te, he - 3 * te] = tf
+            nbr[tf, hf - 3 * tf] = te
+        for e in range(e0, e1):
+            head[ehi[e]] = -1
+    return True, npair
+
+
+@nb.njit(cache=True, nogil=True)
+def _masked_fallback(
+    tk: np.ndarray, lab: np.ndarray, n_keys: int, nbr: np.ndarray, hid: np.ndarray
+) -> Any:
+    """:func:`components_masked` checking the half-edges ``hid``, with the rows ``nbr``
+    knows across the others joined."""
+    n = tk.shape[0]
+    m = hid.shape[0]
+    check = np.zeros((n, 3), dtype=np.bool_)
+    for i in range(m):
+        check[hid[i] // 3, hid[i] % 3] = True
+    joined = np.empty((3 * n, 2), dtype=np.int64)
+    nj = 0
+    for t in range(n):
+        for k in range(3):
+            if not check[t, k] and nbr[t, k] > t:
+                joined[nj, 0] = t
+                joined[nj, 1] = nbr[t, k]
+                nj += 1
+    return components_masked(tk, lab, n_keys, check, joined[:nj])
+
+
+@nb.njit(cache=True, nogil=True)
+def _flood_components(nbr: np.ndarray) -> tuple[np.ndarray, int]:
+    """``(comp, count)``: the components of the rows joined by ``nbr`` (every half-edge
+    has its row across), flood-filled from the rows in order."""
+    n = nbr.shape[0]
+    comp = np.full(n, -1, dtype=np.int64)
+    stack = np.empty(n, dtype=np.int32)
+    count = 0
+    for t in range(n):
+        if comp[t] >= 0:
+            continue
+        comp[t] = count
+        stack[0] = t
+        sp = 1
+        while sp > 0:
+            sp -= 1
+            u = stack[sp]
+            for k in range(3):
+                v = nbr[u, k]
+                if comp[v] < 0:
+                    comp[v] = count
+                    stack[sp] = v
+                    sp += 1
+        count += 1
+    return comp, count
+
+
+@nb.njit(cache=True, nogil=True)
 def soup_components(
     tk: np.ndarray,
     fid: np.ndarray,
@@ -269,105 +417,23 @@ def soup_components(
     after each group); the components are flood-filled from the rows in order. Anything
     but exactly one reverse twin per half-edge (an error, or a self-loop edge) defers to
     :func:`components_masked` itself, for its exact status."""
-    n = tk.shape[0]
     whole, nbr, start, hid = known_edges(tk, fid, from_mesh, lab, stri, adj, n_keys)
-    m = hid.shape[0]
-    fill = start[:-1].copy()
-    ehi = np.empty(m, dtype=np.int32)  # by lower key: upper key, label, 2 * hid + (a < b)
-    elab = np.empty(m, dtype=np.int64)
-    eh = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        h = hid[i]
-        t = h // 3
-        k = h - 3 * t
-        a = tk[t, k]
-        b = tk[t, (k + 1) % 3]
-        lo = min(a, b)
-        j = fill[lo]
-        fill[lo] = j + 1
-        ehi[j] = max(a, b)
-        elab[j] = lab[t]
-        eh[j] = 2 * h + (a < b)
-    head = np.full(n_keys, -1, dtype=np.int32)
-    nxt = np.empty(m, dtype=np.int32)
-    paired = np.zeros(m, dtype=np.bool_)
-    ok = True
-    npair = 0
-    for lo in range(n_keys):
-        e0 = start[lo]
-        e1 = start[lo + 1]
-        for e in range(e0, e1):
-            hi = ehi[e]
-            le = elab[e]
-            f = head[hi]
-            while f >= 0 and elab[f] != le:
-                f = nxt[f]
-            if f < 0:  # the first of its edge and label in this group
-                nxt[e] = head[hi]
-                head[hi] = e
-                continue
-            if paired[f] or (eh[f] & 1) == (eh[e] & 1) or hi == lo:
-                ok = False  # a third one, the same direction twice, or a self-loop
-                break
-            paired[f] = True
-            paired[e] = True
-            npair += 1
-            hf = eh[f] >> 1
-            he = eh[e] >> 1
-            tf = hf // 3
-            te = he // 3
-            nbr[te, he - 3 * te] = tf
-            nbr[tf, hf - 3 * tf] = te
-        if not ok:
-            break
-        for e in range(e0, e1):
-            head[ehi[e]] = -1
-    if not ok or 2 * npair != m:
-        check = np.zeros((n, 3), dtype=np.bool_)
-        for i in range(m):
-            check[hid[i] // 3, hid[i] % 3] = True
-        joined = np.empty((3 * n, 2), dtype=np.int64)
-        nj = 0
-        for t in range(n):
-            for k in range(3):
-                if not check[t, k] and nbr[t, k] > t:
-                    joined[nj, 0] = t
-                    joined[nj, 1] = nbr[t, k]
-                    nj += 1
-        status, comp, count = components_masked(tk, lab, n_keys, check, joined[:nj])
+    ehi, elab, eh = _by_lower_key(tk, lab, start, hid)
+    ok, npair = _pair_by_lower_key(start, ehi, elab, eh, nbr)
+    if not ok or 2 * npair != hid.shape[0]:
+        status, comp, count = _masked_fallback(tk, lab, n_keys, nbr, hid)
         return status, comp, count, whole
-    comp = np.full(n, -1, dtype=np.int64)
-    stack = np.empty(n, dtype=np.int32)
-    count = 0
-    for t in range(n):  # every half-edge has its row across now
-        if comp[t] >= 0:
-            continue
-        comp[t] = count
-        stack[0] = t
-        sp = 1
-        while sp > 0:
-            sp -= 1
-            u = stack[sp]
-            for k in range(3):
-                v = nbr[u, k]
-                if comp[v] < 0:
-                    comp[v] = count
-                    stack[sp] = v
-                    sp += 1
-        count += 1
+    comp, count = _flood_components(nbr)
     return 0, comp, count, whole
 
 
 @nb.njit(cache=True)
-def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
-    """Two touching closed pieces stacked: ``bits`` the uint32 view of their vertex
-    positions, ``tri`` their triangles (the first ``n_a`` rows are piece ``a``'s, indexing
-    the stacked vertices). Vertices with bit-identical positions are welded; a triangle of
-    ``b`` and one of ``a`` on the same three welded vertices in opposite orientations
-    cancel. Returns ``(fused, keep, rep, local)``: whether anything cancelled and the rest
-    is closed; which stacked triangles are kept; the stacked vertex standing for each
-    vertex of the fused piece (in order of first appearance); and the kept triangles
-    indexing them."""
+def _weld(
+    bits: np.ndarray, tri: np.ndarray, n_a: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(first, wt, in_a, in_b)``: the first stacked vertex of every welded vertex (bit-
+    identical positions ``bits``), the triangles on welded vertices, and which welded
+    vertices piece ``a`` (the first ``n_a`` triangles) and piece ``b`` use."""
     nt = tri.shape[0]
     first, wid = dedupe(np.zeros(bits.shape[0], dtype=np.int64), bits)
     nw = first.shape[0]
@@ -382,9 +448,17 @@ def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
                 in_a[w] = True
             else:
                 in_b[w] = True
+    return first, wt, in_a, in_b
+
+
+@nb.njit(cache=True)
+def _cancel_opposite(wt: np.ndarray, n_a: int, in_b: np.ndarray) -> tuple[bool, np.ndarray]:
+    """``(dropped, keep)``: each triangle of ``a`` (the first ``n_a``) cancels with a kept
+    one of ``b`` on the same three vertices in the opposite orientation (``b``'s, the small
+    piece's, in a hash table by sorted vertex triple); whether any did, and the rest."""
+    nt = wt.shape[0]
     keep = np.ones(nt, dtype=np.bool_)
     dropped = False
-    # b's triangles (the small piece) by sorted vertex triple
     n_b = nt - n_a
     bsize = 1
     while bsize < 2 * n_b + 2:
@@ -417,9 +491,16 @@ def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
                     dropped = True
                     break
             u = bnext[u]
-    empty = np.zeros(0, dtype=np.int64)
-    if not dropped:
-        return False, keep, empty, np.zeros((0, 3), dtype=np.int64)
+    return dropped, keep
+
+
+@nb.njit(cache=True)
+def _kept(
+    wt: np.ndarray, keep: np.ndarray, in_a: np.ndarray, in_b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(fused, check)``: the kept triangles, and which of their edges join two vertices
+    both pieces use (the ones to match again)."""
+    nt = wt.shape[0]
     nk = 0
     for t in range(nt):
         if keep[t]:
@@ -435,11 +516,16 @@ def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
                 p, q = wt[t, k], wt[t, (k + 1) % 3]
                 check[r, k] = in_a[p] and in_b[p] and in_a[q] and in_b[q]
             r += 1
-    status, _, _ = components_masked(
-        fused, np.zeros(nk, dtype=np.int64), nw, check, np.zeros((0, 2), dtype=np.int64)
-    )
-    if status != 0:
-        return False, keep, empty, np.zeros((0, 3), dtype=np.int64)
+    return fused, check
+
+
+@nb.njit(cache=True)
+def _used_vertices(fused: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(rep, local)``: the stacked vertex standing for each welded vertex ``fused``
+    uses, in ascending welded ID (``a``'s vertices first, in their order), and ``fused``
+    indexing them."""
+    nk = fused.shape[0]
+    nw = first.shape[0]
     lid = np.full(nw, -1, dtype=np.int64)
     rep = np.empty(nw, dtype=np.int64)
     nl = 0
@@ -447,7 +533,7 @@ def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
     for i in range(nk):
         for k in range(3):
             used[fused[i, k]] = True
-    for w in range(nw):  # ascending welded ID: a's vertices first, in their order
+    for w in range(nw):
         if used[w]:
             lid[w] = nl
             rep[nl] = first[w]
@@ -456,7 +542,34 @@ def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
     for i in range(nk):
         for k in range(3):
             local[i, k] = lid[fused[i, k]]
-    return True, keep, rep[:nl], local
+    return rep[:nl], local
+
+
+@nb.njit(cache=True)
+def fuse(bits: np.ndarray, tri: np.ndarray, n_a: int) -> Any:
+    """Two touching closed pieces stacked: ``bits`` the uint32 view of their vertex
+    positions, ``tri`` their triangles (the first ``n_a`` rows are piece ``a``'s, indexing
+    the stacked vertices). Vertices with bit-identical positions are welded; a triangle of
+    ``b`` and one of ``a`` on the same three welded vertices in opposite orientations
+    cancel. Returns ``(fused, keep, rep, local)``: whether anything cancelled and the rest
+    is closed; which stacked triangles are kept; the stacked vertex standing for each
+    vertex of the fused piece (in order of first appearance); and the kept triangles
+    indexing them."""
+    first, wt, in_a, in_b = _weld(bits, tri, n_a)
+    dropped, keep = _cancel_opposite(wt, n_a, in_b)
+    empty = np.zeros(0, dtype=np.int64)
+    if not dropped:
+        return False, keep, empty, np.zeros((0, 3), dtype=np.int64)
+    fused, check = _kept(wt, keep, in_a, in_b)
+    nk = fused.shape[0]
+    nw = first.shape[0]
+    status, _, _ = components_masked(
+        fused, np.zeros(nk, dtype=np.int64), nw, check, np.zeros((0, 2), dtype=np.int64)
+    )
+    if status != 0:
+        return False, keep, empty, np.zeros((0, 3), dtype=np.int64)
+    rep, local = _used_vertices(fused, first)
+    return True, keep, rep, local
 
 
 @nb.njit(cache=True, inline="always")
