@@ -102,7 +102,7 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
     ):
         http = httpx.Client(base_url=server.url, timeout=300)
         t = time.perf_counter()
-        mesh_id = _prepare(http, mesh)
+        mesh_id = _prepare(server.url, mesh)
         prepare_s = time.perf_counter() - t
         request = _request(http, mesh_id)
         _warm(http, request)
@@ -112,20 +112,15 @@ def run(mesh: Path, repeats: int, cached_seconds: float) -> dict[str, Any]:
     return _report(mesh, repeats, prepare_s, samples, cached)
 
 
-def _prepare(http: httpx.Client, mesh: Path) -> str:
-    """Upload ``mesh``, wait for its preparation job; the mesh ID."""
-    r = http.post("/v1/meshes", content=mesh.read_bytes(), headers={"content-type": "model/obj"})
-    r.raise_for_status()
-    location = r.headers["location"]
-    deadline = time.monotonic() + 600
-    while True:
-        job = http.get(location).json()
-        if job["status"] in ("succeeded", "failed") or time.monotonic() > deadline:
-            break
-        time.sleep(0.05)
-    if job["status"] != "succeeded":
-        raise click.ClickException(f"preparing {mesh.name} failed: {job.get('error')}")
-    return str(job["result"]["mesh_id"])
+def _prepare(url: str, mesh: Path) -> str:
+    """Upload ``mesh`` with the Python client and wait for its preparation; the mesh ID."""
+    from cleave_client import CleaveClientError, Client
+
+    try:
+        with Client(url, timeout=600) as client:
+            return str(client.upload_mesh(mesh.read_bytes(), format="obj")["id"])
+    except (CleaveClientError, OSError) as exc:
+        raise click.ClickException(f"preparing {mesh.name} failed: {exc}") from None
 
 
 def _request(http: httpx.Client, mesh_id: str) -> _Request:

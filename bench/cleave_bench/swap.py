@@ -25,10 +25,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-import httpx
-
 from cleave_bench.server import served
 from cleave_bench.stats import provenance
+from cleave_client import Client
 
 
 def _request(method: str, path: str, body: bytes = b"") -> bytes:
@@ -109,16 +108,10 @@ def _swaps(mesh_id: str, set_id: str, sites: list[dict[str, Any]], direction: bo
     return out
 
 
-def _build(http: httpx.Client, count: int, seed: int) -> tuple[str, str, list[dict[str, Any]]]:
-    res = http.post(
-        "/v1/meshes/sample/variants", json={"pattern": "uniform-64", "count": count, "seed": seed}
-    )
-    res.raise_for_status()
-    job = _wait_job(http, res.headers["location"])
-    mesh_id, set_id = job["result"]["mesh_id"], job["result"]["set_id"]
-    sets = http.get(f"/v1/meshes/{mesh_id}/variants").json()["sets"]
-    variants = next(s for s in sets if s["id"] == set_id)["variants"]
-    return mesh_id, set_id, variants
+def _build(client: Client, count: int, seed: int) -> tuple[str, str, list[dict[str, Any]]]:
+    """A variant set of the sample mesh: the mesh ID, the set ID and its variants."""
+    built = client.build_variants("sample", "uniform-64", count, seed=seed)
+    return built["mesh_id"], built["id"], [dict(v) for v in built["variants"]]
 
 
 def _case(
@@ -158,14 +151,14 @@ def run(
         tempfile.TemporaryDirectory(prefix="cleave-bench-swap-") as tmp,
         served(Path(tmp) / "store") as server,
     ):
-        with httpx.Client(base_url=server.url, timeout=600) as http:
-            mesh_id, small, small_sites = _build(http, count, 1)
+        with Client(server.url, timeout=600) as client:
+            mesh_id, small, small_sites = _build(client, count, 1)
             plans = [
                 (f"{count} variants, impact", small, small_sites, False),
                 (f"{count} variants, impact and direction", small, small_sites, True),
             ]
             if large:
-                _, big, big_sites = _build(http, large, 2)
+                _, big, big_sites = _build(client, large, 2)
                 plans.append((f"{large} variants, impact", big, big_sites, False))
         cases = []
         for name, set_id, sites, direction in plans:
@@ -182,15 +175,3 @@ def run(
         "cases": cases,
         "goal": {"ratio": 0.8, "swap_p50_ms": 0.3},
     }
-
-
-def _wait_job(http: httpx.Client, location: str, timeout: float = 600) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        job: dict[str, Any] = http.get(location).json()
-        if job["status"] == "succeeded":
-            return job
-        if job["status"] == "failed":
-            raise RuntimeError(f"variant build failed: {job['error']}")
-        time.sleep(0.1)
-    raise RuntimeError("variant build did not finish")
