@@ -17,6 +17,7 @@ import numpy as np
 
 from cleave_geometry import _clip_kernel as clipk
 from cleave_geometry import _hull_kernel as hullk
+from cleave_geometry.buffers import grow
 
 #: Region kinds: the fragment's own cell (or a cell whose tiny island it absorbed), an
 #: unbroken cell or a piece of the outside of the pattern region (remainder parts, only
@@ -72,17 +73,6 @@ def _box_misses(
 
 
 @nb.njit(cache=True, nogil=True)
-def _grow_rows(a: np.ndarray, need: int) -> np.ndarray:
-    """``a`` with room for ``need`` rows (doubled, contents kept)."""
-    if need <= a.shape[0]:
-        return a
-    shape = (max(need, 2 * a.shape[0]),) + a.shape[1:]  # noqa: RUF005 (numba: no starred tuples)
-    out = np.empty(shape, dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
-@nb.njit(cache=True, nogil=True)
 def triangle_hulls(
     pos: np.ndarray,
     tris: np.ndarray,
@@ -108,8 +98,8 @@ def triangle_hulls(
                 continue
             if _separated(pos, a, b, c, hp, k0, k1, eps):
                 continue
-            out = _grow_rows(out, n + 1)
-            ins = _grow_rows(ins, n + 1)
+            out = grow(out, n + 1)
+            ins = grow(ins, n + 1)
             out[n] = j
             ins[n] = (
                 _inside(pos, a, hp, k0, k1, eps)
@@ -353,7 +343,7 @@ def _room(
     """The three pair buffers with room for one more at ``n`` (doubled when full)."""
     if n < ps.shape[0]:
         return ps, pt, pin
-    return _grow_rows(ps, n + 1), _grow_rows(pt, n + 1), _grow_rows(pin, n + 1)
+    return grow(ps, n + 1), grow(pt, n + 1), grow(pin, n + 1)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -416,7 +406,7 @@ def _gather(
     for q in range(p0, p1):
         if not pin[order[q]]:
             crossing += 1
-    pts = _grow_rows(pts, 3 * (p1 - p0) + crossing * poly.shape[0] + 16)
+    pts = grow(pts, 3 * (p1 - p0) + crossing * poly.shape[0] + 16)
     for q in range(p0, p1):
         e = order[q]
         t = pt[e]
@@ -472,7 +462,7 @@ def _slot_planes(j: int, r: int, simple: bool, hs: Any, reg: Any, out: np.ndarra
     rp_off, rp = reg[3], reg[4]
     nh = hp_off[j + 1] - hp_off[j]
     nr = 0 if simple else rp_off[r + 1] - rp_off[r]
-    out = _grow_rows(out, nh + nr)
+    out = grow(out, nh + nr)
     out[:nh] = hp[hp_off[j] : hp_off[j + 1]]
     if nr:
         out[nh : nh + nr] = rp[rp_off[r] : rp_off[r + 1]]
@@ -683,14 +673,14 @@ def _emit_shape(acc: Any, v: np.ndarray, t: np.ndarray, f: int) -> Any:
     """``acc`` with shape ``v, t`` of fragment ``f`` appended (buffers grown)."""
     out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n = acc
     nvt, ntt, ns = n[0], n[1], n[2]
-    out_v = _grow_rows(out_v, nvt + v.shape[0])
-    out_t = _grow_rows(out_t, ntt + t.shape[0])
+    out_v = grow(out_v, nvt + v.shape[0])
+    out_t = grow(out_t, ntt + t.shape[0])
     out_v[nvt : nvt + v.shape[0]] = v
     out_t[ntt : ntt + t.shape[0]] = t
-    shape_v = _grow_rows(shape_v, ns + 2)
-    shape_t = _grow_rows(shape_t, ns + 2)
-    shape_f = _grow_rows(shape_f, ns + 1)
-    shape_vol = _grow_rows(shape_vol, ns + 1)
+    shape_v = grow(shape_v, ns + 2)
+    shape_t = grow(shape_t, ns + 2)
+    shape_f = grow(shape_f, ns + 1)
+    shape_vol = grow(shape_vol, ns + 1)
     shape_v[ns + 1] = nvt + v.shape[0]
     shape_t[ns + 1] = ntt + t.shape[0]
     shape_f[ns] = f
@@ -811,7 +801,7 @@ def fragment_shapes(
                 pts,
                 eps,
             )
-            pts = _grow_rows(pts, n + n_extra)
+            pts = grow(pts, n + n_extra)
             for q in range(e_start[s], e_start[s + 1]):
                 e = ex_off[f] + e_order[q]
                 pts[n, 0], pts[n, 1], pts[n, 2] = ex_pts[e, 0], ex_pts[e, 1], ex_pts[e, 2]
@@ -855,7 +845,7 @@ def slot_vertices(
             used = clipk.used_vertices(P, nv, nf)
             for i in range(nv):
                 if used[i] >= 0:
-                    out = _grow_rows(out, n + 1)
+                    out = grow(out, n + 1)
                     out[n] = P[0][i]
                     n += 1
         out_off[s + 1] = n
