@@ -55,7 +55,9 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         core = Core(cfg, store if store is not None else open_store(cfg.store, cfg))
         core.on_job_done = lambda job: metrics.jobs.labels(job.kind, job.status).inc()
-        core.on_store_failure = lambda exc: metrics.store_failures.inc()
+        core.results.on_store_failure = lambda exc: metrics.store_failures.inc()
+        core.results.on_fractured = metrics.fractured
+        core.results.on_cache_hit = metrics.cache_hits.inc
         app.state.core = core
         try:
             await core.pool.run(startup, core)
@@ -104,7 +106,7 @@ def startup(core: Core) -> None:
             "never ran `cleave warm` compiles it first, for minutes)"
         )
         w = time.perf_counter()
-        fracture.warm(core)
+        core.warm_engine()
         log.info("start-up: engine warm in %.1f s", time.perf_counter() - w)
     core.warm = True
 
