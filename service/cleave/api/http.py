@@ -57,36 +57,52 @@ def negotiate(request: Request, offered: list[str]) -> str:
     accept = request.headers.get("accept", "").strip()
     if not accept:
         return offered[0]
-    ranges: list[tuple[float, int, str]] = []
-    for pos, part in enumerate(accept.split(",")):
-        bits = [b.strip() for b in part.split(";")]
-        q = 1.0
-        for b in bits[1:]:
-            if b.startswith("q="):
-                try:
-                    q = float(b[2:])
-                except ValueError:
-                    q = 0.0
-        if bits[0]:
-            ranges.append((q, pos, bits[0].lower()))
+    ranges = _accept_ranges(accept)
     chosen: str | None = None
     chosen_q = 0.0
     for media in offered:
-        kind = media.split("/")[0]
-        # The most specific matching range decides this media type's quality.
-        matches = [
-            (2 if p == media else 1 if p == f"{kind}/*" else 0, q)
-            for q, _pos, p in ranges
-            if p in (media, f"{kind}/*", "*/*")
-        ]
-        if not matches:
-            continue
-        q = max(matches)[1]
-        if q > chosen_q:
+        q = _quality(media, ranges)
+        if q is not None and q > chosen_q:
             chosen, chosen_q = media, q
     if chosen is None:
         raise NotAcceptableError(accept, offered)
     return chosen
+
+
+def _accept_ranges(accept: str) -> list[tuple[float, int, str]]:
+    """``(quality, position, media range)`` of each range an ``Accept`` header lists."""
+    ranges: list[tuple[float, int, str]] = []
+    for pos, part in enumerate(accept.split(",")):
+        bits = [b.strip() for b in part.split(";")]
+        if bits[0]:
+            ranges.append((_q_value(bits[1:]), pos, bits[0].lower()))
+    return ranges
+
+
+def _q_value(params: list[str]) -> float:
+    """A media range's ``q`` parameter (1 if absent, 0 if malformed; the last one wins)."""
+    q = 1.0
+    for b in params:
+        if b.startswith("q="):
+            try:
+                q = float(b[2:])
+            except ValueError:
+                q = 0.0
+    return q
+
+
+def _quality(media: str, ranges: list[tuple[float, int, str]]) -> float | None:
+    """The quality ``ranges`` give ``media``: the most specific matching range decides
+    (``None`` if no range matches)."""
+    kind = media.split("/")[0]
+    matches = [
+        (2 if p == media else 1 if p == f"{kind}/*" else 0, q)
+        for q, _pos, p in ranges
+        if p in (media, f"{kind}/*", "*/*")
+    ]
+    if not matches:
+        return None
+    return max(matches)[1]
 
 
 def etag_matches(request: Request, etag: str) -> bool:
