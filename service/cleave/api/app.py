@@ -12,7 +12,7 @@ from fastapi import FastAPI
 from pydantic import TypeAdapter
 
 from cleave.allocator import keep_freed_memory
-from cleave.api import errors, frames
+from cleave.api import backend, errors, frames
 from cleave.api.auth import ApiKeyMiddleware
 from cleave.api.config import Settings
 from cleave.api.core import Core
@@ -21,7 +21,6 @@ from cleave.api.json_limit import JsonBodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
 from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants, viewer
 from cleave.api.schemas import MAX_JSON_BYTES, PatternCells, PatternParams, Problem
-from cleave.engine import set_engine_threads
 from cleave.store import Store, open_store
 
 log = logging.getLogger("cleave.api")
@@ -49,7 +48,7 @@ def create_app(settings: Settings | None = None, *, store: Store | None = None) 
     cfg = settings or Settings()
     metrics = Metrics()
     keep_freed_memory()  # requests reuse freed buffers instead of mapping them anew
-    set_engine_threads(cfg.engine_threads or None)
+    backend.set_engine_threads(cfg.engine_threads or None)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:

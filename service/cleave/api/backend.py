@@ -213,6 +213,13 @@ class Run:
             yield f.id, bytes(to_bytes(mesh))
 
 
+def set_engine_threads(threads: int | None) -> None:
+    """Split one fracture over ``threads`` (1 to 8); ``None``: the environment's setting."""
+    from cleave.engine import set_engine_threads as set_threads
+
+    set_threads(threads)
+
+
 def warm(mesh: PreparedMesh | None, pattern: Any) -> dict[str, Any]:
     """Compile and exercise the engine once on ``mesh``; what it reports about itself."""
     from cleave.engine import ENGINE_VERSION, SCHEMA_VERSION
