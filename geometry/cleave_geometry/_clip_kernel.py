@@ -9,7 +9,9 @@ A polytope lives in a *buffer* ``(V, FS, FV, FP)``:
 
 with its counts ``(nv, nf)``. :func:`clip` writes ``P ∩ {n · x <= d}`` into a second
 buffer; :func:`clip_all` clips by many planes, alternating between two buffers. Work
-arrays are bundled in :func:`work_buffers`. A plane that cannot be applied cleanly (a
+arrays are bundled in :func:`work_buffers`. :func:`clip_face_records` is the clip for
+any per-face record in place of ``FP`` (rows of any width and type; the Voronoi kernel
+keeps each face's neighbour there). A plane that cannot be applied cleanly (a
 buffer overflow, or a cap that does not close because of near-coplanar vertices) is
 skipped: the result is then larger than the exact intersection, never smaller, so a
 covering polytope stays covering.
@@ -23,6 +25,14 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+
+#: A plane ``(nx, ny, nz, d)``: ``n · x <= d`` is inside.
+Plane = tuple[float, float, float, float]
+
+#: Two indices or counts: an edge ``(a, b)``; ``(vertices, edge points)`` made.
+Pair = tuple[int, int]
+#: What a clip returns: ``(status, nv, nf)``.
+Outcome = tuple[int, int, int]
 
 #: :func:`clip` outcomes.
 CHANGED = 0
@@ -84,13 +94,34 @@ def box_into(P: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int]:
 
 
 @nb.njit(cache=True, nogil=True)
-def _sides(V: np.ndarray, nv: int, planes: np.ndarray, k: int, eps: float, side: np.ndarray) -> Any:
-    """Signed distances of the vertices to plane ``k``; ``(outside, strictly inside)``."""
+def plane_of(row: np.ndarray) -> Plane:
+    """Plane row ``(n, d)`` as the tuple ``(nx, ny, nz, d)`` the clip takes."""
+    return row[0], row[1], row[2], row[3]
+
+
+@nb.njit(cache=True, nogil=True)
+def outside(V: np.ndarray, i: int, plane: Plane) -> float:
+    """How far vertex ``i`` lies outside ``plane`` ``(nx, ny, nz, d)`` (negative: inside)."""
+    nx, ny, nz, d = plane
+    return float(V[i, 0] * nx + V[i, 1] * ny + V[i, 2] * nz - d)
+
+
+@nb.njit(cache=True, nogil=True)
+def cuts(V: np.ndarray, nv: int, plane: Plane, eps: float) -> bool:
+    """Whether some vertex lies more than ``eps`` outside ``plane``."""
+    for i in range(nv):  # noqa: SIM110 (numba: a plain loop, no generator)
+        if outside(V, i, plane) > eps:
+            return True
+    return False
+
+
+@nb.njit(cache=True, nogil=True)
+def _sides(V: np.ndarray, nv: int, plane: Plane, eps: float, side: np.ndarray) -> tuple[int, int]:
+    """Signed distances of the vertices to ``plane``; ``(outside, strictly inside)``."""
     n_out = 0
     n_in = 0
-    nx, ny, nz, d = planes[k, 0], planes[k, 1], planes[k, 2], planes[k, 3]
     for i in range(nv):
-        s = V[i, 0] * nx + V[i, 1] * ny + V[i, 2] * nz - d
+        s = outside(V, i, plane)
         side[i] = s
         if s > eps:
             n_out += 1
@@ -116,31 +147,54 @@ def _keep(V: np.ndarray, nv: int, side: np.ndarray, eps: float, V2: np.ndarray, 
 
 
 @nb.njit(cache=True, nogil=True)
+def _start_clip(
+    V: np.ndarray,
+    nv: int,
+    nf: int,
+    V2: np.ndarray,
+    side: np.ndarray,
+    idx: np.ndarray,
+    plane: Plane,
+    eps: float,
+) -> Outcome:
+    """The vertices' sides of ``plane`` and the inner ones copied into ``V2``:
+    ``(CHANGED, nv2, 0)`` to go on with the faces, else the outcome of :func:`clip`."""
+    if nv > side.shape[0]:
+        return OVERFLOW, 0, 0
+    n_out, n_in = _sides(V, nv, plane, eps, side)
+    if n_out == 0:
+        return UNCHANGED, nv, nf
+    if n_in == 0:
+        return EMPTY, 0, 0
+    return CHANGED, _keep(V, nv, side, eps, V2, idx), 0
+
+
+@nb.njit(cache=True, nogil=True)
 def _edge_point(
     V: np.ndarray,
     side: np.ndarray,
-    a: int,
-    b: int,
     V2: np.ndarray,
-    nv2: int,
     edges: np.ndarray,
-    ne: int,
-) -> tuple[int, int, int]:
-    """The point where edge ``a`` (inside) → ``b`` (outside) meets the plane, made once
-    per edge (both faces of the edge share it): ``(index, nv2, ne)``; index -1 when a
-    buffer is full."""
+    edge: Pair,
+    counts: Pair,
+) -> tuple[int, Pair]:
+    """The point where ``edge`` ``(a inside, b outside)`` meets the plane, made once per
+    edge (both faces of the edge share it). ``counts``: ``(nv2, edge points)``; returns
+    ``(index, counts)``, index -1 when a buffer is full."""
+    a, b = edge
+    nv2, ne = counts
     for e in range(ne):
         if edges[e, 0] == a and edges[e, 1] == b:
-            return int(edges[e, 2]), nv2, ne
+            return int(edges[e, 2]), counts
     if nv2 >= V2.shape[0] or ne >= edges.shape[0]:
-        return -1, nv2, ne
+        return -1, counts
     t = side[a] / (side[a] - side[b])
     for c in range(3):
         V2[nv2, c] = V[a, c] + t * (V[b, c] - V[a, c])
     edges[ne, 0] = a
     edges[ne, 1] = b
     edges[ne, 2] = nv2
-    return nv2, nv2 + 1, ne + 1
+    return nv2, (nv2 + 1, ne + 1)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -150,14 +204,13 @@ def _close_cap(
     FP2: np.ndarray,
     nf2: int,
     wp: int,
-    planes: np.ndarray,
-    pk: int,
+    cap: Any,
     seg: np.ndarray,
     nseg: int,
 ) -> int:
-    """Chain the cap segments (enter → exit of every cut face) into the new face on the
-    plane at face-vertex cursor ``wp``; returns the new face count, or -1 when they do
-    not form one loop."""
+    """Chain the cap segments (enter → exit of every cut face) into the new face, with
+    record ``cap``, at face-vertex cursor ``wp``; returns the new face count, or -1 when
+    they do not form one loop."""
     if nseg < 3:
         return nf2
     if nf2 >= FP2.shape[0] or wp + nseg > FV2.shape[0]:
@@ -177,42 +230,29 @@ def _close_cap(
     if cur != seg[0, 0]:
         return -1
     FS2[nf2 + 1] = wp
-    for c in range(4):
-        FP2[nf2, c] = planes[pk, c]
+    for c in range(FP2.shape[1]):
+        FP2[nf2, c] = cap[c]
     return nf2 + 1
 
 
 @nb.njit(cache=True, nogil=True)
-def _clip_into(
-    V: np.ndarray,
-    FS: np.ndarray,
-    FV: np.ndarray,
-    FP: np.ndarray,
-    nv: int,
-    nf: int,
-    V2: np.ndarray,
-    FS2: np.ndarray,
-    FV2: np.ndarray,
-    FP2: np.ndarray,
-    side: np.ndarray,
-    idx: np.ndarray,
-    edges: np.ndarray,
-    seg: np.ndarray,
-    planes: np.ndarray,
-    pk: int,
-    eps: float,
-) -> tuple[int, int, int]:
-    """:func:`clip` on unpacked buffers, by plane row ``pk`` of ``planes``."""
-    if nv > side.shape[0]:
-        return OVERFLOW, 0, 0
-    n_out, n_in = _sides(V, nv, planes, pk, eps, side)
-    if n_out == 0:
-        return UNCHANGED, nv, nf
-    if n_in == 0:
-        return EMPTY, 0, 0
-    nv2 = _keep(V, nv, side, eps, V2, idx)
+def clip_face_records(
+    P: Any, nv: int, nf: int, Q: Any, W: Any, plane: Plane, cap: Any, eps: float
+) -> Outcome:
+    """:func:`clip` by ``plane`` ``(nx, ny, nz, d)`` for buffers of any face record:
+    every piece of a face keeps the face's record, the new face gets ``cap``.
+
+    The faces are walked here, not in a helper per face: such a call, with the arrays'
+    reference counts, costs as much as the walk."""
+    V, FS, FV, FP = P
+    V2, FS2, FV2, FP2 = Q
+    side, idx, edges, seg = W
+    status, nv2, nf2 = _start_clip(V, nv, nf, V2, side, idx, plane, eps)
+    if status != CHANGED:
+        return status, nv2, nf2
     limit = FV2.shape[0] - 2
-    ne = nseg = wp = nf2 = 0
+    counts = (nv2, 0)
+    nseg = wp = 0
     FS2[0] = 0
     for f in range(nf):
         begin = wp
@@ -228,28 +268,29 @@ def _clip_into(
             if cin:
                 FV2[wp] = idx[cur]
                 wp += 1
-                if nin:
-                    continue
-                leave = int(idx[cur])
-                if side[cur] < -eps:
-                    leave, nv2, ne = _edge_point(V, side, cur, nxt, V2, nv2, edges, ne)
-                    FV2[wp] = leave
-                    wp += 1
-            elif nin:
-                enter = int(idx[nxt])
-                if side[nxt] < -eps:
-                    enter, nv2, ne = _edge_point(V, side, nxt, cur, V2, nv2, edges, ne)
-                    FV2[wp] = enter
-                    wp += 1
-            if (cin and leave < 0) or (nin and not cin and enter < 0):
+            if cin == nin:
+                continue
+            # The boundary crosses the plane on this edge: at its inner end when that
+            # lies on the plane, else at a new point on the edge.
+            edge = (cur, nxt) if cin else (nxt, cur)
+            v = int(idx[edge[0]])
+            if side[edge[0]] < -eps:
+                v, counts = _edge_point(V, side, V2, edges, edge, counts)
+                FV2[wp] = v
+                wp += 1
+            if v < 0:
                 return OVERFLOW, 0, 0
+            if cin:
+                leave = v
+            else:
+                enter = v
         if wp - begin < 3:
             wp = begin
         elif nf2 >= FP2.shape[0]:
             return OVERFLOW, 0, 0
         else:
             FS2[nf2 + 1] = wp
-            for c in range(4):
+            for c in range(FP2.shape[1]):
                 FP2[nf2, c] = FP[f, c]
             nf2 += 1
         if enter >= 0 and leave >= 0 and enter != leave:
@@ -258,16 +299,14 @@ def _clip_into(
             seg[nseg, 0] = enter
             seg[nseg, 1] = leave
             nseg += 1
-    nf2 = _close_cap(FS2, FV2, FP2, nf2, wp, planes, pk, seg, nseg)
+    nf2 = _close_cap(FS2, FV2, FP2, nf2, wp, cap, seg, nseg)
     if nf2 < 0:
         return TOPOLOGY, 0, 0
-    return CHANGED, nv2, nf2
+    return CHANGED, counts[0], nf2
 
 
 @nb.njit(cache=True, nogil=True)
-def clip(
-    P: Any, nv: int, nf: int, Q: Any, W: Any, plane: np.ndarray, eps: float
-) -> tuple[int, int, int]:
+def clip(P: Any, nv: int, nf: int, Q: Any, W: Any, plane: np.ndarray, eps: float) -> Outcome:
     """``P ∩ {plane[:3] · x <= plane[3]}`` into ``Q``: ``(status, nv2, nf2)``.
 
     ``UNCHANGED``: no vertex is more than ``eps`` outside (``Q`` not written);
@@ -275,13 +314,7 @@ def clip(
     could not be made (``Q`` is garbage, ``P`` untouched). Each face keeps its inner
     vertices and gains the points where its boundary crosses the plane (shared by the
     two faces of the edge); those crossings, chained, are the new face."""
-    V, FS, FV, FP = P
-    V2, FS2, FV2, FP2 = Q
-    side, idx, edges, seg = W
-    planes = plane.reshape((1, 4))
-    return _clip_into(
-        V, FS, FV, FP, nv, nf, V2, FS2, FV2, FP2, side, idx, edges, seg, planes, 0, eps
-    )
+    return clip_face_records(P, nv, nf, Q, W, plane_of(plane), plane, eps)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -294,26 +327,17 @@ def copy_into(P: Any, nv: int, nf: int, Q: Any) -> None:
 
 
 @nb.njit(cache=True, nogil=True)
-def clip_all(
-    P: Any, nv: int, nf: int, Q: Any, W: Any, planes: np.ndarray, eps: float
-) -> tuple[int, int, int]:
+def clip_all(P: Any, nv: int, nf: int, Q: Any, W: Any, planes: np.ndarray, eps: float) -> Outcome:
     """``P`` clipped by every plane row of ``planes``, the result back in ``P`` (``Q``
     is scratch): ``(status, nv, nf)`` with status ``EMPTY`` or ``CHANGED``/``UNCHANGED``.
     Planes that cannot be applied cleanly are skipped (the result only grows)."""
-    V, FS, FV, FP = P
-    V2, FS2, FV2, FP2 = Q
-    side, idx, edges, seg = W
     changed = False
     in_p = True
     for k in range(planes.shape[0]):
-        if in_p:
-            status, nv2, nf2 = _clip_into(
-                V, FS, FV, FP, nv, nf, V2, FS2, FV2, FP2, side, idx, edges, seg, planes, k, eps
-            )
-        else:
-            status, nv2, nf2 = _clip_into(
-                V2, FS2, FV2, FP2, nv, nf, V, FS, FV, FP, side, idx, edges, seg, planes, k, eps
-            )
+        src, dst = (P, Q) if in_p else (Q, P)
+        status, nv2, nf2 = clip_face_records(
+            src, nv, nf, dst, W, plane_of(planes[k]), planes[k], eps
+        )
         if status == EMPTY:
             return EMPTY, 0, 0
         if status == CHANGED:
@@ -360,10 +384,9 @@ def used_vertices(P: Any, nv: int, nf: int) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def triangulate(P: Any, nv: int, nf: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(vertices, triangles)`` of the polytope: the used vertices and every face as a
-    fan (faces are convex), outward."""
-    V, FS, FV = P[0], P[1], P[2]
+def _used_vertex_rows(P: Any, nv: int, nf: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`used_vertices` and those vertices' positions, in their new order."""
+    V = P[0]
     new = used_vertices(P, nv, nf)
     count = 0
     for i in range(nv):
@@ -373,6 +396,15 @@ def triangulate(P: Any, nv: int, nf: int) -> tuple[np.ndarray, np.ndarray]:
     for i in range(nv):
         if new[i] >= 0:
             verts[new[i]] = V[i]
+    return new, verts
+
+
+@nb.njit(cache=True, nogil=True)
+def triangulate(P: Any, nv: int, nf: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(vertices, triangles)`` of the polytope: the used vertices and every face as a
+    fan (faces are convex), outward."""
+    FS, FV = P[1], P[2]
+    new, verts = _used_vertex_rows(P, nv, nf)
     nt = 0
     for f in range(nf):
         nt += FS[f + 1] - FS[f] - 2
@@ -392,16 +424,8 @@ def triangulate(P: Any, nv: int, nf: int) -> tuple[np.ndarray, np.ndarray]:
 def compact(P: Any, nv: int, nf: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The polytope as arrays ``(vertices, face_starts, face_vertices, planes)``, only the
     vertices some face uses, renumbered."""
-    V, FS, FV, FP = P
-    new = used_vertices(P, nv, nf)
-    count = 0
-    for i in range(nv):
-        if new[i] >= 0:
-            count += 1
-    verts = np.empty((count, 3))
-    for i in range(nv):
-        if new[i] >= 0:
-            verts[new[i]] = V[i]
+    FS, FV, FP = P[1], P[2], P[3]
+    new, verts = _used_vertex_rows(P, nv, nf)
     total = FS[nf]
     fv = np.empty(total, dtype=np.int64)
     for k in range(total):
