@@ -167,7 +167,7 @@ def voronoi_cells(
         nbr_idx = np.ascontiguousarray(knn[:, 1:], dtype=np.int64).ravel()
     else:
         nbr_idx = np.zeros(0, dtype=np.int64)
-    rv, rfs, rfl, rfv, rlab = _region_buffers(region)
+    region_buffer = _region_buffer(region)
 
     done = [0]
     report = progress or (lambda _f: None)
@@ -179,7 +179,7 @@ def voronoi_cells(
         sub_off = off[lo : hi + 1] - off[lo]
         sub_idx = idx[off[lo] : off[hi]]
         res = _k.voronoi_cells_kernel(
-            pts, ids[lo:hi], sub_off, sub_idx, exhaustive, rv, rfs, rfl, rfv, rlab, eps
+            pts, ids[lo:hi], sub_off, sub_idx, exhaustive, region_buffer, eps
         )
         return ids[lo:hi], res
 
@@ -369,11 +369,13 @@ def _gather(ids: NDArray[np.int64], m: dict[str, NDArray[Any]], n: int) -> tuple
     )
 
 
-def _region_buffers(
+def _region_buffer(
     region: ConvexPolytope,
-) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """The region as the kernel's polytope buffer: vertices, face offsets, face vertices
+    and every face's label (``-1 - k`` for plane ``k``) as a one-column record."""
     lengths = np.array([len(f) for f in region.faces], dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
     fvert = np.concatenate(region.faces).astype(np.int64)
-    labels = -1 - np.arange(len(region.faces), dtype=np.int64)
-    return np.ascontiguousarray(region.vertices), starts, lengths, fvert, labels
+    labels = (-1 - np.arange(len(region.faces), dtype=np.int64)).reshape(-1, 1)
+    return np.ascontiguousarray(region.vertices), offsets, fvert, labels
