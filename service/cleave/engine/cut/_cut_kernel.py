@@ -21,6 +21,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from cleave_geometry.buffers import grow
+
 MAXP = 96
 
 
@@ -392,22 +394,24 @@ def cut_triangles(
         nk, ns, ne = cnt[0], cnt[1], cnt[2]
         if code <= 1:
             break
-        # a buffer was full: grow it and redo the triangle (its keys are found again)
+        # a buffer was full: double it and redo the triangle (its keys are found again)
         if code == 2:
-            keys = _grow2(keys, nk)
-            kpos = _grow2(kpos, nk)
+            keys = grow(keys, nk + 1)
+            kpos = grow(kpos, nk + 1)
         elif code == 3:
             table = _rehash(table, keys, p.shape[0], nk)
         elif code == 4:
-            s_lab = _grow1(s_lab, ns)
-            s_tri = _grow1(s_tri, ns)
-            s_key = _grow2(s_key, ns)
+            need = s_lab.shape[0] + 1
+            s_lab = grow(s_lab, need)
+            s_tri = grow(s_tri, need)
+            s_key = grow(s_key, need)
         else:
-            e_tri = _grow1(e_tri, ne)
-            e_cell = _grow1(e_cell, ne)
-            e_gen = _grow1(e_gen, ne)
-            e_from = _grow1(e_from, ne)
-            e_to = _grow1(e_to, ne)
+            need = e_tri.shape[0] + 1
+            e_tri = grow(e_tri, need)
+            e_cell = grow(e_cell, need)
+            e_gen = grow(e_gen, need)
+            e_from = grow(e_from, need)
+            e_to = grow(e_to, need)
     return (
         keys[:nk],
         kpos[:nk],
@@ -800,17 +804,3 @@ def _cut_range(
             s_key[ns, 2] = c
             ns += 1
     return _pause(cnt, 0, n_t, nk, ns, ne)
-
-
-@nb.njit(cache=True)
-def _grow1(a: np.ndarray, n: int) -> np.ndarray:
-    b = np.empty(2 * a.shape[0], dtype=a.dtype)
-    b[:n] = a[:n]
-    return b
-
-
-@nb.njit(cache=True)
-def _grow2(a: np.ndarray, n: int) -> np.ndarray:
-    b = np.empty((2 * a.shape[0], a.shape[1]), dtype=a.dtype)
-    b[:n] = a[:n]
-    return b
