@@ -25,6 +25,8 @@ from cleave_geometry.buffers import grow
 
 MAXP = 96
 
+Box = tuple[float, float, float, float, float, float]  # lower corner, upper corner
+
 
 @nb.njit(cache=True, inline="always")
 def _side(
@@ -39,6 +41,13 @@ def _side(
     if s > 0.0:
         return False, s
     return c < g, s
+
+
+@nb.njit(cache=True)
+def _generator(nbl: int, n: int) -> int:
+    """The generator a face with neighbour code ``nbl`` is towards: the neighbouring site
+    ``nbl``, or for ``nbl < 0`` region plane ``k = -1 - nbl`` as generator ``n + k``."""
+    return nbl if nbl >= 0 else n + (-1 - nbl)
 
 
 @nb.njit(cache=True)
@@ -57,8 +66,7 @@ def _outside(
     """Whether one face of ``cell`` has the three vertices ``a, b, c`` outside (so their
     triangle misses the cell: clipping it would leave nothing)."""
     for f in range(cfo[cell], cfo[cell + 1]):
-        nbl = fnb[f]
-        g = nbl if nbl >= 0 else n + (-1 - nbl)
+        g = _generator(fnb[f], n)
         if _side(p[a, 0], p[a, 1], p[a, 2], f, cell, g, pn, pd)[0]:
             continue
         if _side(p[b, 0], p[b, 1], p[b, 2], f, cell, g, pn, pd)[0]:
@@ -80,11 +88,20 @@ def _in_cell(
     pn: np.ndarray,
     pd: np.ndarray,
 ) -> bool:
+    """Whether the point is on cell ``c``'s side of each of its faces."""
     for f in range(cfo[c], cfo[c + 1]):
-        nbl = fnb[f]
-        g = nbl if nbl >= 0 else n + (-1 - nbl)
+        g = _generator(fnb[f], n)
         ins, _ = _side(x0, x1, x2, f, c, g, pn, pd)
         if not ins:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _in_region(x0: float, x1: float, x2: float, rn: np.ndarray, rd: np.ndarray) -> bool:
+    """Whether the point is on the inner side of (or on) every region plane."""
+    for k in range(rn.shape[0]):
+        if rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k] > 0.0:
             return False
     return True
 
@@ -108,7 +125,8 @@ def vertex_labels(
     the cells partition the region, so the label does not depend on them): a greedy walk
     over the cells' neighbours towards the nearest site, starting from the previous
     vertex's cell (the source numbers its vertices in spatial order, so each walk is
-    short), and the nearest neighbour of where it stops; then every cell."""
+    short), and the nearest neighbour of where it stops; then every cell. The walk stays
+    in this loop: as a compiled call per vertex it costs measurably more."""
     n = cfo.shape[0] - 1
     c = 0
     for v in range(i0, i1):
@@ -145,12 +163,7 @@ def vertex_labels(
                 c = best
                 dc = dbest
         out[v] = -1
-        inside = True
-        for k in range(rn.shape[0]):
-            if rn[k, 0] * x0 + rn[k, 1] * x1 + rn[k, 2] * x2 - rd[k] > 0.0:
-                inside = False
-                break
-        if not inside or n == 0:
+        if n == 0 or not _in_region(x0, x1, x2, rn, rd):
             continue
         if _in_cell(x0, x1, x2, c, n, cfo, fnb, pn, pd):
             out[v] = c
@@ -202,9 +215,7 @@ def _rehash(table: np.ndarray, keys: np.ndarray, first: int, nk: int) -> np.ndar
 def _row(c: int, g: int, n: int, cfo: np.ndarray, fnb: np.ndarray) -> int:
     """Face row of cell ``c`` towards generator ``g`` (-1 if none)."""
     for f in range(cfo[c], cfo[c + 1]):
-        nbl = fnb[f]
-        gg = nbl if nbl >= 0 else n + (-1 - nbl)
-        if gg == g:
+        if _generator(fnb[f], n) == g:
             return f
     return -1
 
@@ -217,19 +228,22 @@ def _bin(x: float, lo: float, inv: float, gdim: int) -> int:
 
 
 @nb.njit(cache=True)
-def _cell_grid(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, broken: np.ndarray) -> Any:
-    """A uniform grid over the mesh box listing, per bin, the broken cells (ascending)
-    whose box covers it: ``(grid, gdim, bin_off, bin_cells)``, ``grid`` rows the grid's
-    lower corner and bins per unit. A cell box meeting a triangle box shares a bin with
-    it (the bin is monotone in each coordinate)."""
-    n = broken.shape[0]
+def _grid_size(broken: np.ndarray) -> int:
+    """Bins per axis: the least with at least two bins per broken cell (at most 24)."""
     nb_ = 0
-    for c in range(n):
+    for c in range(broken.shape[0]):
         if broken[c]:
             nb_ += 1
     gdim = 1
     while gdim < 24 and gdim * gdim * gdim < 2 * nb_:
         gdim += 1
+    return gdim
+
+
+@nb.njit(cache=True)
+def _grid_frame(p: np.ndarray, gdim: int) -> np.ndarray:
+    """Rows: the grid's lower corner (the points' box) and bins per unit, per axis (0
+    where the box is flat)."""
     grid = np.zeros((2, 3))
     for k in range(3):
         a = np.inf
@@ -242,32 +256,73 @@ def _cell_grid(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, broken: np.ndarray
             b = a
         grid[0, k] = a
         grid[1, k] = gdim / (b - a) if b > a else 0.0
+    return grid
+
+
+@nb.njit(cache=True)
+def _bin_range(box: Box, grid: np.ndarray, gdim: int) -> tuple[int, int, int, int, int, int]:
+    """The grid bins of ``box``'s lower and upper corners."""
+    return (
+        _bin(box[0], grid[0, 0], grid[1, 0], gdim),
+        _bin(box[1], grid[0, 1], grid[1, 1], gdim),
+        _bin(box[2], grid[0, 2], grid[1, 2], gdim),
+        _bin(box[3], grid[0, 0], grid[1, 0], gdim),
+        _bin(box[4], grid[0, 1], grid[1, 1], gdim),
+        _bin(box[5], grid[0, 2], grid[1, 2], gdim),
+    )
+
+
+@nb.njit(cache=True)
+def _box_bins(box: Box, grid: np.ndarray, gdim: int, out: np.ndarray) -> int:
+    """The bins that ``box`` covers, into ``out`` (x slowest, z fastest); their number."""
+    x0, y0, z0, x1, y1, z1 = _bin_range(box, grid, gdim)
+    count = 0
+    for bx in range(x0, x1 + 1):
+        for by in range(y0, y1 + 1):
+            for bz in range(z0, z1 + 1):
+                out[count] = (bx * gdim + by) * gdim + bz
+                count += 1
+    return count
+
+
+@nb.njit(cache=True)
+def _cell_box(lo: np.ndarray, hi: np.ndarray, c: int) -> Box:
+    """Cell ``c``'s box."""
+    return lo[c, 0], lo[c, 1], lo[c, 2], hi[c, 0], hi[c, 1], hi[c, 2]
+
+
+@nb.njit(cache=True)
+def _disjoint(u: Box, v: Box) -> bool:
+    """Whether the boxes ``u`` and ``v`` are apart along some axis."""
+    return u[3] < v[0] or u[4] < v[1] or u[5] < v[2] or u[0] > v[3] or u[1] > v[4] or u[2] > v[5]
+
+
+@nb.njit(cache=True)
+def _cell_grid(
+    p: np.ndarray, lo: np.ndarray, hi: np.ndarray, broken: np.ndarray
+) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """A uniform grid over the mesh box listing, per bin, the broken cells (ascending)
+    whose box covers it: ``(grid, gdim, bin_off, bin_cells)``, ``grid`` rows the grid's
+    lower corner and bins per unit. A cell box meeting a triangle box shares a bin with
+    it (the bin is monotone in each coordinate)."""
+    gdim = _grid_size(broken)
+    grid = _grid_frame(p, gdim)
     n_bins = gdim * gdim * gdim
-    box = np.zeros((n, 6), dtype=np.int64)
+    covered = np.empty(n_bins, dtype=np.int64)
     count = np.zeros(n_bins + 1, dtype=np.int64)
-    for c in range(n):
-        if not broken[c]:
-            continue
-        for k in range(3):
-            box[c, k] = _bin(lo[c, k], grid[0, k], grid[1, k], gdim)
-            box[c, 3 + k] = _bin(hi[c, k], grid[0, k], grid[1, k], gdim)
-        for bx in range(box[c, 0], box[c, 3] + 1):
-            for by in range(box[c, 1], box[c, 4] + 1):
-                for bz in range(box[c, 2], box[c, 5] + 1):
-                    count[(bx * gdim + by) * gdim + bz + 1] += 1
+    for c in range(broken.shape[0]):
+        if broken[c]:
+            for i in range(_box_bins(_cell_box(lo, hi, c), grid, gdim, covered)):
+                count[covered[i] + 1] += 1
     for i in range(n_bins):
         count[i + 1] += count[i]
     bin_cells = np.empty(count[n_bins], dtype=np.int64)
     fill = count[:-1].copy()
-    for c in range(n):
-        if not broken[c]:
-            continue
-        for bx in range(box[c, 0], box[c, 3] + 1):
-            for by in range(box[c, 1], box[c, 4] + 1):
-                for bz in range(box[c, 2], box[c, 5] + 1):
-                    bb = (bx * gdim + by) * gdim + bz
-                    bin_cells[fill[bb]] = c
-                    fill[bb] += 1
+    for c in range(broken.shape[0]):
+        if broken[c]:
+            for i in range(_box_bins(_cell_box(lo, hi, c), grid, gdim, covered)):
+                bin_cells[fill[covered[i]]] = c
+                fill[covered[i]] += 1
     return grid, gdim, count, bin_cells
 
 
