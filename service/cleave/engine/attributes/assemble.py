@@ -65,7 +65,7 @@ def attributes(
         from_mesh,
         np.zeros(n, dtype=np.bool_) if whole is None else whole,
         np.ascontiguousarray(surf.positions, dtype=np.float64),
-        source._cache_tris(),
+        source.triangles_int64(),
         source.corner_uvs,
         source.corner_normals,
         source.unit_corner_normals(),

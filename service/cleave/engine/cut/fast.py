@@ -61,7 +61,7 @@ def _soup(
     box = source.bounds
     ref = source.centre
     p = source.centred_positions()
-    tris = source._cache_tris()
+    tris = source.triangles_int64()
     n = cells.count
     sites = np.ascontiguousarray(cells.sites - ref)
     rn = np.ascontiguousarray(cells.region_normals)

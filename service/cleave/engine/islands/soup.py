@@ -44,7 +44,7 @@ def islands_from_soup(
         fid,
         from_mesh,
         lab,
-        source._cache_tris(),
+        source.triangles_int64(),
         adj,
         n_keys,
     )

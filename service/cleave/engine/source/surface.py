@@ -63,7 +63,9 @@ class Source:
         unless every edge has exactly two triangles using it in opposite directions
         (computed once)."""
         if "edge_pairs" not in self._cache:
-            self._cache["edge_pairs"] = _edge_pairs(self._cache_tris(), len(self.surface.positions))
+            self._cache["edge_pairs"] = _edge_pairs(
+                self.triangles_int64(), len(self.surface.positions)
+            )
         pairs: NDArray[np.int64] | None = self._cache["edge_pairs"]
         return pairs
 
@@ -101,8 +103,8 @@ class Source:
             self._cache["centred"] = out
         return out
 
-    def _cache_tris(self) -> NDArray[np.int64]:
-        """The triangles as a contiguous int64 array (cached)."""
+    def triangles_int64(self) -> NDArray[np.int64]:
+        """The triangles as a contiguous int64 array, as the kernels take them (made once)."""
         t: NDArray[np.int64] | None = self._cache.get("tris64")
         if t is None:
             t = np.ascontiguousarray(self.surface.triangles, dtype=np.int64)
