@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
+from cleave_geometry import _clip_kernel
 from cleave_geometry.clip import clip_box
 from cleave_geometry.hull import HULL_FLAT, HULL_OK, convex_hull
 
@@ -91,3 +92,35 @@ def test_clip_by_a_plane_through_vertices_and_away() -> None:
     # a plane missing the box keeps it; one beyond it empties it
     assert clip_box(lo, hi, np.array([[1.0, 0, 0, 2.0]]), 1e-12)[2] == pytest.approx(1.0)
     assert clip_box(lo, hi, np.array([[1.0, 0, 0, -1.0]]), 1e-12)[2] == 0.0
+
+
+def test_clip_keeps_face_records_and_gives_the_cap_its_own() -> None:
+    # The face record can be any row: here one label per face, as the Voronoi kernel keeps.
+    box = _clip_kernel.poly_buffers()
+    nv, nf = _clip_kernel.box_into(box, np.zeros(3), np.ones(3))
+    labels = np.zeros((256, 1), dtype=np.int64)
+    labels[:nf, 0] = np.arange(10, 10 + nf)
+    P = (box[0], box[1], box[2], labels)
+    Q = (*_clip_kernel.poly_buffers()[:3], np.zeros((256, 1), dtype=np.int64))
+    W = _clip_kernel.work_buffers()
+    cap = np.array([99], dtype=np.int64)
+    corner = (1.0 / 3**0.5, 1.0 / 3**0.5, 1.0 / 3**0.5, 2.5 / 3**0.5)  # cuts off (1, 1, 1)
+    status, nv2, nf2 = _clip_kernel.clip_face_records(P, nv, nf, Q, W, corner, cap, 1e-12)
+    assert (status, nv2, nf2) == (_clip_kernel.CHANGED, 10, 7)
+    assert sorted(Q[3][:nf2, 0].tolist()) == [10, 11, 12, 13, 14, 15, 99]
+    FS, FV = Q[1], Q[2]
+    capped = int(np.flatnonzero(Q[3][:nf2, 0] == 99)[0])
+    ring = Q[0][FV[FS[capped] : FS[capped + 1]]]
+    assert len(ring) == 3 and np.allclose(ring.sum(axis=1), 2.5)
+    assert _clip_kernel.volume(Q, nv2, nf2) == pytest.approx(1.0 - 1.0 / 48.0, rel=1e-12)
+    # a plane missing the cube leaves it (and Q) alone; one beyond it empties it
+    away = (1.0, 0.0, 0.0, 2.0)
+    assert _clip_kernel.clip_face_records(P, nv, nf, Q, W, away, cap, 1e-12) == (
+        _clip_kernel.UNCHANGED,
+        nv,
+        nf,
+    )
+    beyond = (1.0, 0.0, 0.0, -1.0)
+    assert _clip_kernel.clip_face_records(P, nv, nf, Q, W, beyond, cap, 1e-12)[0] == (
+        _clip_kernel.EMPTY
+    )
