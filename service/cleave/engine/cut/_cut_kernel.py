@@ -26,6 +26,27 @@ from cleave_geometry.buffers import grow
 MAXP = 96
 
 Box = tuple[float, float, float, float, float, float]  # lower corner, upper corner
+Point = tuple[float, float, float]
+Key = tuple[int, int, int, int, int]  # a point's symbolic key (see above)
+Tri = tuple[int, int, int, int]  # triangle t, its vertices a, b, c
+# the bounding sphere of a clipped triangle's points: centre x, y, z, the centre's rounding
+# pad, the squared radius, the radius padded
+Sphere = tuple[float, float, float, float, float, float]
+Mesh = tuple[np.ndarray, np.ndarray, np.ndarray]  # positions, triangles, vertex labels
+# face-row planes (normals, offsets, normal lengths), face-row codes, and the planes that cut
+# mesh edges (normals, offsets): the face rows', then the region planes
+Planes = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+# face offsets per cell, face neighbours, cell boxes (lo, hi), broken flags, region box
+Cells = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+Bins = tuple[np.ndarray, int, np.ndarray, np.ndarray]  # see _cell_grid
+Store = tuple[np.ndarray, np.ndarray, np.ndarray]  # key table, key rows, key positions
+Surface = tuple[np.ndarray, np.ndarray, np.ndarray]  # label, source triangle, key IDs
+Edges = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # see cut_triangles
+# polygon keys, edge supports, sides, plane values; the clipped polygon's keys, supports
+Poly = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+Local = tuple[np.ndarray, np.ndarray]  # the triangle's points met: keys, key IDs
+Candidates = tuple[np.ndarray, np.ndarray]  # per cell the last triangle listing it; cells
+Scratch = tuple[Poly, Local, Candidates]
 
 
 @nb.njit(cache=True, inline="always")
@@ -327,6 +348,620 @@ def _cell_grid(
 
 
 @nb.njit(cache=True)
+def _crossing_key(
+    t: int, sup: int, cell: int, g: int, f: int, n: int, tris: np.ndarray, crow: np.ndarray
+) -> Key:
+    """The key of the point where the polygon edge supported by ``sup`` (-1-j: mesh edge
+    ``j`` of triangle ``t``; else a generator) crosses face row ``f`` of ``cell``, towards
+    generator ``g``."""
+    if sup < 0:
+        jj = -1 - sup
+        u = tris[t, jj]
+        w = tris[t, (jj + 1) % 3]
+        if u > w:
+            u, w = w, u
+        return (1, u, w, g - n, 1) if g >= n else (1, u, w, crow[f], 0)
+    g0 = cell
+    g1 = sup
+    g2 = g
+    if g0 > g1:
+        g0, g1 = g1, g0
+    if g1 > g2:
+        g1, g2 = g2, g1
+    if g0 > g1:
+        g0, g1 = g1, g0
+    return (2, t, g0, g1, g2)
+
+
+@nb.njit(cache=True)
+def _local_id(key: Key, loc_key: np.ndarray, loc_id: np.ndarray, nloc: int) -> int:
+    """The key ID of ``key`` among the first ``nloc`` points the triangle met (-1 if not
+    there)."""
+    for li in range(nloc):
+        if (
+            loc_key[li, 0] == key[0]
+            and loc_key[li, 1] == key[1]
+            and loc_key[li, 2] == key[2]
+            and loc_key[li, 3] == key[3]
+            and loc_key[li, 4] == key[4]
+        ):
+            return int(loc_id[li])
+    return -1
+
+
+@nb.njit(cache=True)
+def _add_key(
+    key: Key, nk: int, first: int, slot: np.int64, table: np.ndarray, keys: np.ndarray
+) -> int:
+    """Key ID ``nk`` for the new ``key`` (table ``slot``, row of ``keys``): 0, or 3 / 2
+    (nothing written) when the table is half full / the key rows are full."""
+    if 2 * (nk - first + 1) > table.shape[0]:
+        return 3
+    if nk >= keys.shape[0]:
+        return 2
+    table[slot] = nk
+    for q in range(5):
+        keys[nk, q] = key[q]
+    return 0
+
+
+@nb.njit(cache=True)
+def _remember(
+    key: Key, kid: int, slot: np.int64, loc_key: np.ndarray, loc_id: np.ndarray, nloc: int
+) -> int:
+    """The triangle's point count after remembering ``key`` (found through table
+    ``slot``; -1: it was remembered already) while there is room."""
+    if slot < 0 or nloc >= loc_id.shape[0]:
+        return nloc
+    for q in range(5):
+        loc_key[nloc, q] = key[q]
+    loc_id[nloc] = kid
+    return nloc + 1
+
+
+@nb.njit(cache=True)
+def _edge_point(key: Key, nf: int, p: np.ndarray, en: np.ndarray, ed: np.ndarray) -> Point:
+    """Where mesh edge ``u, w`` of a ``(1, u, w, row, 0)`` or ``(1, u, w, k, 1)`` key meets
+    its plane: row ``row`` or ``nf + k`` of the edge planes ``en, ed`` (the ``nf`` face
+    rows' planes, then the region planes)."""
+    u = key[1]
+    w = key[2]
+    r3 = key[3] + nf if key[4] == 1 else key[3]
+    P0, P1, P2, Pd = en[r3, 0], en[r3, 1], en[r3, 2], ed[r3]
+    su = P0 * p[u, 0] + P1 * p[u, 1] + P2 * p[u, 2] - Pd
+    sw = P0 * p[w, 0] + P1 * p[w, 1] + P2 * p[w, 2] - Pd
+    tt = su / (su - sw) if su != sw else 0.5
+    x0 = p[u, 0] + tt * (p[w, 0] - p[u, 0])
+    x1 = p[u, 1] + tt * (p[w, 1] - p[u, 1])
+    x2 = p[u, 2] + tt * (p[w, 2] - p[u, 2])
+    return x0, x1, x2
+
+
+@nb.njit(cache=True)
+def _triangle_plane(p: np.ndarray, a: int, b: int, c: int) -> tuple[float, float, float, float]:
+    """The plane ``tn . x = td`` of triangle ``a, b, c`` (normal not normalised)."""
+    e10 = p[b, 0] - p[a, 0]
+    e11 = p[b, 1] - p[a, 1]
+    e12 = p[b, 2] - p[a, 2]
+    e20 = p[c, 0] - p[a, 0]
+    e21 = p[c, 1] - p[a, 1]
+    e22 = p[c, 2] - p[a, 2]
+    tn0 = e11 * e22 - e12 * e21
+    tn1 = e12 * e20 - e10 * e22
+    tn2 = e10 * e21 - e11 * e20
+    td = tn0 * p[a, 0] + tn1 * p[a, 1] + tn2 * p[a, 2]
+    return tn0, tn1, tn2, td
+
+
+@nb.njit(cache=True)
+def _triple_point(
+    key: Key,
+    f: int,
+    tri: Tri,
+    edge: tuple[int, float, int, float],
+    p: np.ndarray,
+    kpos: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    cfo: np.ndarray,
+    fnb: np.ndarray,
+) -> Point:
+    """Where the plane of triangle ``tri`` meets the face planes between the first
+    generator of a ``(2, t, g0, g1, g2)`` key and the other two (face row ``f`` for both
+    when they are not faces of ``g0``). If the three planes are near parallel: where the
+    polygon edge ``edge`` (its ends' key IDs and plane values) crosses face row ``f``."""
+    n = cfo.shape[0] - 1
+    tn0, tn1, tn2, td = _triangle_plane(p, tri[1], tri[2], tri[3])
+    q0, q1, q2 = key[2], key[3], key[4]
+    ra = _row(q0, q1, n, cfo, fnb)
+    rb = _row(q0, q2, n, cfo, fnb)
+    if ra < 0 or rb < 0:
+        ra = f
+        rb = f
+    A0, A1, A2, Ad = pn[ra, 0], pn[ra, 1], pn[ra, 2], pd[ra]
+    B0, B1, B2, Bd = pn[rb, 0], pn[rb, 1], pn[rb, 2], pd[rb]
+    det = tn0 * (A1 * B2 - A2 * B1) - tn1 * (A0 * B2 - A2 * B0) + tn2 * (A0 * B1 - A1 * B0)
+    scale_n = (
+        (abs(tn0) + abs(tn1) + abs(tn2))
+        * (abs(A0) + abs(A1) + abs(A2))
+        * (abs(B0) + abs(B1) + abs(B2))
+    )
+    if abs(det) > 1e-12 * scale_n:
+        x0 = (
+            td * (A1 * B2 - A2 * B1) - tn1 * (Ad * B2 - A2 * Bd) + tn2 * (Ad * B1 - A1 * Bd)
+        ) / det
+        x1 = (
+            tn0 * (Ad * B2 - A2 * Bd) - td * (A0 * B2 - A2 * B0) + tn2 * (A0 * Bd - Ad * B0)
+        ) / det
+        x2 = (
+            tn0 * (A1 * Bd - Ad * B1) - tn1 * (A0 * Bd - Ad * B0) + td * (A0 * B1 - A1 * B0)
+        ) / det
+        return x0, x1, x2
+    ka, va, kb, vb = edge
+    tt = va / (va - vb) if va != vb else 0.5
+    x0 = kpos[ka, 0] + tt * (kpos[kb, 0] - kpos[ka, 0])
+    x1 = kpos[ka, 1] + tt * (kpos[kb, 1] - kpos[ka, 1])
+    x2 = kpos[ka, 2] + tt * (kpos[kb, 2] - kpos[ka, 2])
+    return x0, x1, x2
+
+
+@nb.njit(cache=True)
+def _triangle_box(p: np.ndarray, a: int, b: int, c: int) -> Box:
+    """The box of triangle ``a, b, c``."""
+    return (
+        min(p[a, 0], p[b, 0], p[c, 0]),
+        min(p[a, 1], p[b, 1], p[c, 1]),
+        min(p[a, 2], p[b, 2], p[c, 2]),
+        max(p[a, 0], p[b, 0], p[c, 0]),
+        max(p[a, 1], p[b, 1], p[c, 1]),
+        max(p[a, 2], p[b, 2], p[c, 2]),
+    )
+
+
+@nb.njit(cache=True)
+def _whole_label(box: Box, la: int, lb: int, lc: int, region: Box, broken: np.ndarray) -> int:
+    """The label of a triangle that stays whole (its vertices' labels ``la, lb, lc``): its
+    cell if broken, else -1 (the remainder); -2 if it has to be clipped."""
+    if la != lb or lb != lc:
+        return -2
+    if la >= 0:
+        return la if broken[la] else -1
+    return -1 if _disjoint(box, region) else -2
+
+
+@nb.njit(cache=True)
+def _bounding_sphere(p: np.ndarray, a: int, b: int, c: int) -> Sphere:
+    """A sphere around triangle ``a, b, c``: its centroid, the centroid's rounding pad,
+    the squared radius and the padded radius."""
+    sx = (p[a, 0] + p[b, 0] + p[c, 0]) / 3.0
+    sy = (p[a, 1] + p[b, 1] + p[c, 1]) / 3.0
+    sz = (p[a, 2] + p[b, 2] + p[c, 2]) / 3.0
+    r2 = 0.0
+    for q in (a, b, c):
+        dx, dy, dz = p[q, 0] - sx, p[q, 1] - sy, p[q, 2] - sz
+        r2 = max(r2, dx * dx + dy * dy + dz * dz)
+    s_ext = 1e-12 * (abs(sx) + abs(sy) + abs(sz))
+    reach = np.sqrt(r2) * (1.0 + 1e-12) + s_ext  # the sphere's radius, padded
+    return sx, sy, sz, s_ext, r2, reach
+
+
+@nb.njit(cache=True)
+def _widened(sphere: Sphere, kpos: np.ndarray, kid: int) -> Sphere:
+    """``sphere`` grown (about the same centre) to hold point ``kid``."""
+    sx, sy, sz, s_ext, r2, reach = sphere
+    dx = kpos[kid, 0] - sx
+    dy = kpos[kid, 1] - sy
+    dz = kpos[kid, 2] - sz
+    d2 = dx * dx + dy * dy + dz * dz
+    if d2 > r2:
+        r2 = d2
+        reach = np.sqrt(r2) * (1.0 + 1e-12) + s_ext
+    return sx, sy, sz, s_ext, r2, reach
+
+
+@nb.njit(cache=True)
+def _sort_ascending(a: np.ndarray, n: int) -> None:
+    """Insertion sort of ``a[:n]`` (a handful of entries)."""
+    for i in range(1, n):
+        x = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > x:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = x
+
+
+@nb.njit(cache=True)
+def _candidate_cells(
+    tri: Tri,
+    box: Box,
+    labels: np.ndarray,
+    p: np.ndarray,
+    bins: Bins,
+    cells: Cells,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    mark: np.ndarray,
+    cand: np.ndarray,
+) -> int:
+    """The broken cells triangle ``tri`` may cross, into ``cand`` in ascending order (as a
+    scan of all cells would meet them); their number. Those listed in the grid bins the
+    triangle's ``box`` covers whose box meets it, but not those that, holding none of its
+    vertices, have a face with all three outside (rejected before any clipping: no
+    crossing keys made). ``mark[c] == t`` once cell ``c`` is looked at."""
+    t, a, b, c = tri
+    grid, gdim, bin_off, bin_cells = bins
+    cfo, fnb, lo, hi = cells[0], cells[1], cells[2], cells[3]
+    n = cfo.shape[0] - 1
+    held = (labels[a], labels[b], labels[c])
+    x0, y0, z0, x1, y1, z1 = _bin_range(box, grid, gdim)
+    nc = 0
+    for bx in range(x0, x1 + 1):
+        for by in range(y0, y1 + 1):
+            for bz in range(z0, z1 + 1):
+                bb = (bx * gdim + by) * gdim + bz
+                for j in range(bin_off[bb], bin_off[bb + 1]):
+                    cell = bin_cells[j]
+                    if mark[cell] == t:
+                        continue
+                    mark[cell] = t
+                    if _disjoint(_cell_box(lo, hi, cell), box):
+                        continue
+                    if cell not in held and _outside(p, a, b, c, cell, n, cfo, fnb, pn, pd):
+                        continue
+                    cand[nc] = cell
+                    nc += 1
+    _sort_ascending(cand, nc)
+    return nc
+
+
+@nb.njit(cache=True)
+def _start_polygon(tri: Tri, poly_k: np.ndarray, poly_s: np.ndarray) -> int:
+    """The triangle as the polygon to clip (its edges supported by the mesh edges); its
+    length."""
+    poly_k[0] = tri[1]
+    poly_k[1] = tri[2]
+    poly_k[2] = tri[3]
+    poly_s[0] = -1
+    poly_s[1] = -2
+    poly_s[2] = -3
+    return 3
+
+
+_KEEP = 0  # the face leaves the polygon as it is
+_EMPTY = 1  # nothing of the polygon is on the cell's side of the face
+_CUT = 2  # the face cuts the polygon
+
+
+@nb.njit(cache=True)
+def _sphere_verdict(sphere: Sphere, f: int, pn: np.ndarray, pd: np.ndarray, pnn: np.ndarray) -> int:
+    """``_KEEP`` or ``_EMPTY`` if the sphere around the polygon's points is clear of face
+    row ``f``'s plane (every point strictly inside, or strictly outside); else ``_CUT``
+    (the points' side tests decide)."""
+    sx, sy, sz, _, _, reach = sphere
+    sc = pn[f, 0] * sx + pn[f, 1] * sy + pn[f, 2] * sz - pd[f]
+    bound = pnn[f] * reach + 1e-12 * abs(pd[f])
+    if sc + bound < 0.0:
+        return _KEEP
+    if sc - bound > 0.0:
+        return _EMPTY
+    return _CUT
+
+
+@nb.njit(cache=True)
+def _classify(
+    m: int,
+    cell: int,
+    f: int,
+    poly: Poly,
+    kpos: np.ndarray,
+    planes: Planes,
+    cells: Cells,
+) -> int:
+    """The side and plane value of every point of the polygon ``poly_k[:m]`` against face
+    row ``f`` of ``cell``, into ``poly_in`` and ``poly_v``: ``_KEEP`` if all are inside,
+    ``_EMPTY`` if none is, else ``_CUT``."""
+    poly_k, _, poly_in, poly_v, _, _ = poly
+    pn, pd = planes[0], planes[1]
+    cfo, fnb = cells[0], cells[1]
+    g = _generator(fnb[f], cfo.shape[0] - 1)
+    n_in = 0
+    for i in range(m):
+        k = poly_k[i]
+        ins, val = _side(kpos[k, 0], kpos[k, 1], kpos[k, 2], f, cell, g, pn, pd)
+        poly_in[i] = ins
+        poly_v[i] = val
+        if ins:
+            n_in += 1
+    if n_in == m:
+        return _KEEP
+    return _EMPTY if n_in == 0 else _CUT
+
+
+@nb.njit(cache=True)
+def _next(i: int, m: int) -> int:
+    """The point after ``i`` around a polygon of ``m`` points."""
+    return i + 1 if i + 1 < m else 0
+
+
+@nb.njit(cache=True)
+def _onward_support(inside: bool, g: int, sup: int) -> int:
+    """The support of the clipped polygon's edge from the point where its edge supported
+    by ``sup`` crosses the face towards ``g``: the face where the polygon leaves the cell
+    (the edge started ``inside``), else the edge's own."""
+    return g if inside else sup
+
+
+@nb.njit(cache=True)
+def _put_surface(surface: Surface, ns: int, lab: int, t: int, k0: int, k1: int, k2: int) -> None:
+    """Row ``ns`` of the surface triangles: label, source triangle and key IDs."""
+    s_lab, s_tri, s_key = surface
+    s_lab[ns] = lab
+    s_tri[ns] = t
+    s_key[ns, 0] = k0
+    s_key[ns, 1] = k1
+    s_key[ns, 2] = k2
+
+
+@nb.njit(cache=True)
+def _piece_room(m: int, poly_s: np.ndarray, ns: int, ne: int, cap_s: int, cap_e: int) -> int:
+    """0 if a piece of ``m`` points (edge supports ``poly_s``) fits the surface and edge
+    buffers (of ``cap_s`` and ``cap_e`` rows, ``ns`` and ``ne`` used): its fan and its
+    edges on generator faces; else 4 or 5, the full buffer's pause code."""
+    if ns + m - 2 > cap_s:
+        return 4
+    n_cap = 0
+    for i in range(m):
+        if poly_s[i] >= 0:
+            n_cap += 1
+    return 5 if ne + n_cap > cap_e else 0
+
+
+@nb.njit(cache=True)
+def _emit_piece(
+    t: int,
+    cell: int,
+    m: int,
+    poly_k: np.ndarray,
+    poly_s: np.ndarray,
+    surface: Surface,
+    edges: Edges,
+    ns: int,
+    ne: int,
+) -> tuple[int, int]:
+    """The convex piece ``poly_k[:m]`` of ``cell``: a fan of surface triangles from row
+    ``ns`` on, and its edges on generator faces from row ``ne`` on, reversed (the cap of
+    ``cell`` towards the generator runs the other way); the new row counts."""
+    s_lab, s_tri, s_key = surface
+    e_tri, e_cell, e_gen, e_from, e_to = edges
+    for i in range(m):
+        if 0 < i < m - 1:
+            s_lab[ns] = cell
+            s_tri[ns] = t
+            s_key[ns, 0] = poly_k[0]
+            s_key[ns, 1] = poly_k[i]
+            s_key[ns, 2] = poly_k[i + 1]
+            ns += 1
+        if poly_s[i] >= 0:
+            e_tri[ne] = t
+            e_cell[ne] = cell
+            e_gen[ne] = poly_s[i]
+            e_from[ne] = poly_k[_next(i, m)]
+            e_to[ne] = poly_k[i]
+            ne += 1
+    return ns, ne
+
+
+@nb.njit(cache=True)
+def _pause(cnt: np.ndarray, code: int, t: int, nk: int, ns: int, ne: int) -> int:
+    """Leave :func:`_cut_range` at triangle ``t`` (its output rows dropped)."""
+    cnt[0] = nk
+    cnt[1] = ns
+    cnt[2] = ne
+    cnt[3] = t
+    return code
+
+
+@nb.njit(cache=True)
+def _cut_range(
+    mesh: Mesh,
+    planes: Planes,
+    cells: Cells,
+    bins: Bins,
+    store: Store,
+    scratch: Scratch,
+    surface: Surface,
+    edges: Edges,
+    crossing: np.ndarray,
+    cnt: np.ndarray,
+) -> int:
+    """The triangles from ``cnt[3]`` on, into the given buffers (counts ``cnt[0:3]``: keys,
+    surface triangles, edges). Returns 0 when done; 1 on a polygon buffer overflow; 2, 3,
+    4, 5 when the key, key table, surface or edge buffers are full (``cnt`` then holds the
+    counts before the triangle ``cnt[3]`` to redo; its new keys stay).
+
+    A crossing triangle is clipped against each cell it may cross, face by face, keeping a
+    sphere around its points (the triangle's, growing with every crossing point): a face
+    plane the sphere is clear of leaves the polygon whole or empty. The loops stay in this
+    one function and LLVM inlines the helpers (tuples of arrays keep them cheap to inline):
+    a compiled call per cell or face would pay reference counting for every array it is
+    handed, about doubling the time."""
+    p, tris, labels = mesh
+    pn, pd, pnn, crow, en, ed = planes
+    cfo, fnb, broken, rlo, rhi = cells[0], cells[1], cells[4], cells[5], cells[6]
+    table, keys, kpos = store
+    poly_k, poly_s, poly_in, poly_v, new_k, new_s = scratch[0]
+    loc_key, loc_id = scratch[1]
+    mark, cand = scratch[2]
+    region = (rlo[0], rlo[1], rlo[2], rhi[0], rhi[1], rhi[2])
+    n = cfo.shape[0] - 1
+    nk = cnt[0]
+    ns = cnt[1]
+    ne = cnt[2]
+    cap_s = surface[0].shape[0]
+    cap_e = edges[0].shape[0]
+    mark[:] = -1  # a redone triangle meets its cells again
+    for t in range(cnt[3], tris.shape[0]):
+        ns0 = ns
+        ne0 = ne
+        tri = (t, tris[t, 0], tris[t, 1], tris[t, 2])
+        _, a, b, c = tri
+        box = _triangle_box(p, a, b, c)
+        whole = _whole_label(box, labels[a], labels[b], labels[c], region, broken)
+        if whole == -2:
+            any_piece = False
+            sphere = _bounding_sphere(p, a, b, c)
+            nloc = 0
+            for ci in range(_candidate_cells(tri, box, labels, p, bins, cells, pn, pd, mark, cand)):
+                cell = cand[ci]
+                m = _start_polygon(tri, poly_k, poly_s)
+                for f in range(cfo[cell], cfo[cell + 1]):
+                    verdict = _sphere_verdict(sphere, f, pn, pd, pnn)
+                    if verdict == _CUT:  # the sphere meets the plane: test the points
+                        verdict = _classify(m, cell, f, scratch[0], kpos, planes, cells)
+                    if verdict == _KEEP:
+                        continue
+                    if verdict == _EMPTY:
+                        m = 0
+                        break
+                    # the face cuts the polygon: keep its inner part, with the crossings
+                    g = _generator(fnb[f], n)
+                    mm = 0
+                    for i in range(m):
+                        j = _next(i, m)
+                        if poly_in[i]:
+                            new_k[mm] = poly_k[i]
+                            new_s[mm] = poly_s[i]
+                            mm += 1
+                        if poly_in[i] == poly_in[j]:
+                            continue
+                        key = _crossing_key(t, poly_s[i], cell, g, f, n, tris, crow)
+                        kid = _local_id(key, loc_key, loc_id, nloc)
+                        slot = np.int64(-1)  # known to the triangle: not looked up
+                        if kid < 0:
+                            slot = _slot(table, keys, key)
+                            kid = table[slot]
+                        if kid < 0:
+                            code = _add_key(key, nk, p.shape[0], slot, table, keys)
+                            if code != 0:
+                                return _pause(cnt, code, t, nk, ns0, ne0)
+                            kid = nk
+                            nk += 1
+                            if key[0] == 1:
+                                x0, x1, x2 = _edge_point(key, pd.shape[0], p, en, ed)
+                            else:
+                                edge = (poly_k[i], poly_v[i], poly_k[j], poly_v[j])
+                                x0, x1, x2 = _triple_point(
+                                    key, f, tri, edge, p, kpos, pn, pd, cfo, fnb
+                                )
+                            kpos[kid, 0] = x0
+                            kpos[kid, 1] = x1
+                            kpos[kid, 2] = x2
+                        nloc = _remember(key, kid, slot, loc_key, loc_id, nloc)
+                        if mm >= MAXP - 1:
+                            return _pause(cnt, 1, t, nk, ns0, ne0)
+                        new_k[mm] = kid
+                        new_s[mm] = _onward_support(poly_in[i], g, poly_s[i])
+                        mm += 1
+                        sphere = _widened(sphere, kpos, kid)
+                    m = mm
+                    for i in range(m):
+                        poly_k[i] = new_k[i]
+                        poly_s[i] = new_s[i]
+                    if m < 3:
+                        m = 0
+                        break
+                if m < 3:
+                    continue
+                any_piece = True
+                code = _piece_room(m, poly_s, ns, ne, cap_s, cap_e)
+                if code != 0:
+                    return _pause(cnt, code, t, nk, ns0, ne0)
+                ns, ne = _emit_piece(t, cell, m, poly_k, poly_s, surface, edges, ns, ne)
+            crossing[t] = any_piece
+            if any_piece:
+                continue
+            whole = -1
+        if ns >= cap_s:
+            return _pause(cnt, 4, t, nk, ns0, ne0)
+        _put_surface(surface, ns, whole, t, a, b, c)
+        ns += 1
+    return _pause(cnt, 0, tris.shape[0], nk, ns, ne)
+
+
+@nb.njit(cache=True)
+def _mesh_keys(p: np.ndarray) -> Store:
+    """The key store: the table of new points (types 1 and 2; empty), and the key rows
+    and positions, mesh vertex ``v`` as key ID ``v``."""
+    table = np.full(4096, -1, dtype=np.int64)  # open addressing: slot -> key ID
+    keys = np.empty((max(16, 2 * p.shape[0]), 5), dtype=np.int64)
+    kpos = np.empty((max(16, 2 * p.shape[0]), 3))
+    for v in range(p.shape[0]):
+        keys[v, 0] = 0
+        keys[v, 1] = v
+        keys[v, 2] = 0
+        keys[v, 3] = 0
+        keys[v, 4] = 0
+        kpos[v, 0] = p[v, 0]
+        kpos[v, 1] = p[v, 1]
+        kpos[v, 2] = p[v, 2]
+    return table, keys, kpos
+
+
+@nb.njit(cache=True)
+def _scratch(n_cells: int) -> Scratch:
+    """The polygon buffers, the triangle's point cache and the candidate cell buffers."""
+    poly = (
+        np.empty(MAXP, dtype=np.int64),
+        np.empty(MAXP, dtype=np.int64),
+        np.empty(MAXP, dtype=np.bool_),
+        np.empty(MAXP),
+        np.empty(MAXP, dtype=np.int64),
+        np.empty(MAXP, dtype=np.int64),
+    )
+    local = (np.empty((64, 5), dtype=np.int64), np.empty(64, dtype=np.int64))
+    candidates = (np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64))
+    return poly, local, candidates
+
+
+@nb.njit(cache=True)
+def _grown(
+    code: int, store: Store, surface: Surface, edges: Edges, nk: int, first: int
+) -> tuple[Store, Surface, Edges]:
+    """The buffers with the full one (pause ``code`` of :func:`_cut_range`) doubled, or
+    the key table rehashed (``first..nk-1`` its keys)."""
+    table, keys, kpos = store
+    if code == 2:
+        store = (table, grow(keys, nk + 1), grow(kpos, nk + 1))
+    elif code == 3:
+        store = (_rehash(table, keys, first, nk), keys, kpos)
+    elif code == 4:
+        s_lab, s_tri, s_key = surface
+        need = s_lab.shape[0] + 1
+        surface = (grow(s_lab, need), grow(s_tri, need), grow(s_key, need))
+    else:
+        e_tri, e_cell, e_gen, e_from, e_to = edges
+        need = e_tri.shape[0] + 1
+        edges = (
+            grow(e_tri, need),
+            grow(e_cell, need),
+            grow(e_gen, need),
+            grow(e_from, need),
+            grow(e_to, need),
+        )
+    return store, surface, edges
+
+
+@nb.njit(cache=True)
+def _normal_lengths(pn: np.ndarray) -> np.ndarray:
+    """The length of every face row's plane normal (for the bounding-sphere tests)."""
+    pnn = np.empty(pn.shape[0])
+    for f in range(pn.shape[0]):
+        pnn[f] = np.sqrt(pn[f, 0] * pn[f, 0] + pn[f, 1] * pn[f, 1] + pn[f, 2] * pn[f, 2])
+    return pnn
+
+
+@nb.njit(cache=True)
 def cut_triangles(
     p: np.ndarray,
     tris: np.ndarray,
@@ -353,123 +988,41 @@ def cut_triangles(
     triangle; per triangle whether it was split; status 0, or 1 on a buffer overflow.
     """
     n_t = tris.shape[0]
-    # only new points (types 1 and 2) are looked up; mesh vertex v has key ID v
-    table = np.full(4096, -1, dtype=np.int64)  # open addressing: slot -> key ID
-    keys = np.empty((max(16, 2 * p.shape[0]), 5), dtype=np.int64)
-    kpos = np.empty((max(16, 2 * p.shape[0]), 3))
-    nk = 0
-    # mesh vertices first: key id == vertex id
-    for v in range(p.shape[0]):
-        keys[v, 0] = 0
-        keys[v, 1] = v
-        keys[v, 2] = 0
-        keys[v, 3] = 0
-        keys[v, 4] = 0
-        kpos[v, 0] = p[v, 0]
-        kpos[v, 1] = p[v, 1]
-        kpos[v, 2] = p[v, 2]
-    nk = p.shape[0]
-
+    mesh = (p, tris, labels)
+    planes = (pn, pd, _normal_lengths(pn), crow, np.concatenate((pn, rn)), np.concatenate((pd, rd)))
+    cells = (cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
+    bins = _cell_grid(p, lo, hi, broken)
+    scratch = _scratch(broken.shape[0])
+    store = _mesh_keys(p)
     cap_s = n_t + 1024
-    s_lab = np.empty(cap_s, dtype=np.int64)
-    s_tri = np.empty(cap_s, dtype=np.int64)
-    s_key = np.empty((cap_s, 3), dtype=np.int64)
-    ns = 0
+    surface = (
+        np.empty(cap_s, dtype=np.int64),
+        np.empty(cap_s, dtype=np.int64),
+        np.empty((cap_s, 3), dtype=np.int64),
+    )
     cap_e = 4096
-    e_tri = np.empty(cap_e, dtype=np.int64)
-    e_cell = np.empty(cap_e, dtype=np.int64)
-    e_gen = np.empty(cap_e, dtype=np.int64)
-    e_from = np.empty(cap_e, dtype=np.int64)
-    e_to = np.empty(cap_e, dtype=np.int64)
-    ne = 0
+    edges = (
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+    )
     crossing = np.zeros(n_t, dtype=np.bool_)
-
-    poly_k = np.empty(MAXP, dtype=np.int64)
-    poly_s = np.empty(
-        MAXP, dtype=np.int64
-    )  # support of edge i->i+1: -1-j mesh edge j, else generator
-    poly_in = np.empty(MAXP, dtype=np.bool_)
-    poly_v = np.empty(MAXP)
-    new_k = np.empty(MAXP, dtype=np.int64)
-    new_s = np.empty(MAXP, dtype=np.int64)
-
-    grid, gdim, bin_off, bin_cells = _cell_grid(p, lo, hi, broken)
-    mark = np.empty(broken.shape[0], dtype=np.int64)
-    cand = np.empty(broken.shape[0], dtype=np.int64)
     cnt = np.zeros(4, dtype=np.int64)
-    cnt[0] = nk
-    # the length of every face row's plane normal (for the bounding-sphere tests)
-    pnn = np.empty(pn.shape[0])
-    for f in range(pn.shape[0]):
-        pnn[f] = np.sqrt(pn[f, 0] * pn[f, 0] + pn[f, 1] * pn[f, 1] + pn[f, 2] * pn[f, 2])
+    cnt[0] = p.shape[0]
     while True:
-        code = _cut_range(
-            p,
-            tris,
-            labels,
-            pn,
-            pd,
-            crow,
-            rn,
-            rd,
-            cell_face_off,
-            face_nb,
-            lo,
-            hi,
-            broken,
-            rlo,
-            rhi,
-            table,
-            keys,
-            kpos,
-            s_lab,
-            s_tri,
-            s_key,
-            e_tri,
-            e_cell,
-            e_gen,
-            e_from,
-            e_to,
-            crossing,
-            poly_k,
-            poly_s,
-            poly_in,
-            poly_v,
-            new_k,
-            new_s,
-            grid,
-            gdim,
-            bin_off,
-            bin_cells,
-            mark,
-            cand,
-            cnt,
-            pnn,
-        )
-        nk, ns, ne = cnt[0], cnt[1], cnt[2]
+        code = _cut_range(mesh, planes, cells, bins, store, scratch, surface, edges, crossing, cnt)
         if code <= 1:
             break
-        # a buffer was full: double it and redo the triangle (its keys are found again)
-        if code == 2:
-            keys = grow(keys, nk + 1)
-            kpos = grow(kpos, nk + 1)
-        elif code == 3:
-            table = _rehash(table, keys, p.shape[0], nk)
-        elif code == 4:
-            need = s_lab.shape[0] + 1
-            s_lab = grow(s_lab, need)
-            s_tri = grow(s_tri, need)
-            s_key = grow(s_key, need)
-        else:
-            need = e_tri.shape[0] + 1
-            e_tri = grow(e_tri, need)
-            e_cell = grow(e_cell, need)
-            e_gen = grow(e_gen, need)
-            e_from = grow(e_from, need)
-            e_to = grow(e_to, need)
+        # a buffer was full: grow it and redo the triangle (its keys are found again)
+        store, surface, edges = _grown(code, store, surface, edges, cnt[0], p.shape[0])
+    nk, ns, ne = cnt[0], cnt[1], cnt[2]
+    s_lab, s_tri, s_key = surface
+    e_tri, e_cell, e_gen, e_from, e_to = edges
     return (
-        keys[:nk],
-        kpos[:nk],
+        store[1][:nk],
+        store[2][:nk],
         s_lab[:ns],
         s_tri[:ns],
         s_key[:ns],
@@ -481,381 +1034,3 @@ def cut_triangles(
         crossing,
         1 if code == 1 else 0,
     )
-
-
-@nb.njit(cache=True)
-def _pause(cnt: np.ndarray, code: int, t: int, nk: int, ns: int, ne: int) -> int:
-    """Leave :func:`_cut_range` at triangle ``t`` (its output rows dropped)."""
-    cnt[0] = nk
-    cnt[1] = ns
-    cnt[2] = ne
-    cnt[3] = t
-    return code
-
-
-@nb.njit(cache=True)
-def _cut_range(
-    p: np.ndarray,
-    tris: np.ndarray,
-    labels: np.ndarray,
-    pn: np.ndarray,
-    pd: np.ndarray,
-    crow: np.ndarray,
-    rn: np.ndarray,
-    rd: np.ndarray,
-    cell_face_off: np.ndarray,
-    face_nb: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    broken: np.ndarray,
-    rlo: np.ndarray,
-    rhi: np.ndarray,
-    table: np.ndarray,
-    keys: np.ndarray,
-    kpos: np.ndarray,
-    s_lab: np.ndarray,
-    s_tri: np.ndarray,
-    s_key: np.ndarray,
-    e_tri: np.ndarray,
-    e_cell: np.ndarray,
-    e_gen: np.ndarray,
-    e_from: np.ndarray,
-    e_to: np.ndarray,
-    crossing: np.ndarray,
-    poly_k: np.ndarray,
-    poly_s: np.ndarray,
-    poly_in: np.ndarray,
-    poly_v: np.ndarray,
-    new_k: np.ndarray,
-    new_s: np.ndarray,
-    grid: np.ndarray,
-    gdim: int,
-    bin_off: np.ndarray,
-    bin_cells: np.ndarray,
-    mark: np.ndarray,
-    cand: np.ndarray,
-    cnt: np.ndarray,
-    pnn: np.ndarray,
-) -> int:
-    """The triangles from ``cnt[3]`` on, into the given buffers (counts ``cnt[0:3]``: keys,
-    surface triangles, edges). Returns 0 when done; 1 on a polygon buffer overflow; 2, 3,
-    4, 5 when the key, key table, surface or edge buffers are full (``cnt`` then holds the
-    counts before the triangle ``cnt[3]`` to redo; its new keys stay)."""
-    n = cell_face_off.shape[0] - 1
-    n_t = tris.shape[0]
-    nk = cnt[0]
-    ns = cnt[1]
-    ne = cnt[2]
-    t0 = cnt[3]
-    mark[:] = -1  # a redone triangle meets its cells again
-    loc_key = np.empty((64, 5), dtype=np.int64)
-    loc_id = np.empty(64, dtype=np.int64)
-    for t in range(t0, n_t):
-        ns0 = ns
-        ne0 = ne
-        nloc = 0
-        a = tris[t, 0]
-        b = tris[t, 1]
-        c = tris[t, 2]
-        la = labels[a]
-        lb = labels[b]
-        lc = labels[c]
-        tlo0 = min(p[a, 0], p[b, 0], p[c, 0])
-        tlo1 = min(p[a, 1], p[b, 1], p[c, 1])
-        tlo2 = min(p[a, 2], p[b, 2], p[c, 2])
-        thi0 = max(p[a, 0], p[b, 0], p[c, 0])
-        thi1 = max(p[a, 1], p[b, 1], p[c, 1])
-        thi2 = max(p[a, 2], p[b, 2], p[c, 2])
-        whole = -2
-        if la == lb and lb == lc:
-            if la >= 0:
-                whole = la if broken[la] else -1
-            elif (
-                thi0 < rlo[0]
-                or thi1 < rlo[1]
-                or thi2 < rlo[2]
-                or tlo0 > rhi[0]
-                or tlo1 > rhi[1]
-                or tlo2 > rhi[2]
-            ):
-                whole = -1
-        if whole == -2:
-            # crossing triangle: clip against every broken cell whose box meets it
-            any_piece = False
-            # a sphere around the triangle (and, growing, every clipped polygon's
-            # points): a plane it is clear of leaves the polygon whole or empty
-            sx = (p[a, 0] + p[b, 0] + p[c, 0]) / 3.0
-            sy = (p[a, 1] + p[b, 1] + p[c, 1]) / 3.0
-            sz = (p[a, 2] + p[b, 2] + p[c, 2]) / 3.0
-            r2 = 0.0
-            for q in (a, b, c):
-                dx, dy, dz = p[q, 0] - sx, p[q, 1] - sy, p[q, 2] - sz
-                r2 = max(r2, dx * dx + dy * dy + dz * dz)
-            s_ext = 1e-12 * (abs(sx) + abs(sy) + abs(sz))
-            reach = np.sqrt(r2) * (1.0 + 1e-12) + s_ext  # the sphere's radius, padded
-            # the broken cells listed in the grid bins the triangle's box covers
-            bx0 = _bin(tlo0, grid[0, 0], grid[1, 0], gdim)
-            bx1 = _bin(thi0, grid[0, 0], grid[1, 0], gdim)
-            by0 = _bin(tlo1, grid[0, 1], grid[1, 1], gdim)
-            by1 = _bin(thi1, grid[0, 1], grid[1, 1], gdim)
-            bz0 = _bin(tlo2, grid[0, 2], grid[1, 2], gdim)
-            bz1 = _bin(thi2, grid[0, 2], grid[1, 2], gdim)
-            nc = 0
-            for bx in range(bx0, bx1 + 1):
-                for by in range(by0, by1 + 1):
-                    for bz in range(bz0, bz1 + 1):
-                        bb = (bx * gdim + by) * gdim + bz
-                        for j in range(bin_off[bb], bin_off[bb + 1]):
-                            cell = bin_cells[j]
-                            if mark[cell] != t:
-                                mark[cell] = t
-                                cand[nc] = cell
-                                nc += 1
-            # in ascending order, as a scan of all cells would meet them
-            for i in range(1, nc):
-                x = cand[i]
-                j = i - 1
-                while j >= 0 and cand[j] > x:
-                    cand[j + 1] = cand[j]
-                    j -= 1
-                cand[j + 1] = x
-            for ci in range(nc):
-                cell = cand[ci]
-                if (
-                    hi[cell, 0] < tlo0
-                    or hi[cell, 1] < tlo1
-                    or hi[cell, 2] < tlo2
-                    or lo[cell, 0] > thi0
-                    or lo[cell, 1] > thi1
-                    or lo[cell, 2] > thi2
-                ):
-                    continue
-                if (
-                    cell != la
-                    and cell != lb
-                    and cell != lc
-                    and _outside(p, a, b, c, cell, n, cell_face_off, face_nb, pn, pd)
-                ):
-                    continue  # rejected before any clipping (no crossing keys made)
-                m = 3
-                poly_k[0] = a
-                poly_k[1] = b
-                poly_k[2] = c
-                poly_s[0] = -1
-                poly_s[1] = -2
-                poly_s[2] = -3
-                for f in range(cell_face_off[cell], cell_face_off[cell + 1]):
-                    sc = pn[f, 0] * sx + pn[f, 1] * sy + pn[f, 2] * sz - pd[f]
-                    bound = pnn[f] * reach + 1e-12 * abs(pd[f])
-                    if sc + bound < 0.0:
-                        continue  # every point strictly inside: the polygon stays
-                    if sc - bound > 0.0:
-                        m = 0  # every point strictly outside: nothing of it is in the cell
-                        break
-                    nbl = face_nb[f]
-                    g = nbl if nbl >= 0 else n + (-1 - nbl)
-                    n_in = 0
-                    for i in range(m):
-                        k = poly_k[i]
-                        ins, val = _side(kpos[k, 0], kpos[k, 1], kpos[k, 2], f, cell, g, pn, pd)
-                        poly_in[i] = ins
-                        poly_v[i] = val
-                        if ins:
-                            n_in += 1
-                    if n_in == m:
-                        continue
-                    if n_in == 0:
-                        m = 0
-                        break
-                    mm = 0
-                    for i in range(m):
-                        j = i + 1 if i + 1 < m else 0
-                        ka = poly_k[i]
-                        kb = poly_k[j]
-                        sup = poly_s[i]
-                        if poly_in[i]:
-                            new_k[mm] = ka
-                            new_s[mm] = sup
-                            mm += 1
-                        if poly_in[i] != poly_in[j]:
-                            # the crossing point's key
-                            if sup < 0:
-                                jj = -1 - sup
-                                u = tris[t, jj]
-                                w = tris[t, (jj + 1) % 3]
-                                if u > w:
-                                    u, w = w, u
-                                key = (1, u, w, g - n, 1) if g >= n else (1, u, w, crow[f], 0)
-                            else:
-                                g0 = cell
-                                g1 = sup
-                                g2 = g
-                                if g0 > g1:
-                                    g0, g1 = g1, g0
-                                if g1 > g2:
-                                    g1, g2 = g2, g1
-                                if g0 > g1:
-                                    g0, g1 = g1, g0
-                                key = (2, t, g0, g1, g2)
-                            # this triangle's points met before (both cells of a face
-                            # meet them) are known without the table
-                            kid = -1
-                            for li in range(nloc):
-                                if (
-                                    loc_key[li, 0] == key[0]
-                                    and loc_key[li, 1] == key[1]
-                                    and loc_key[li, 2] == key[2]
-                                    and loc_key[li, 3] == key[3]
-                                    and loc_key[li, 4] == key[4]
-                                ):
-                                    kid = loc_id[li]
-                                    break
-                            slot = np.int64(-1)
-                            if kid < 0:
-                                slot = _slot(table, keys, key)
-                                kid = table[slot]
-                            if kid < 0:
-                                if 2 * (nk - p.shape[0] + 1) > table.shape[0]:
-                                    return _pause(cnt, 3, t, nk, ns0, ne0)
-                                if nk >= keys.shape[0]:
-                                    return _pause(cnt, 2, t, nk, ns0, ne0)
-                                kid = nk
-                                nk += 1
-                                table[slot] = kid
-                                for q in range(5):
-                                    keys[kid, q] = key[q]
-                                x0 = 0.0
-                                x1 = 0.0
-                                x2 = 0.0
-                                if key[0] == 1:
-                                    u = key[1]
-                                    w = key[2]
-                                    r3 = key[3]
-                                    if key[4] == 1:
-                                        P0, P1, P2, Pd = rn[r3, 0], rn[r3, 1], rn[r3, 2], rd[r3]
-                                    else:
-                                        P0, P1, P2, Pd = pn[r3, 0], pn[r3, 1], pn[r3, 2], pd[r3]
-                                    su = P0 * p[u, 0] + P1 * p[u, 1] + P2 * p[u, 2] - Pd
-                                    sw = P0 * p[w, 0] + P1 * p[w, 1] + P2 * p[w, 2] - Pd
-                                    tt = su / (su - sw) if su != sw else 0.5
-                                    x0 = p[u, 0] + tt * (p[w, 0] - p[u, 0])
-                                    x1 = p[u, 1] + tt * (p[w, 1] - p[u, 1])
-                                    x2 = p[u, 2] + tt * (p[w, 2] - p[u, 2])
-                                else:
-                                    # triangle plane ∩ two canonical planes of the triple
-                                    e10 = p[b, 0] - p[a, 0]
-                                    e11 = p[b, 1] - p[a, 1]
-                                    e12 = p[b, 2] - p[a, 2]
-                                    e20 = p[c, 0] - p[a, 0]
-                                    e21 = p[c, 1] - p[a, 1]
-                                    e22 = p[c, 2] - p[a, 2]
-                                    tn0 = e11 * e22 - e12 * e21
-                                    tn1 = e12 * e20 - e10 * e22
-                                    tn2 = e10 * e21 - e11 * e20
-                                    td = tn0 * p[a, 0] + tn1 * p[a, 1] + tn2 * p[a, 2]
-                                    q0, q1, q2 = key[2], key[3], key[4]
-                                    ra = _row(q0, q1, n, cell_face_off, face_nb)
-                                    rb = _row(q0, q2, n, cell_face_off, face_nb)
-                                    if ra < 0 or rb < 0:
-                                        ra = f
-                                        rb = f
-                                    A0, A1, A2, Ad = pn[ra, 0], pn[ra, 1], pn[ra, 2], pd[ra]
-                                    B0, B1, B2, Bd = pn[rb, 0], pn[rb, 1], pn[rb, 2], pd[rb]
-                                    det = (
-                                        tn0 * (A1 * B2 - A2 * B1)
-                                        - tn1 * (A0 * B2 - A2 * B0)
-                                        + tn2 * (A0 * B1 - A1 * B0)
-                                    )
-                                    scale_n = (
-                                        (abs(tn0) + abs(tn1) + abs(tn2))
-                                        * (abs(A0) + abs(A1) + abs(A2))
-                                        * (abs(B0) + abs(B1) + abs(B2))
-                                    )
-                                    if abs(det) > 1e-12 * scale_n:
-                                        x0 = (
-                                            td * (A1 * B2 - A2 * B1)
-                                            - tn1 * (Ad * B2 - A2 * Bd)
-                                            + tn2 * (Ad * B1 - A1 * Bd)
-                                        ) / det
-                                        x1 = (
-                                            tn0 * (Ad * B2 - A2 * Bd)
-                                            - td * (A0 * B2 - A2 * B0)
-                                            + tn2 * (A0 * Bd - Ad * B0)
-                                        ) / det
-                                        x2 = (
-                                            tn0 * (A1 * Bd - Ad * B1)
-                                            - tn1 * (A0 * Bd - Ad * B0)
-                                            + td * (A0 * B1 - A1 * B0)
-                                        ) / det
-                                    else:
-                                        va = poly_v[i]
-                                        vb = poly_v[j]
-                                        tt = va / (va - vb) if va != vb else 0.5
-                                        x0 = kpos[ka, 0] + tt * (kpos[kb, 0] - kpos[ka, 0])
-                                        x1 = kpos[ka, 1] + tt * (kpos[kb, 1] - kpos[ka, 1])
-                                        x2 = kpos[ka, 2] + tt * (kpos[kb, 2] - kpos[ka, 2])
-                                kpos[kid, 0] = x0
-                                kpos[kid, 1] = x1
-                                kpos[kid, 2] = x2
-                            if slot >= 0 and nloc < loc_id.shape[0]:
-                                for q in range(5):
-                                    loc_key[nloc, q] = key[q]
-                                loc_id[nloc] = kid
-                                nloc += 1
-                            if mm >= MAXP - 1:
-                                return _pause(cnt, 1, t, nk, ns0, ne0)
-                            new_k[mm] = kid
-                            new_s[mm] = g if poly_in[i] else sup
-                            mm += 1
-                            dx = kpos[kid, 0] - sx
-                            dy = kpos[kid, 1] - sy
-                            dz = kpos[kid, 2] - sz
-                            d2 = dx * dx + dy * dy + dz * dz
-                            if d2 > r2:
-                                r2 = d2
-                                reach = np.sqrt(r2) * (1.0 + 1e-12) + s_ext
-                    m = mm
-                    for i in range(m):
-                        poly_k[i] = new_k[i]
-                        poly_s[i] = new_s[i]
-                    if m < 3:
-                        m = 0
-                        break
-                if m < 3:
-                    continue
-                any_piece = True
-                # fan-triangulate the convex piece
-                for i in range(1, m - 1):
-                    if ns >= s_lab.shape[0]:
-                        return _pause(cnt, 4, t, nk, ns0, ne0)
-                    s_lab[ns] = cell
-                    s_tri[ns] = t
-                    s_key[ns, 0] = poly_k[0]
-                    s_key[ns, 1] = poly_k[i]
-                    s_key[ns, 2] = poly_k[i + 1]
-                    ns += 1
-                for i in range(m):
-                    if poly_s[i] >= 0:
-                        if ne >= e_tri.shape[0]:
-                            return _pause(cnt, 5, t, nk, ns0, ne0)
-                        j = i + 1 if i + 1 < m else 0
-                        e_tri[ne] = t
-                        e_cell[ne] = cell
-                        e_gen[ne] = poly_s[i]
-                        e_from[ne] = poly_k[j]
-                        e_to[ne] = poly_k[i]
-                        ne += 1
-            crossing[t] = True
-            if not any_piece:
-                crossing[t] = False
-                whole = -1
-        if whole != -2:
-            if ns >= s_lab.shape[0]:
-                return _pause(cnt, 4, t, nk, ns0, ne0)
-            s_lab[ns] = whole
-            s_tri[ns] = t
-            s_key[ns, 0] = a
-            s_key[ns, 1] = b
-            s_key[ns, 2] = c
-            ns += 1
-    return _pause(cnt, 0, n_t, nk, ns, ne)
