@@ -10,8 +10,8 @@ A polytope lives in a *buffer* ``(V, FS, FV, FP)``:
 with its counts ``(nv, nf)``. :func:`clip` writes ``P ∩ {n · x <= d}`` into a second
 buffer; :func:`clip_all` clips by many planes, alternating between two buffers. Work
 arrays are bundled in :func:`work_buffers`. :func:`clip_face_records` is the clip for
-any per-face record in place of ``FP`` (rows of any width and type; the Voronoi kernel
-keeps each face's neighbour there). A plane that cannot be applied cleanly (a
+any per-face record in place of ``FP`` (a row of any width and type; the Voronoi
+kernel keeps each face's label there). A plane that cannot be applied cleanly (a
 buffer overflow, or a cap that does not close because of near-coplanar vertices) is
 skipped: the result is then larger than the exact intersection, never smaller, so a
 covering polytope stays covering.
@@ -28,7 +28,6 @@ import numpy as np
 
 #: A plane ``(nx, ny, nz, d)``: ``n · x <= d`` is inside.
 Plane = tuple[float, float, float, float]
-
 #: Two indices or counts: an edge ``(a, b)``; ``(vertices, edge points)`` made.
 Pair = tuple[int, int]
 #: What a clip returns: ``(status, nv, nf)``.
