@@ -375,22 +375,25 @@ class _Regions:
             p[k] = _exact(np.array([[x, y]]))[0]
         pl = [p.get(i, (0, 0)) for i in range(max(p) + 1)]
         for r, loops in enumerate(self.loops2d):
-            t = tri[off[r] : off[r + 1]].tolist()
-            own = {k for lp in loops for k in lp}
-            assert {k for q in t for k in q} <= own
-            n_pts = sum(len(lp) for lp in loops)
-            outer = sum(1 for lp in loops if _area2(pl, lp) > 0)
-            holes = len(loops) - outer
-            assert len(t) == n_pts + 2 * holes - 2 * outer  # Euler, for disjoint pieces
-            for a, b, c in t:
-                if degenerate and r in degenerate:
-                    assert _orient2(pl, a, b, c) >= 0
-                else:
-                    assert _orient2(pl, a, b, c) > 0
-            _check_chain(t, loops)
-            assert sum(_orient2(pl, a, b, c) for a, b, c in t) == sum(
-                _area2(pl, lp) for lp in loops
-            )
+            strict = not (degenerate and r in degenerate)
+            _check_region(pl, tri[off[r] : off[r + 1]].tolist(), loops, strict)
+
+
+def _check_region(
+    pl: list[tuple[Num, Num]], t: list[list[int]], loops: list[list[int]], strict: bool
+) -> None:
+    """One region's triangles: its own keys, Euler's count, counter-clockwise (or not
+    clockwise unless ``strict``), the loops' boundary and area."""
+    own = {k for lp in loops for k in lp}
+    assert {k for q in t for k in q} <= own
+    n_pts = sum(len(lp) for lp in loops)
+    outer = sum(1 for lp in loops if _area2(pl, lp) > 0)
+    holes = len(loops) - outer
+    assert len(t) == n_pts + 2 * holes - 2 * outer  # Euler, for disjoint pieces
+    for a, b, c in t:
+        assert _orient2(pl, a, b, c) > 0 if strict else _orient2(pl, a, b, c) >= 0
+    _check_chain(t, loops)
+    assert sum(_orient2(pl, a, b, c) for a, b, c in t) == sum(_area2(pl, lp) for lp in loops)
 
 
 def _square(x0: int, y0: int, s: int, cw: bool = False) -> FloatArray:
