@@ -704,52 +704,41 @@ def _put_surface(surface: Surface, ns: int, lab: int, t: int, k0: int, k1: int, 
 
 
 @nb.njit(cache=True)
-def _piece_room(m: int, poly_s: np.ndarray, ns: int, ne: int, cap_s: int, cap_e: int) -> int:
-    """0 if a piece of ``m`` points (edge supports ``poly_s``) fits the surface and edge
-    buffers (of ``cap_s`` and ``cap_e`` rows, ``ns`` and ``ne`` used): its fan and its
-    edges on generator faces; else 4 or 5, the full buffer's pause code."""
-    if ns + m - 2 > cap_s:
-        return 4
-    n_cap = 0
-    for i in range(m):
-        if poly_s[i] >= 0:
-            n_cap += 1
-    return 5 if ne + n_cap > cap_e else 0
+def _emit_fan(t: int, cell: int, m: int, poly: Poly, surface: Surface, ns: int) -> int:
+    """The convex piece ``poly_k[:m]`` of ``cell`` as a fan of surface triangles from row
+    ``ns`` on: the new row count, -1 if the buffers are full."""
+    poly_k = poly[0]
+    s_lab, s_tri, s_key = surface
+    for i in range(1, m - 1):
+        if ns >= s_lab.shape[0]:
+            return -1
+        s_lab[ns] = cell
+        s_tri[ns] = t
+        s_key[ns, 0] = poly_k[0]
+        s_key[ns, 1] = poly_k[i]
+        s_key[ns, 2] = poly_k[i + 1]
+        ns += 1
+    return ns
 
 
 @nb.njit(cache=True)
-def _emit_piece(
-    t: int,
-    cell: int,
-    m: int,
-    poly_k: np.ndarray,
-    poly_s: np.ndarray,
-    surface: Surface,
-    edges: Edges,
-    ns: int,
-    ne: int,
-) -> tuple[int, int]:
-    """The convex piece ``poly_k[:m]`` of ``cell``: a fan of surface triangles from row
-    ``ns`` on, and its edges on generator faces from row ``ne`` on, reversed (the cap of
-    ``cell`` towards the generator runs the other way); the new row counts."""
-    s_lab, s_tri, s_key = surface
+def _record_cap_edges(t: int, cell: int, m: int, poly: Poly, edges: Edges, ne: int) -> int:
+    """The piece's edges on generator faces, reversed (the cap of ``cell`` towards the
+    generator runs the other way), from row ``ne`` on: the new row count, -1 if the
+    buffers are full."""
+    poly_k, poly_s = poly[0], poly[1]
     e_tri, e_cell, e_gen, e_from, e_to = edges
     for i in range(m):
-        if 0 < i < m - 1:
-            s_lab[ns] = cell
-            s_tri[ns] = t
-            s_key[ns, 0] = poly_k[0]
-            s_key[ns, 1] = poly_k[i]
-            s_key[ns, 2] = poly_k[i + 1]
-            ns += 1
         if poly_s[i] >= 0:
+            if ne >= e_tri.shape[0]:
+                return -1
             e_tri[ne] = t
             e_cell[ne] = cell
             e_gen[ne] = poly_s[i]
             e_from[ne] = poly_k[_next(i, m)]
             e_to[ne] = poly_k[i]
             ne += 1
-    return ns, ne
+    return ne
 
 
 @nb.njit(cache=True)
@@ -799,7 +788,6 @@ def _cut_range(
     ns = cnt[1]
     ne = cnt[2]
     cap_s = surface[0].shape[0]
-    cap_e = edges[0].shape[0]
     mark[:] = -1  # a redone triangle meets its cells again
     for t in range(cnt[3], tris.shape[0]):
         ns0 = ns
@@ -874,10 +862,12 @@ def _cut_range(
                 if m < 3:
                     continue
                 any_piece = True
-                code = _piece_room(m, poly_s, ns, ne, cap_s, cap_e)
-                if code != 0:
-                    return _pause(cnt, code, t, nk, ns0, ne0)
-                ns, ne = _emit_piece(t, cell, m, poly_k, poly_s, surface, edges, ns, ne)
+                ns = _emit_fan(t, cell, m, scratch[0], surface, ns)
+                if ns < 0:
+                    return _pause(cnt, 4, t, nk, ns0, ne0)
+                ne = _record_cap_edges(t, cell, m, scratch[0], edges, ne)
+                if ne < 0:
+                    return _pause(cnt, 5, t, nk, ns0, ne0)
             crossing[t] = any_piece
             if any_piece:
                 continue
