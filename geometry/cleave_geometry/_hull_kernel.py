@@ -22,11 +22,6 @@ OK = 0
 FLAT = 1
 FAILED = 2
 
-#: A range of faces ``(first, stop)``.
-Span = tuple[int, int]
-#: A triangle's corners ``(a, b, c)``.
-Corners = tuple[int, int, int]
-
 
 @nb.njit(cache=True, nogil=True)
 def _plane(p: np.ndarray, a: int, b: int, c: int, out: np.ndarray, f: int) -> bool:
@@ -94,67 +89,49 @@ def _simplex(p: np.ndarray, eps: float) -> tuple[int, int, int, int]:
 
 
 @nb.njit(cache=True, nogil=True)
-def _hull_buffers(n: int) -> Any:
-    """The hull's state for ``n`` points: per face its corners, the faces across its
-    edges, its plane, whether it is alive and its outside list (first point, farthest
-    point and distance); per point the next on its list."""
-    cap = 8 * n + 64
-    return (
-        np.empty((cap, 3), dtype=np.int64),
-        np.full((cap, 3), -1, dtype=np.int64),
-        np.empty((cap, 4)),
-        np.zeros(cap, dtype=np.bool_),
-        np.full(cap, -1, dtype=np.int64),
-        np.full(cap, -1, dtype=np.int64),
-        np.zeros(cap),
-        np.full(n, -1, dtype=np.int64),
-    )
-
-
-@nb.njit(cache=True, nogil=True)
-def _scratch(n: int, cap: int) -> Any:
-    """Work arrays of one step: visible faces (flags, stack, list), the horizon edges
-    ``(a, b, face beyond)``, per point the new face whose horizon edge starts there, and
-    the points to (re)assign."""
-    return (
-        np.zeros(cap, dtype=np.bool_),
-        np.empty(cap, dtype=np.int64),
-        np.empty(cap, dtype=np.int64),
-        np.empty((cap, 3), dtype=np.int64),
-        np.full(n, -1, dtype=np.int64),
-        np.empty(n, dtype=np.int64),
-    )
-
-
-@nb.njit(cache=True, nogil=True)
 def _assign(
-    p: np.ndarray, H: Any, points: np.ndarray, count: int, candidates: Span, eps: float
+    p: np.ndarray,
+    i: int,
+    faces: np.ndarray,
+    nf0: int,
+    nf1: int,
+    pl: np.ndarray,
+    alive: np.ndarray,
+    head: np.ndarray,
+    nxt: np.ndarray,
+    far: np.ndarray,
+    fard: np.ndarray,
+    eps: float,
 ) -> None:
-    """Put each of ``points[:count]``, in order, on the outside list of the first live
-    face of ``candidates`` ``(first, stop)`` it lies more than ``eps`` above (none: it is
-    inside)."""
-    _, _, pl, alive, head, far, fard, nxt = H
-    first, stop = candidates
-    for q in range(count):
-        i = points[q]
-        for f in range(first, stop):
-            if not alive[f]:
-                continue
-            d = _dist(p, i, pl, f)
-            if d > eps:
-                nxt[i] = head[f]
-                head[f] = i
-                if d > fard[f]:
-                    fard[f], far[f] = d, i
-                break
+    """Put point ``i`` on the outside list of the first live face ``nf0..nf1`` it lies
+    more than ``eps`` above (nowhere: it is inside)."""
+    for f in range(nf0, nf1):
+        if not alive[f]:
+            continue
+        d = _dist(p, i, pl, f)
+        if d > eps:
+            nxt[i] = head[f]
+            head[f] = i
+            if d > fard[f]:
+                fard[f], far[f] = d, i
+            return
 
 
 @nb.njit(cache=True, nogil=True)
-def _new_face(p: np.ndarray, corners: Corners, H: Any, nf: int) -> int:
-    """Add face ``corners`` ``(a, b, c)`` as face ``nf``; its index (-1: degenerate or
-    out of room)."""
-    faces, _, pl, alive, head, far, fard, _ = H
-    a, b, c = corners
+def _new_face(
+    p: np.ndarray,
+    a: int,
+    b: int,
+    c: int,
+    faces: np.ndarray,
+    pl: np.ndarray,
+    alive: np.ndarray,
+    head: np.ndarray,
+    far: np.ndarray,
+    fard: np.ndarray,
+    nf: int,
+) -> int:
+    """Add face ``a, b, c``; its index (-1: degenerate or out of room)."""
     if nf >= faces.shape[0] or not _plane(p, a, b, c, pl, nf):
         return -1
     faces[nf, 0], faces[nf, 1], faces[nf, 2] = a, b, c
@@ -175,32 +152,6 @@ def _edge_slot(faces: np.ndarray, f: int, a: int, b: int) -> int:
 
 
 @nb.njit(cache=True, nogil=True)
-def _start_hull(p: np.ndarray, simplex: Any, H: Any, S: Any, eps: float) -> bool:
-    """The tetrahedron ``simplex`` (``(i0, i1, i2)`` has ``i3`` below it) as faces 0-3,
-    neighbours linked, every other point on an outside list; False if degenerate."""
-    faces, nbr = H[0], H[1]
-    i0, i1, i2, i3 = simplex
-    tet = ((i0, i1, i2), (i0, i3, i1), (i1, i3, i2), (i2, i3, i0))
-    for f in range(4):
-        if _new_face(p, tet[f], H, f) < 0:
-            return False
-    for f in range(4):
-        for k in range(3):
-            a, b = faces[f, k], faces[f, (k + 1) % 3]
-            for g in range(4):
-                if g != f and _edge_slot(faces, g, b, a) >= 0:
-                    nbr[f, k] = g
-    points = S[5]
-    count = 0
-    for i in range(p.shape[0]):
-        if i != i0 and i != i1 and i != i2 and i != i3:
-            points[count] = i
-            count += 1
-    _assign(p, H, points, count, (0, 4), eps)
-    return True
-
-
-@nb.njit(cache=True, nogil=True)
 def convex_hull(p: np.ndarray, eps: float) -> tuple[int, np.ndarray, np.ndarray]:
     """``(status, vertex_indices, triangles)`` of the hull of ``p`` (triangles index
     ``p`` directly, outward)."""
@@ -209,103 +160,124 @@ def convex_hull(p: np.ndarray, eps: float) -> tuple[int, np.ndarray, np.ndarray]
     empty_t = np.zeros((0, 3), dtype=np.int64)
     if n < 4:
         return FLAT, empty_v, empty_t
-    simplex = _simplex(p, eps)
-    if simplex[0] < 0:
+    i0, i1, i2, i3 = _simplex(p, eps)
+    if i0 < 0:
         return FLAT, empty_v, empty_t
-    H = _hull_buffers(n)
-    S = _scratch(n, H[0].shape[0])
-    if not _start_hull(p, simplex, H, S, eps):
-        return FAILED, empty_v, empty_t
-    status, nf = _grow_hull(p, H, S, eps)
+    cap = 8 * n + 64
+    faces = np.empty((cap, 3), dtype=np.int64)
+    nb_ = np.full((cap, 3), -1, dtype=np.int64)
+    pl = np.empty((cap, 4))
+    alive = np.zeros(cap, dtype=np.bool_)
+    head = np.full(cap, -1, dtype=np.int64)
+    far = np.full(cap, -1, dtype=np.int64)
+    fard = np.zeros(cap)
+    nxt = np.full(n, -1, dtype=np.int64)
+    # the simplex: (i0, i1, i2) has i3 below it
+    tet = ((i0, i1, i2), (i0, i3, i1), (i1, i3, i2), (i2, i3, i0))
+    nf = 0
+    for t in tet:
+        if _new_face(p, t[0], t[1], t[2], faces, pl, alive, head, far, fard, nf) < 0:
+            return FAILED, empty_v, empty_t
+        nf += 1
+    for f in range(4):
+        for k in range(3):
+            a, b = faces[f, k], faces[f, (k + 1) % 3]
+            for g in range(4):
+                if g != f and _edge_slot(faces, g, b, a) >= 0:
+                    nb_[f, k] = g
+    for i in range(n):
+        if i != i0 and i != i1 and i != i2 and i != i3:
+            _assign(p, i, faces, 0, 4, pl, alive, head, nxt, far, fard, eps)
+    status, nf = _grow_hull(p, faces, nb_, pl, alive, head, nxt, far, fard, nf, eps)
     if status != OK:
         return status, empty_v, empty_t
-    return _collect(H[0], H[3], nf, n)
+    return _collect(faces, alive, nf, n)
 
 
 @nb.njit(cache=True, nogil=True)
-def _grow_hull(p: np.ndarray, H: Any, S: Any, eps: float) -> tuple[int, int]:
+def _grow_hull(
+    p: np.ndarray,
+    faces: np.ndarray,
+    nb_: np.ndarray,
+    pl: np.ndarray,
+    alive: np.ndarray,
+    head: np.ndarray,
+    nxt: np.ndarray,
+    far: np.ndarray,
+    fard: np.ndarray,
+    nf: int,
+    eps: float,
+) -> tuple[int, int]:
     """Add outside points until no face has any: ``(status, face count)``."""
-    alive, head, far = H[3], H[4], H[5]
-    nf = 4
+    cap = faces.shape[0]
+    visible = np.zeros(cap, dtype=np.bool_)
+    stack = np.empty(cap, dtype=np.int64)
+    vis_list = np.empty(cap, dtype=np.int64)
+    hz = np.empty((cap, 3), dtype=np.int64)  # horizon edges: a, b, face beyond
+    start_of = np.full(p.shape[0], -1, dtype=np.int64)
     f = 0
     while f < nf:
         if not alive[f] or head[f] < 0:
             f += 1
             continue
         apex = far[f]
-        nvis, nhz = _horizon(p, apex, f, H, S, eps)
+        nvis, nhz = _horizon(p, apex, f, faces, nb_, pl, alive, visible, stack, vis_list, hz, eps)
         if nvis < 0:
             return FAILED, nf
         first = nf
-        nf = _join_horizon(p, apex, H, S, nhz, first)
-        if nf < 0:
-            return FAILED, first
-        count = _take_outside(H, S, nvis, apex)
-        _assign(p, H, S[5], count, (first, nf), eps)
+        for e in range(nhz):
+            a, b, beyond = hz[e, 0], hz[e, 1], hz[e, 2]
+            g = _new_face(p, a, b, apex, faces, pl, alive, head, far, fard, nf)
+            if g < 0:
+                return FAILED, nf
+            nf += 1
+            nb_[g, 0] = beyond
+            k = _edge_slot(faces, beyond, b, a)
+            if k < 0:
+                return FAILED, nf
+            nb_[beyond, k] = g
+            start_of[a] = g
+        for g in range(first, nf):
+            nb_[g, 1] = start_of[faces[g, 1]]  # the new face whose horizon edge starts at b
+            nb_[g, 2] = -1
+        for g in range(first, nf):
+            h = nb_[g, 1]  # face (b, c, apex): its edge apex -> b is g's b -> apex reversed
+            if h < 0 or faces[h, 0] != faces[g, 1]:
+                return FAILED, nf
+            nb_[h, 2] = g
+        for e in range(nhz):
+            start_of[hz[e, 0]] = -1
+        for q in range(nvis):
+            v = vis_list[q]
+            i = head[v]
+            while i >= 0:
+                following = nxt[i]
+                if i != apex:
+                    _assign(p, i, faces, first, nf, pl, alive, head, nxt, far, fard, eps)
+                i = following
+            head[v] = -1
+            visible[v] = False
     return OK, nf
 
 
 @nb.njit(cache=True, nogil=True)
-def _join_horizon(p: np.ndarray, apex: int, H: Any, S: Any, nhz: int, nf: int) -> int:
-    """Join the ``nhz`` horizon edges to ``apex`` (a new face each, from ``nf`` on) and
-    link the new faces to their neighbours: the new face count, or -1 when a face
-    cannot be made or the neighbourhood is broken."""
-    faces, nbr = H[0], H[1]
-    hz, start_of = S[3], S[4]
-    first = nf
-    for e in range(nhz):
-        a, b, beyond = hz[e, 0], hz[e, 1], hz[e, 2]
-        g = _new_face(p, (a, b, apex), H, nf)
-        if g < 0:
-            return -1
-        nf += 1
-        nbr[g, 0] = beyond
-        k = _edge_slot(faces, beyond, b, a)
-        if k < 0:
-            return -1
-        nbr[beyond, k] = g
-        start_of[a] = g
-    for g in range(first, nf):
-        nbr[g, 1] = start_of[faces[g, 1]]  # the new face whose horizon edge starts at b
-        nbr[g, 2] = -1
-    for g in range(first, nf):
-        h = nbr[g, 1]  # face (b, c, apex): its edge apex -> b is g's b -> apex reversed
-        if h < 0 or faces[h, 0] != faces[g, 1]:
-            return -1
-        nbr[h, 2] = g
-    for e in range(nhz):
-        start_of[hz[e, 0]] = -1
-    return nf
-
-
-@nb.njit(cache=True, nogil=True)
-def _take_outside(H: Any, S: Any, nvis: int, apex: int) -> int:
-    """The outside points of the ``nvis`` faces ``apex`` saw, but ``apex``, into the
-    scratch point list (in list order; returns how many); those faces' lists emptied and
-    their marks cleared."""
-    head, nxt = H[4], H[7]
-    visible, vis_list, points = S[0], S[2], S[5]
-    count = 0
-    for q in range(nvis):
-        v = vis_list[q]
-        i = head[v]
-        while i >= 0:
-            if i != apex:
-                points[count] = i
-                count += 1
-            i = nxt[i]
-        head[v] = -1
-        visible[v] = False
-    return count
-
-
-@nb.njit(cache=True, nogil=True)
-def _horizon(p: np.ndarray, apex: int, f: int, H: Any, S: Any, eps: float) -> tuple[int, int]:
+def _horizon(
+    p: np.ndarray,
+    apex: int,
+    f: int,
+    faces: np.ndarray,
+    nb_: np.ndarray,
+    pl: np.ndarray,
+    alive: np.ndarray,
+    visible: np.ndarray,
+    stack: np.ndarray,
+    vis_list: np.ndarray,
+    hz: np.ndarray,
+    eps: float,
+) -> tuple[int, int]:
     """Mark (and kill) the faces ``apex`` sees, starting from ``f``, and list the
     horizon edges (``a → b`` of a visible face whose neighbour beyond is not visible):
     ``(visible count, horizon count)``; ``(-1, -1)`` when the neighbourhood is broken."""
-    faces, nbr, pl, alive = H[0], H[1], H[2], H[3]
-    visible, stack, vis_list, hz = S[0], S[1], S[2], S[3]
     nvis = 0
     top = 0
     stack[top] = f
@@ -317,7 +289,7 @@ def _horizon(p: np.ndarray, apex: int, f: int, H: Any, S: Any, eps: float) -> tu
         vis_list[nvis] = g
         nvis += 1
         for k in range(3):
-            h = nbr[g, k]
+            h = nb_[g, k]
             if h < 0:
                 return -1, -1
             if not visible[h] and _dist(p, apex, pl, h) > eps:
@@ -328,7 +300,7 @@ def _horizon(p: np.ndarray, apex: int, f: int, H: Any, S: Any, eps: float) -> tu
     for q in range(nvis):
         g = vis_list[q]
         for k in range(3):
-            h = nbr[g, k]
+            h = nb_[g, k]
             if not visible[h]:
                 hz[nhz, 0], hz[nhz, 1], hz[nhz, 2] = faces[g, k], faces[g, (k + 1) % 3], h
                 nhz += 1
