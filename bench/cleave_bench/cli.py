@@ -42,10 +42,11 @@ def fracture_cmd(rounds: int, cases: tuple[str, ...], out: Path | None) -> None:
 
 
 @cli.command("patterns")
-@click.option("--repeats", default=5, show_default=True, type=click.IntRange(1, 100))
+@click.option("--rounds", default=7, show_default=True, type=click.IntRange(5, 100))
 @click.option("--sizes", default="200,1000,5000", show_default=True, help="cell counts")
-def patterns_cmd(repeats: int, sizes: str) -> None:
-    """Pattern generation: cells/s for N cells vs scipy Delaunay + HalfspaceIntersection."""
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None)
+def patterns_cmd(rounds: int, sizes: str, out: Path | None) -> None:
+    """Pattern generation: cells/s vs voro++ (when installed) and scipy, interleaved."""
     from cleave_bench.patterns import run
 
     try:
@@ -56,7 +57,7 @@ def patterns_cmd(repeats: int, sizes: str) -> None:
         ) from None
     if not counts or min(counts) < 4:
         raise click.BadParameter("cell counts must be >= 4", param_hint="--sizes")
-    emit_json(run(counts, repeats))
+    _write(run(counts, rounds), out)
 
 
 @cli.command("swap")

@@ -64,7 +64,47 @@ def swap_table(report: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
-TABLES = {"fracture": fracture_table, "swap": swap_table}
+def _side_ms(sides: dict[str, Any], name: str) -> str:
+    return _ms(sides[name]) if name in sides else "—"
+
+
+def _ratio(ratios: dict[str, Any], name: str) -> str:
+    return f"{ratios[name]:.2f}×" if name in ratios else "—"
+
+
+def patterns_table(report: dict[str, Any]) -> str:
+    """One row per cell count: medians with quartiles per side, cells/s, ratios."""
+    rows = [
+        "| cells | Cleave ms | Cleave 1 thread ms | voro++ library ms | voro++ CLI ms | "
+        "scipy ms | Cleave cells/s | voro++ cells/s | × voro++ | × voro++ (1 thread) | "
+        "× voro++ CLI |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for c in report["cases"]:
+        sides, ratios, rate = c["sides"], c["ratios"], c["cells_per_s"]
+        rows.append(
+            f"| {c['cells']:,} | {_ms(sides['cleave'])} | {_ms(sides['cleave_1_thread'])} | "
+            f"{_side_ms(sides, 'voropp_library')} | {_side_ms(sides, 'voropp_cli')} | "
+            f"{_side_ms(sides, 'scipy')} | {rate['cleave']:,} | "
+            f"{format(rate['voropp_library'], ',') if 'voropp_library' in rate else '—'} | "
+            f"{_ratio(ratios, 'vs_voropp_library')} | "
+            f"{_ratio(ratios, '1_thread_vs_voropp_library')} | "
+            f"{_ratio(ratios, 'vs_voropp_cli')} |"
+        )
+    p, peer = report["provenance"], report["peers"]["voropp"]
+    rows.append("")
+    rows.append(
+        f"{p['date']}, commit `{p['commit'][:12]}`, {p['cpu']} ({p['cores']} cores), "
+        f"voro++ {peer['package_version'] or 'not installed'} (one thread); "
+        f"{report['cases'][0]['rounds']} interleaved rounds per side after a warm-up "
+        "round, fresh sites every round; median (quartiles). × is the baseline's time over "
+        f"Cleave's (> 1: Cleave is faster); goal ≥ {report['goal']['ratio_vs_voropp_library']}× "
+        "voro++'s library on the machine's cores."
+    )
+    return "\n".join(rows)
+
+
+TABLES = {"fracture": fracture_table, "swap": swap_table, "patterns": patterns_table}
 
 
 def table(report: dict[str, Any]) -> str:

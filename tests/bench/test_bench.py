@@ -11,8 +11,10 @@ import pytest
 from cleave.api.sample import SAMPLE_FILENAME, sample_obj
 from cleave.prep import prepare_mesh
 from cleave_bench.fracture import Case, _rounds, run_case
+from cleave_bench.patterns import peers as patterns_peers
+from cleave_bench.patterns import run_case as run_patterns_case
 from cleave_bench.stats import interleave, provenance, spread
-from cleave_bench.table import fill, table
+from cleave_bench.table import fill, patterns_table, table
 from cleave_patterns import build
 
 REPO = Path(__file__).resolve().parents[2]
@@ -68,10 +70,28 @@ def test_performance_page_tables_are_generated_from_the_committed_json() -> None
             f"`cleave-bench table {path.relative_to(REPO)} --doc docs/performance.md`"
         )
         for case in report["cases"]:
-            if report["benchmark"] == "fracture":
+            if report["benchmark"] in ("fracture", "patterns"):
                 assert all(len(s["samples_ms"]) >= 5 for s in case["sides"].values())
             else:  # swap: both routes in every round
                 assert len(set(map(len, case["rps_samples"].values()))) == 1
+
+
+def test_patterns_bench_runs_every_side_on_the_same_sites() -> None:
+    """5 interleaved rounds per side; voro++'s sides when installed; volumes agree."""
+    out = run_patterns_case(64, rounds=5, seed=3)
+    voropp = patterns_peers()["voropp"]
+    expected = {"cleave", "cleave_1_thread", "scipy"}
+    expected |= {"voropp_library"} if voropp["library_bench"] else set()
+    expected |= {"voropp_cli"} if voropp["cli"] else set()
+    assert set(out["sides"]) == expected
+    assert all(len(s["samples_ms"]) == 5 for s in out["sides"].values())
+    assert out["checks"]["cleave_volume"] == pytest.approx(8.0)
+    if voropp["library_bench"]:
+        assert out["checks"]["voropp_volume"] == pytest.approx(8.0)
+        assert out["checks"]["voropp_cells"] == 64 and out["ratios"]["vs_voropp_library"] > 0
+    report = {"provenance": provenance(), "peers": patterns_peers(), "cases": [out]}
+    report["goal"] = {"ratio_vs_voropp_library": 1.0}
+    assert len(patterns_table(report).splitlines()) == 5
 
 
 def test_fill_replaces_only_the_named_block() -> None:
