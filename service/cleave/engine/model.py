@@ -104,10 +104,11 @@ class Fragment:
         ``extras``, the rigid body as standard glTF physics."""
         return GlbNode(self.id, self.center_of_mass, self.mesh, self.extras(), self.body())
 
-    def to_glb(self) -> bytes:
-        """This fragment alone as a GLB (one node)."""
+    def to_glb(self, compact: bool = False) -> bytes:
+        """This fragment alone as a GLB (one node); ``compact``: quantized and compressed
+        (:mod:`cleave.engine.output.compact`)."""
         with paused():
-            return self._glb()
+            return _compacted(self._glb()) if compact else self._glb()
 
     def _glb(self) -> bytes:
         return write_glb(
@@ -180,7 +181,8 @@ class FractureResult:
         }
 
     def to_glb(self) -> bytes:
-        """The whole result as one GLB: a node per fragment, each a rigid body."""
+        """The whole result as one GLB: a node per fragment, each a rigid body (compact
+        when the request's options say so)."""
         if not self.fragments:
             names: tuple[str, ...] = ("default",)
             interior = 0
@@ -192,4 +194,13 @@ class FractureResult:
         extras = {"result": self.id, "source": self.source_id, "pattern": self.pattern_id}
         with paused():
             nodes = [f.glb_node() for f in self.fragments]
-            return write_glb(nodes, names, interior, extras, material_set)
+            glb = write_glb(nodes, names, interior, extras, material_set)
+            return _compacted(glb) if self.request["options"].get("compact") else glb
+
+
+def _compacted(glb: bytes) -> bytes:
+    """:func:`cleave.engine.output.compact.compact_glb` (imported on first use: its
+    encoder is the service extra's ``meshopt``)."""
+    from cleave.engine.output.compact import compact_glb
+
+    return compact_glb(glb)

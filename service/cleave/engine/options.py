@@ -39,7 +39,9 @@ class FractureOptions:
       ``interior_texture`` (a base64 PNG or JPEG, mapped by the cut faces' planar UVs) —
       the cut faces' material in the output; each unset one is the mesh's (its source
       material named ``cleave:interior``), else the default brown. The texture enters
-      the request's identity by its SHA-256.
+      the request's identity by its SHA-256;
+    * ``compact`` — GLBs quantized and meshopt-compressed
+      (:mod:`cleave.engine.output.compact`); in the identity only when set.
     """
 
     density: float = 1000.0
@@ -55,12 +57,15 @@ class FractureOptions:
     interior_name: str | None = None
     interior_colour: tuple[float, ...] | None = None
     interior_texture: str | None = None
+    compact: bool = False
     _texture: Image | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._check_interior()
         self._check_numbers()
         self._check_counts()
+        if not isinstance(self.compact, bool):
+            raise FractureError(f"compact must be true or false, got {self.compact!r}")
         if self.kernel not in ("auto", "manifold"):
             raise FractureError(f"kernel must be 'auto' or 'manifold', got {self.kernel!r}")
 
@@ -121,6 +126,8 @@ class FractureOptions:
             out["interior_texture"] = "sha256:" + self._texture.sha256
         if self.interior_colour is not None:
             out["interior_colour"] = list(self.interior_colour)
+        if not self.compact:  # the standard output's identity is as before the option
+            del out["compact"]
         return out
 
 
