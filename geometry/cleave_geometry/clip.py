@@ -13,9 +13,11 @@ def clip_box(
 ) -> tuple[NDArray[np.float64], NDArray[np.int32], float]:
     """The box ``[lo, hi]`` clipped by ``planes`` (rows ``(n, d)``: ``n · x <= d`` kept):
     ``(vertices, outward triangles, volume)`` (empty arrays when nothing is left)."""
-    P = _clip_kernel.poly_buffers()
-    Q = _clip_kernel.poly_buffers()
-    W = _clip_kernel.work_buffers()
+    # explicit sizes: a compiled function called with its defaults omitted pays for a
+    # slow dispatch (~40 µs)
+    P = _clip_kernel.poly_buffers(512, 256)
+    Q = _clip_kernel.poly_buffers(512, 256)
+    W = _clip_kernel.work_buffers(512)
     lo = np.ascontiguousarray(lo, dtype=np.float64)
     hi = np.ascontiguousarray(hi, dtype=np.float64)
     nv, nf = _clip_kernel.box_into(P, lo, hi)

@@ -23,7 +23,6 @@ neighbouring shapes merged, cheapest first (the merged hull adds the least volum
 
 from __future__ import annotations
 
-import heapq
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,13 +31,14 @@ from numpy.typing import NDArray
 
 from cleave.engine._parallel import run_parts, split_weighted
 from cleave.engine.collision import _collision_kernel as kern
+from cleave.engine.collision.merge import merge_shapes
+from cleave.engine.collision.pieces import Piece, clip_buffers, piece_planes, piece_volume
 from cleave.engine.cut.fast import canonical_planes
 from cleave.engine.placement.cells import AlignedCells
 from cleave.engine.source.inside import inside_mesh, inside_surface
 from cleave.engine.source.surface import Source
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 from cleave_geometry import _clip_kernel as clipk
-from cleave_geometry import _hull_kernel as hullk
 from cleave_geometry.clip import clip_box
 
 FloatArray = NDArray[np.float64]
@@ -179,9 +179,7 @@ def _hull_polytope(
     planes = np.ascontiguousarray(np.column_stack([n, d]))
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     pad = 1e-9 * max(float(np.max(hi - lo)), 1e-300)
-    P = clipk.poly_buffers()
-    Q = clipk.poly_buffers()
-    W = clipk.work_buffers()
+    P, Q, W = clip_buffers()
     nv, nf = clipk.box_into(P, lo - pad, hi + pad)
     status, nv, nf = clipk.clip_all(P, nv, nf, Q, W, planes, eps)
     if status == clipk.EMPTY or nv < 4:
@@ -406,7 +404,7 @@ def _split_plane(s: Piece, t: Piece, eps: float) -> FloatArray | None:
     hi = np.minimum(s[0].max(axis=0), t[0].max(axis=0))
     if not np.all(hi > lo + eps):
         return None
-    verts, _, vol = clip_box(lo, hi, np.vstack([_planes(s), _planes(t)]), eps)
+    verts, _, vol = clip_box(lo, hi, np.vstack([piece_planes(s), piece_planes(t)]), eps)
     if not vol > 0:
         return None
     n = t[0].mean(axis=0) - s[0].mean(axis=0)
@@ -421,10 +419,10 @@ def _cut_piece(piece: Piece, plane: FloatArray, budget: int, eps: float) -> Piec
     """The convex piece on the inner side of ``plane`` (within the vertex budget)."""
     verts = piece[0]
     lo, hi = verts.min(axis=0), verts.max(axis=0)
-    v, t, _ = clip_box(lo, hi, np.vstack([_planes(piece), plane[None]]), eps)
+    v, t, _ = clip_box(lo, hi, np.vstack([piece_planes(piece), plane[None]]), eps)
     if len(v) == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int32)
-    buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
+    buffers = clip_buffers()
     rv, rt = kern.reduce_to_budget(v, t.astype(np.int64), budget, eps, buffers)
     return rv, rt.astype(np.int32)
 
@@ -454,7 +452,7 @@ def _untouched_hulls(
 ) -> list[Shape]:
     """The source's hulls that no broken cell touches, as shapes (within the budget)."""
     out: list[Shape] = []
-    buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
+    buffers = clip_buffers()
     pieces = list(source.hulls)
     for j in np.flatnonzero(~touched).tolist():
         if j >= len(pieces):
@@ -463,7 +461,7 @@ def _untouched_hulls(
         t = np.asarray(pieces[j].triangles, dtype=np.int64)
         rv, rt = kern.reduce_to_budget(v, t, budget, hs.eps, buffers)
         piece = (rv, rt.astype(np.int32))
-        out.append((piece[0], piece[1], _volume(piece)))
+        out.append((piece[0], piece[1], piece_volume(piece)))
     return out
 
 
@@ -668,154 +666,3 @@ def _slot_vertices(hs: HullSet, reg: Regions, slots: IntArray) -> tuple[FloatArr
         offs[s0 + 1 : s1 + 1] += shift
         shift += len(chunk)
     return (np.concatenate(chunks) if chunks else np.zeros((0, 3))), offs
-
-
-Piece = tuple[FloatArray, NDArray[np.int32]]
-
-
-def _volume(piece: Piece) -> float:
-    c = piece[0][np.asarray(piece[1], dtype=np.int64)]
-    return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
-
-
-def _planes(piece: Piece) -> FloatArray:
-    """A convex piece's face planes, pushed out to its vertices' support."""
-    verts, tris = piece
-    c = verts[np.asarray(tris, dtype=np.int64)]
-    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
-    length = np.linalg.norm(n, axis=1)
-    n = n[length > 0] / length[length > 0, None]
-    return np.ascontiguousarray(np.column_stack([n, (verts @ n.T).max(axis=0)]))
-
-
-def _overlap_volume(a: Piece, b: Piece, eps: float) -> float:
-    """The volume of the intersection of two convex pieces."""
-    lo = np.maximum(a[0].min(axis=0), b[0].min(axis=0))
-    hi = np.minimum(a[0].max(axis=0), b[0].max(axis=0))
-    if not np.all(hi > lo):
-        return 0.0
-    P, Q, W = clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers()
-    nv, nf = clipk.box_into(P, lo, hi)
-    status, nv, nf = clipk.clip_all(P, nv, nf, Q, W, np.vstack([_planes(a), _planes(b)]), eps)
-    return 0.0 if status == clipk.EMPTY else float(clipk.volume(P, nv, nf))
-
-
-def _merged(a: Piece, b: Piece, budget: int, eps: float, buffers: Any) -> Piece | None:
-    """The hull of two pieces, within the vertex budget."""
-    pts = np.ascontiguousarray(np.vstack([a[0], b[0]]))
-    status, vi, tri = hullk.convex_hull(pts, eps)
-    if status != hullk.OK:
-        return None
-    remap = np.full(len(pts), -1, dtype=np.int64)
-    remap[vi] = np.arange(len(vi))
-    verts, local = kern.reduce_to_budget(pts[vi], remap[tri], budget, eps, buffers)
-    return verts, local.astype(np.int32)
-
-
-def _box(piece: Piece) -> tuple[FloatArray, FloatArray]:
-    return piece[0].min(axis=0), piece[0].max(axis=0)
-
-
-def _boxes_touch(
-    a: tuple[FloatArray, FloatArray], b: tuple[FloatArray, FloatArray], pad: float
-) -> bool:
-    return bool(np.all(a[1] >= b[0] - pad) and np.all(b[1] >= a[0] - pad))
-
-
-class _Merger:
-    """Greedy merging of one fragment's pieces: candidate pairs (boxes touching) are
-    ranked by the volume their boxes add (cheap), and the best is evaluated exactly when
-    it comes up (the volume its hull adds to their union) and put back if no longer the
-    best. A merge whose hull would reach another fragment's shape (``obstacles``) is
-    never made."""
-
-    def __init__(self, pieces: list[Piece], obstacles: list[Piece], budget: int, eps: float):
-        self.live: dict[int, Piece] = dict(enumerate(pieces))
-        self.vol = {i: _volume(p) for i, p in self.live.items()}
-        self.box = {i: _box(p) for i, p in self.live.items()}
-        self.obstacles = [(o, _box(o)) for o in obstacles]
-        self.budget, self.eps = budget, eps
-        self.buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
-        size = max(float(np.max(hi - lo)) for lo, hi in self.box.values())
-        self.pad = 1e-6 * size
-        self.heap: list[tuple[float, bool, int, int]] = []
-        self.seen: set[tuple[int, int]] = set()
-        self.fresh = len(pieces)
-
-    def estimate(self, i: int, k: int) -> float:
-        (alo, ahi), (blo, bhi) = self.box[i], self.box[k]
-        box = float(np.prod(np.maximum(ahi, bhi) - np.minimum(alo, blo)))
-        return box - self.vol[i] - self.vol[k]
-
-    def consider(self, i: int, k: int) -> None:
-        key = (min(i, k), max(i, k))
-        if key in self.seen or not _boxes_touch(self.box[i], self.box[k], self.pad):
-            return
-        self.seen.add(key)
-        heapq.heappush(self.heap, (self.estimate(*key), False, *key))
-
-    def blocked(self, piece: Piece) -> bool:
-        """Whether the piece would overlap another fragment's shape."""
-        box = _box(piece)
-        for other, obox in self.obstacles:
-            if _boxes_touch(box, obox, -self.pad) and _overlap_volume(piece, other, self.eps) > 0:
-                return True
-        return False
-
-    def step(self) -> bool:
-        """Make the cheapest allowed merge; False when none is left."""
-        while self.heap:
-            _, exact, i, k = heapq.heappop(self.heap)
-            if i not in self.live or k not in self.live:
-                continue
-            piece = _merged(self.live[i], self.live[k], self.budget, self.eps, self.buffers)
-            if piece is None or self.blocked(piece):
-                continue
-            added = _volume(piece) - self.vol[i] - self.vol[k]
-            added += _overlap_volume(self.live[i], self.live[k], self.eps)
-            if not exact and self.heap and added > self.heap[0][0]:
-                heapq.heappush(self.heap, (added, True, i, k))
-                continue
-            self.replace(i, k, piece)
-            return True
-        return False
-
-    def replace(self, i: int, k: int, piece: Piece) -> None:
-        del self.live[i], self.live[k]
-        new = self.fresh
-        self.fresh += 1
-        self.live[new], self.vol[new], self.box[new] = piece, _volume(piece), _box(piece)
-        for other in sorted(self.live):
-            if other != new:
-                self.consider(other, new)
-
-
-def merge_shapes(
-    pieces: list[Piece],
-    max_hulls: int,
-    budget: int,
-    eps: float,
-    obstacles: list[Piece] | None = None,
-) -> list[Piece]:
-    """Merge neighbouring pieces (boxes touching), cheapest first (the merged hull adds
-    the least volume), until at most ``max_hulls`` remain; no merged hull reaches into
-    ``obstacles`` (other fragments' shapes), so a fragment may keep more when every
-    remaining merge would."""
-    if len(pieces) <= max_hulls:
-        return pieces
-    m = _Merger(pieces, obstacles or [], budget, eps)
-    keys = sorted(m.live)
-    for x, i in enumerate(keys):
-        for k in keys[x + 1 :]:
-            m.consider(i, k)
-    while len(m.live) > max_hulls:
-        if not m.step():
-            if m.pad > 1e3 * max(float(np.max(hi - lo)) for lo, hi in m.box.values()):
-                break
-            m.pad *= 10.0  # no touching pair left: widen the neighbourhood
-            m.seen.clear()
-            keys = sorted(m.live)
-            for x, i in enumerate(keys):
-                for k in keys[x + 1 :]:
-                    m.consider(i, k)
-    return [m.live[i] for i in sorted(m.live)]
