@@ -73,6 +73,26 @@ def test_glb_result_cached_with_etag(seeded: TestClient) -> None:
     assert [f.meta["id"] for f in streamed[1:-1]] == meta["fragments"]
 
 
+def test_compact_glb_by_accept_or_option(seeded: TestClient) -> None:
+    """``Accept: model/gltf-binary; compression=meshopt`` and ``options.compact`` give the
+    same compact result, with an ID of its own; its fragments' GLBs are compact too."""
+    from cleave.engine.output.compact import MESHOPT, read_glb
+
+    standard = seeded.post("/v1/meshes/sample/fracture", json=BODY, headers={"accept": GLB})
+    accept = {"accept": f"{GLB}; compression=meshopt"}
+    by_accept = seeded.post("/v1/meshes/sample/fracture", json=BODY, headers=accept)
+    body = {**BODY, "options": {"compact": True}}
+    by_option = seeded.post("/v1/meshes/sample/fracture", json=body, headers={"accept": GLB})
+    rid = by_accept.headers["cleave-result"]
+    assert rid == by_option.headers["cleave-result"] != standard.headers["cleave-result"]
+    assert by_accept.content == by_option.content == seeded.get(f"/v1/results/{rid}/glb").content
+    assert MESHOPT in read_glb(by_accept.content)[0]["extensionsRequired"]
+    assert len(by_accept.content) < 0.6 * len(standard.content)
+    assert seeded.get(f"/v1/results/{rid}").json()["request"]["options"]["compact"] is True
+    streamed = _frames(seeded.post("/v1/meshes/sample/fracture", json=body))
+    assert all(MESHOPT in read_glb(f.binary)[0]["extensionsRequired"] for f in streamed[1:-1])
+
+
 def test_deterministic_bytes_across_stores(make_client: AppClient) -> None:
     outs = []
     for _ in range(2):

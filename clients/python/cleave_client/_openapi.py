@@ -51,6 +51,11 @@ class ClusteredPatternParams(TypedDict):
 class FractureOptions(TypedDict):
     """Engine output options; each omitted field takes the engine's default."""
 
+    #: GLBs (the result's and each fragment's) quantized and meshopt-compressed
+    #: (KHR_mesh_quantization, EXT_meshopt_compression; a decoder is needed, e.g. three.js with
+    #: MeshoptDecoder); its own result ID. `Accept: model/gltf-binary; compression=meshopt` sets it
+    #: too (false)
+    compact: NotRequired[bool | None]
     #: mass per unit volume (default 1000)
     density: NotRequired[float | None]
     #: distance at which the speed halves (default: the pattern scale)

@@ -465,6 +465,11 @@ export interface components {
          */
         FractureOptions: {
             /**
+             * Compact
+             * @description GLBs (the result's and each fragment's) quantized and meshopt-compressed (KHR_mesh_quantization, EXT_meshopt_compression; a decoder is needed, e.g. three.js with MeshoptDecoder); its own result ID. `Accept: model/gltf-binary; compression=meshopt` sets it too (false)
+             */
+            compact?: boolean | null;
+            /**
              * Density
              * @description mass per unit volume (default 1000)
              */
@@ -1378,7 +1383,7 @@ export interface operations {
             };
         };
         responses: {
-            /** @description By `Accept`: the fragment stream (default; see the frame format in the API description) or one GLB with a node per fragment and physics in node `extras`. The `Cleave-Result` header names the stored result. */
+            /** @description By `Accept`: the fragment stream (default; see the frame format in the API description) or one GLB with a node per fragment and physics in node `extras`; `model/gltf-binary; compression=meshopt` (or `options.compact`): the compact GLB, a result of its own. The `Cleave-Result` header names the stored result. */
             200: {
                 headers: {
                     "Cleave-Result"?: string;
@@ -1995,7 +2000,7 @@ export interface operations {
             };
         };
         responses: {
-            /** @description By `Accept`: the fragment stream (default; see the frame format in the API description) or one GLB with a node per fragment and physics in node `extras`. The `Cleave-Result` header names the stored result. */
+            /** @description By `Accept`: the fragment stream (default; see the frame format in the API description) or one GLB with a node per fragment and physics in node `extras`; `model/gltf-binary; compression=meshopt` (or `options.compact`): the compact GLB, a result of its own. The `Cleave-Result` header names the stored result. */
             200: {
                 headers: {
                     "Cleave-Result"?: string;

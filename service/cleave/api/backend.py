@@ -155,11 +155,12 @@ def result_id(source: str, pattern_id: str, request: FractureRequest) -> str:
     return result_id(source, pattern_id, request)
 
 
-def fragment_out(fragment: Any) -> FragmentOut:
-    """An engine fragment as frame material: metadata and its own GLB."""
+def fragment_out(fragment: Any, compact: bool = False) -> FragmentOut:
+    """An engine fragment as frame material: metadata and its own GLB (compact: see
+    :mod:`cleave.engine.output.compact`)."""
     meta = dict(fragment.metadata())
     meta["interior_material"] = int(fragment.interior_material)
-    return FragmentOut.make(str(fragment.id), meta, bytes(fragment.to_glb()))
+    return FragmentOut.make(str(fragment.id), meta, bytes(fragment.to_glb(compact)))
 
 
 class Run:
@@ -176,8 +177,9 @@ class Run:
         from cleave.engine import fracture_stream
 
         self.stream = fracture_stream(self.target, self.pattern, self.request)
+        compact = self.request.options.compact
         for fragment in self.stream.fragments():
-            yield fragment_out(fragment)
+            yield fragment_out(fragment, compact=True) if compact else fragment_out(fragment)
 
     @property
     def fallback(self) -> dict[str, str] | None:

@@ -260,6 +260,13 @@ class FractureOptions(BaseModel):
         description="base-colour texture of the cut faces: a PNG or JPEG, base64 "
         "(at most 4 MiB decoded), mapped by their planar UVs (interior_uv_scale)",
     )
+    compact: bool | None = Field(
+        None,
+        description="GLBs (the result's and each fragment's) quantized and meshopt-compressed "
+        "(KHR_mesh_quantization, EXT_meshopt_compression; a decoder is needed, e.g. three.js "
+        "with MeshoptDecoder); its own result ID. `Accept: model/gltf-binary; "
+        "compression=meshopt` sets it too (false)",
+    )
 
 
 class FractureRequest(BaseModel):

@@ -20,6 +20,8 @@ if TYPE_CHECKING:
 
 GLB = "model/gltf-binary"
 OFFERED = [frames.MEDIA_TYPE, GLB]
+#: The ``Accept`` parameter asking for the compact GLB (``options.compact``).
+MESHOPT = "compression=meshopt"
 
 router = APIRouter(tags=["fracture"])
 
@@ -28,7 +30,8 @@ FRACTURE_RESPONSES: dict[int | str, dict[str, Any]] = {
     200: {
         "description": "By `Accept`: the fragment stream (default; see the frame format in "
         "the API description) or one GLB with a node per fragment and physics in node "
-        "`extras`. The `Cleave-Result` header names the stored result.",
+        "`extras`; `model/gltf-binary; compression=meshopt` (or `options.compact`): the "
+        "compact GLB, a result of its own. The `Cleave-Result` header names the stored result.",
         "content": {frames.MEDIA_TYPE: _binary, GLB: _binary},
         "headers": {"Cleave-Result": {"schema": {"type": "string"}}},
     },
@@ -41,15 +44,23 @@ FRACTURE_RESPONSES: dict[int | str, dict[str, Any]] = {
 }
 
 
-def _engine_request(body: FractureRequest) -> EngineRequest:
+def _engine_request(body: FractureRequest, compact: bool = False) -> EngineRequest:
+    options = {} if body.options is None else body.options.model_dump(exclude_none=True)
+    if compact:
+        options["compact"] = True
     return backend.fracture_request(
-        body.impact,
-        body.direction,
-        body.radius,
-        body.scale,
-        body.seed,
-        {} if body.options is None else body.options.model_dump(exclude_none=True),
+        body.impact, body.direction, body.radius, body.scale, body.seed, options
     )
+
+
+def _asks_meshopt(request: Request) -> bool:
+    """Whether ``Accept`` lists ``model/gltf-binary; compression=meshopt`` (not ``q=0``)."""
+    for part in request.headers.get("accept", "").lower().split(","):
+        media, *params = [b.strip().replace(" ", "").replace('"', "") for b in part.split(";")]
+        refused = any(p.startswith("q=") and p[2:].strip("0.") == "" for p in params)
+        if media == GLB and MESHOPT in params and not refused:
+            return True
+    return False
 
 
 @router.post(
@@ -97,7 +108,8 @@ async def _fracture(
 ) -> Response:
     core.meshes.check_lengths(source, body.scale, body.radius)  # before any work (422)
     pattern_id = await core.patterns.id_for(body.pattern)
-    fracture = core.results.fracture(source, pattern_id, _engine_request(body))
+    compact = media == GLB and _asks_meshopt(request)
+    fracture = core.results.fracture(source, pattern_id, _engine_request(body, compact))
     headers = {"Cleave-Result": fracture.id}
     cached = await fracture.cached()
     if media == GLB:
