@@ -4,6 +4,8 @@ the log and ``/metrics`` instead of a ``Cleave-Result`` ID that later 404s."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -49,3 +51,32 @@ def test_a_failed_write_is_a_fail_frame_a_503_and_a_metric(
     assert "storing result" in caplog.text
     metrics = client.get("/metrics").text
     assert "cleave_store_write_failures_total 2.0" in metrics
+
+
+def test_every_stored_file_is_flushed_before_the_result_lands(
+    make_client: AppClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Power-loss durability: each artifact's two files are fsync'd before their rename,
+    and its folder after it; the fragments' and meshes' all before any of the result's."""
+    client = make_client(seed=True)
+    root = client.app.state.core.store.root  # type: ignore[attr-defined]
+    synced: list[Path] = []
+    real_fsync = os.fsync
+
+    def fsync(fd: int) -> None:
+        synced.append(Path(os.readlink(f"/proc/self/fd/{fd}")))
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    live = frames.decode_all(client.post("/v1/meshes/sample/fracture", json=BODY).content)
+    assert live[-1].kind == "TAIL"
+    fragments = [f.meta["id"] for f in live[1:-1]]
+    files = [p for p in synced if p.name.startswith(".tmp-")]  # fsync'd before the rename
+    folders = {p for p in synced if p not in files}
+    for kind, ids in (("fragments", fragments), ("sources", fragments), ("results", ["r"])):
+        assert sum(p.parent.parent.name == kind for p in files) == 2 * len(ids), kind
+    for fid in fragments:
+        assert {root / "fragments" / fid[-2:], root / "sources" / fid[-2:]} <= folders
+    first_of_result = min(i for i, p in enumerate(synced) if "results" in p.parts)
+    assert all("results" in p.parts for p in synced[first_of_result:])
+    assert root / "results" / live[0].meta["result"][-2:] in synced[first_of_result:]

@@ -2,9 +2,12 @@
 their meshes — that were not read for ``retention_days``, and then the least recently read
 until they fit in ``retention_bytes``. Patterns, meshes and variant sets are kept.
 
-"Read" is the last time this process served the result (its JSON, its GLB, a cached
-replay), else the time it was stored (``stored_at`` in its metadata). A removed result is
-recomputed, with the same ID and bytes, when it is requested again.
+"Read" is the last time any process sharing the store served the result (its JSON, its
+GLB, a cached replay), as the store records it (:meth:`~cleave.store.Store.mark_read`: the
+local store's record modification time, the S3 store's read marker; to within a minute),
+else the time it was stored (``stored_at`` in its metadata). So a restart, or another
+replica on the same store, sweeps in the same order. A removed result is recomputed, with
+the same ID and bytes, when it is requested again.
 """
 
 from __future__ import annotations
@@ -30,8 +33,6 @@ class Retention:
         self.days = days
         self.max_bytes = max_bytes
         self.interval = interval
-        self._read: dict[str, float] = {}
-        self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -41,10 +42,10 @@ class Retention:
         return self.days > 0 or self.max_bytes > 0
 
     def read(self, result_id: str) -> None:
-        """Note that ``result_id`` was served now."""
+        """Note in the store that ``result_id`` was served now (only when anything is
+        ever removed: otherwise nobody asks)."""
         if self.active:
-            with self._lock:
-                self._read[result_id] = time.time()
+            self.store.mark_read("results", result_id)
 
     def start(self) -> None:
         """Sweep in a background thread until :meth:`stop`."""
@@ -63,7 +64,8 @@ class Retention:
         if not self.active:
             return []
         now = time.time() if now is None else now
-        entries = sorted((self._last_read(a), a.id, self._bytes(a)) for a in self._results())
+        reads = self.store.read_times("results")
+        entries = sorted((_last_read(a, reads), a.id, self._bytes(a)) for a in self._results())
         removed: list[str] = []
         total = sum(size for _, _, size in entries)
         for stamp, rid, size in entries:  # oldest read first
@@ -88,12 +90,6 @@ class Retention:
     def _results(self) -> list[Artifact]:
         return self.store.list("results")
 
-    def _last_read(self, art: Artifact) -> float:
-        with self._lock:
-            read = self._read.get(art.id)
-        stored = art.meta.get("stored_at")
-        return read if read is not None else float(stored) if stored is not None else 0.0
-
     def _bytes(self, art: Artifact) -> int:
         total = art.size
         for fid in art.meta.get("fragments", []):
@@ -113,5 +109,9 @@ class Retention:
             for kind in ("fragments", "sources"):
                 with contextlib.suppress(NotFoundError):
                     self.store.delete(kind, fid)
-        with self._lock:
-            self._read.pop(rid, None)
+
+
+def _last_read(art: Artifact, reads: dict[str, float]) -> float:
+    """The later of the store's recorded read and ``stored_at`` (0 without either)."""
+    stored = art.meta.get("stored_at")
+    return max(reads.get(art.id, 0.0), float(stored) if stored is not None else 0.0)

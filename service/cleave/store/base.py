@@ -5,6 +5,9 @@ JSON metadata object (what listings and ``GET`` metadata show). Both are written
 writing the same ID again is a no-op (content addressing: same ID, same bytes). Only
 ``delete`` removes an artifact.
 
+A store also keeps each artifact's last read (``mark_read``/``read_times``), which the
+retention sweep orders by: every process sharing the store sees the same times.
+
 Beside the artifacts, a store keeps small *mutable* job states (``put_job``/``get_job``):
 the JSON of a preparation or variant job, replaced as the job advances, so that any
 replica sharing the store answers ``GET /v1/jobs/{id}`` and a restart does not lose a
@@ -75,9 +78,11 @@ class Store(ABC):
     ) -> Artifact:
         """Store ``data`` and ``meta`` under ``id`` atomically (all or nothing).
 
-        If ``id`` already exists the stored artifact is kept and returned. ``durable=False``
-        allows skipping the flush to disk (for artifacts that can be recomputed, such as
-        fragments); atomicity is kept either way.
+        If ``id`` already exists the stored artifact is kept and returned. A durable put
+        (the default) is on disk when it returns, surviving a power loss. ``durable=False``
+        (the fragments and meshes written before their result) may return before that:
+        such writes are durable before the same thread's next durable put writes, so a
+        result is stored only once its fragments are; atomicity is kept either way.
         """
 
     @abstractmethod
@@ -95,6 +100,17 @@ class Store(ABC):
     @abstractmethod
     def delete(self, kind: Kind, id: str) -> None:
         """Remove an artifact; :class:`NotFoundError` if absent."""
+
+    @abstractmethod
+    def mark_read(self, kind: Kind, id: str, when: float | None = None) -> None:
+        """Record that the artifact was read at ``when`` (now), where every process
+        sharing the store sees it. Cheap, and coarse: a store may skip a read that lands
+        within a minute of the last it recorded, and may write it in the background."""
+
+    @abstractmethod
+    def read_times(self, kind: Kind) -> dict[str, float]:
+        """The recorded last read (a Unix time) of the artifacts of ``kind``; an artifact
+        never marked read may be missing or carry its write time."""
 
     def exists(self, kind: Kind, id: str) -> bool:
         """True if the artifact is stored."""

@@ -6,12 +6,22 @@ Layout under the root::
     <kind>/<id[-2:]>/<id>.json    its record: id, kind, size, sha256, meta
     index.jsonl                   append-only journal of puts and deletes
 
-Writes are atomic: each file is written to a temporary name in the same directory,
-flushed and renamed over its final name. The ``.json`` record is renamed last, so an
-artifact exists exactly when its record does; a crash leaves at most a stray temporary
-file or an orphan ``.bin``, both removed when the store is next opened. The index is a
-cache for listings: it is replayed on open, and rebuilt from the records when it is
-missing or unreadable (or on :meth:`LocalStore.rebuild_index`).
+Writes are atomic and durable: each file is written to a temporary name in the same
+directory, flushed to disk (``fsync``) and renamed over its final name, and then the
+directory is flushed, so an acknowledged write survives a power loss, not only a kill.
+The ``.json`` record is renamed last, so an artifact exists exactly when its record does;
+a crash leaves at most a stray temporary file, an orphan ``.bin``, or a record whose
+``.bin`` rename was lost with the directory's unflushed entries: all removed when the
+store is next opened. A ``durable=False`` put (fragments and their meshes, written before
+their result) flushes its files on background threads, so the fsyncs of many artifacts
+overlap, and its directory entries are flushed before the next durable put of the same
+thread writes anything: the result's record lands only after its fragments are durable.
+Job states always flush their file; a progress update (``durable=False``) skips the
+directory flush, so a power loss may bring back the previous state, never a torn one.
+
+The index is a cache for listings: it is replayed on open, and rebuilt from the records
+when it is missing or unreadable (or on :meth:`LocalStore.rebuild_index`). The record's
+modification time is the artifact's last read (:meth:`LocalStore.mark_read`).
 """
 
 from __future__ import annotations
@@ -20,7 +30,10 @@ import contextlib
 import hashlib
 import json
 import os
+import tempfile
 import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +54,11 @@ RECORD_CACHE_ENTRIES = 4096
 RECORD_CACHE_BYTES = 64 << 20
 #: The metadata of an index entry whose record has not been read (compared by identity).
 _UNREAD: dict[str, Any] = {}
+#: Threads flushing ``durable=False`` writes (disk-bound: their fsyncs overlap).
+FLUSH_THREADS = 16
+#: :meth:`LocalStore.mark_read` moves a record's time only when it is this much older
+#: (seconds): a result read all the time is not touched on every read.
+READ_GRANULARITY = 60.0
 
 
 class LocalStore(Store):
@@ -54,10 +72,16 @@ class LocalStore(Store):
         self._records: LRU[tuple[str, str], tuple[Artifact, int]] = LRU(
             RECORD_CACHE_ENTRIES, lambda hit: hit[1], RECORD_CACHE_BYTES
         )
+        #: ``durable=False`` writes still being flushed -> the write (its folders to flush).
+        self._pending: dict[tuple[str, str], Future[set[Path]]] = {}
+        #: per thread: its ``durable=False`` writes whose folders are not flushed yet
+        self._unsettled = threading.local()
+        self._flusher: ThreadPoolExecutor | None = None
         try:
             self.root.mkdir(parents=True, exist_ok=True)
-            for kind in KINDS:
-                (self.root / kind).mkdir(exist_ok=True)
+            new = [kind for kind in KINDS if self._make_folder(self.root / kind)]
+            if new and self.durable:
+                _fsync_dir(self.root)
         except OSError as exc:
             raise StoreError(f"cannot create the store at {self.root}: {exc.strerror}") from exc
         self._clean()
@@ -76,31 +100,27 @@ class LocalStore(Store):
     def put(
         self, kind: Kind, id: str, data: bytes, meta: dict[str, Any], *, durable: bool = True
     ) -> Artifact:
-        data_path, record_path = self._paths(kind, id)
+        _, record_path = self._paths(kind, id)
+        deferred = self.durable and not durable
+        if not deferred:
+            self._settle()  # this thread's deferred writes are durable before this one lands
         with self._lock:
             existing = self._index[kind].get(id)
-            if existing is not None and record_path.is_file():
+            if existing is not None and ((kind, id) in self._pending or record_path.is_file()):
                 return existing
         artifact = Artifact(kind, id, len(data), hashlib.sha256(data).hexdigest(), dict(meta))
         record = canonical_json(_record(artifact), spaced=True)
-        try:
-            data_path.parent.mkdir(exist_ok=True)
-            self._write_atomic(data_path, data, durable)
-            self._write_atomic(record_path, record, durable)
-        except OSError as exc:
-            with contextlib.suppress(OSError):
-                if not record_path.exists():
-                    data_path.unlink(missing_ok=True)
-            raise StoreError(f"cannot store {kind[:-1]} {id}: {exc.strerror or exc}") from exc
-        with self._lock:
-            self._index[kind][id] = _slim(artifact)
-            if kind not in LISTED:
-                self._records.put((kind, id), (artifact, len(record)))
+        if deferred:
+            self._defer(artifact, data, record)
+        else:
+            self._write_files(artifact, data, record, flush_folders=self.durable)
+            self._remember(artifact, len(record))
             self._journal({"op": "put", **_record(_slim(artifact))})
         return artifact
 
     def get(self, kind: Kind, id: str) -> bytes:
         data_path, _ = self._paths(kind, id)
+        self._await_pending(kind, id)
         self.info(kind, id)
         try:
             return data_path.read_bytes()
@@ -146,6 +166,7 @@ class LocalStore(Store):
 
     def delete(self, kind: Kind, id: str) -> None:
         data_path, record_path = self._paths(kind, id)
+        self._await_pending(kind, id)
         with self._lock:
             self.info(kind, id)
             try:
@@ -153,12 +174,12 @@ class LocalStore(Store):
                 data_path.unlink(missing_ok=True)
             except OSError as exc:
                 raise StoreError(f"cannot delete {kind[:-1]} {id}: {exc.strerror}") from exc
-            self._index[kind].pop(id, None)
-            self._records.pop((kind, id))
+            self._forget(kind, id)
             self._journal({"op": "delete", "kind": kind, "id": id})
 
     def rebuild_index(self) -> int:
         """Scan every record, rewrite the journal from them; returns the artifact count."""
+        self._await_pending()
         with self._lock:
             index: dict[str, dict[str, Artifact]] = {k: {} for k in KINDS}
             for kind in KINDS:
@@ -179,10 +200,17 @@ class LocalStore(Store):
             return sum(len(v) for v in index.values())
 
     def put_job(self, id: str, state: dict[str, Any], *, durable: bool = True) -> None:
+        """The file is always flushed; the folder too when ``durable`` or when it is the
+        job's first state (what the client's ``202`` acknowledges)."""
         path = self._job_path(id)
         try:
-            path.parent.mkdir(exist_ok=True)
-            self._write_atomic(path, canonical_json(state), durable)
+            new_folder = self._make_folder(path.parent)
+            first = not path.exists()
+            _replace(path, canonical_json(state), self.durable)
+            if self.durable and (durable or first):
+                _fsync_dir(path.parent)
+                if new_folder:
+                    _fsync_dir(self.root)
         except OSError as exc:
             raise StoreError(f"cannot store job {id}: {exc.strerror or exc}") from exc
 
@@ -195,11 +223,138 @@ class LocalStore(Store):
             raise StoreError(f"cannot read job {id}: {exc}") from exc
         return state if isinstance(state, dict) else None
 
+    def mark_read(self, kind: Kind, id: str, when: float | None = None) -> None:
+        """Set the record's modification time to ``when`` (now), unless it is less than
+        :data:`READ_GRANULARITY` older (one ``stat``); a missing record is ignored."""
+        _, record_path = self._paths(kind, id)
+        when = time.time() if when is None else when
+        with contextlib.suppress(OSError):  # gone meanwhile, or a read-only store
+            if when - record_path.stat().st_mtime >= READ_GRANULARITY:
+                os.utime(record_path, (when, when))
+
+    def read_times(self, kind: Kind) -> dict[str, float]:
+        """Each artifact's record's modification time: its last marked read, else its
+        write."""
+        if kind not in KINDS:
+            raise NotFoundError(f"unknown artifact kind {kind!r}")
+        with self._lock:
+            ids = list(self._index[kind])
+        out: dict[str, float] = {}
+        for id in ids:
+            with contextlib.suppress(OSError):
+                out[id] = self._paths(kind, id)[1].stat().st_mtime
+        return out
+
     # -- internals -----------------------------------------------------------------
 
     def _job_path(self, id: str) -> Path:
         check_job_id(id)
         return self.root / "jobs" / f"{id}.json"
+
+    def _make_folder(self, folder: Path) -> bool:
+        """Create ``folder`` if it is missing; True if it was (its parent needs a flush)."""
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            return False
+        return True
+
+    def _write_files(
+        self, artifact: Artifact, data: bytes, record: bytes, *, flush_folders: bool
+    ) -> set[Path]:
+        """The artifact's two files, each through a flushed temporary file and a rename
+        (the record last); the folders whose entries changed, flushed if
+        ``flush_folders`` (else the caller's to flush)."""
+        kind, id = artifact.kind, artifact.id
+        data_path, record_path = self._paths(kind, id)
+        folder = data_path.parent
+        try:
+            changed = {folder, folder.parent} if self._make_folder(folder) else {folder}
+            _replace(data_path, data, self.durable)
+            _replace(record_path, record, self.durable)
+            if flush_folders:
+                for changed_folder in changed:
+                    _fsync_dir(changed_folder)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                if not record_path.exists():
+                    data_path.unlink(missing_ok=True)
+            raise StoreError(f"cannot store {kind[:-1]} {id}: {exc.strerror or exc}") from exc
+        return changed
+
+    def _remember(self, artifact: Artifact, record_bytes: int) -> None:
+        with self._lock:
+            self._index[artifact.kind][artifact.id] = _slim(artifact)
+            if artifact.kind not in LISTED:
+                self._records.put((artifact.kind, artifact.id), (artifact, record_bytes))
+
+    def _forget(self, kind: Kind, id: str) -> None:
+        with self._lock:
+            self._index[kind].pop(id, None)
+            self._records.pop((kind, id))
+
+    def _defer(self, artifact: Artifact, data: bytes, record: bytes) -> None:
+        """Write ``artifact`` on a flusher thread; it is listed and found at once (a
+        ``get`` waits for the write), and the folders it changed are flushed by
+        :meth:`_settle`."""
+        key = (artifact.kind, artifact.id)
+
+        def write() -> set[Path]:
+            try:
+                folders = self._write_files(artifact, data, record, flush_folders=False)
+                self._journal({"op": "put", **_record(_slim(artifact))})
+                return folders
+            except BaseException:
+                self._forget(artifact.kind, artifact.id)
+                raise
+            finally:
+                with self._lock:
+                    self._pending.pop(key, None)
+
+        with self._lock:
+            if self._flusher is None:
+                self._flusher = ThreadPoolExecutor(FLUSH_THREADS, thread_name_prefix="cleave-fsync")
+            self._remember(artifact, len(record))
+            future = self._flusher.submit(write)
+            self._pending[key] = future
+        unsettled: list[Future[set[Path]]] = getattr(self._unsettled, "writes", [])
+        unsettled.append(future)
+        self._unsettled.writes = unsettled
+
+    def _settle(self) -> None:
+        """Wait for this thread's deferred writes and flush the folders they changed (in
+        parallel); the first failure is raised as the :class:`StoreError` it was."""
+        writes: list[Future[set[Path]]] = getattr(self._unsettled, "writes", [])
+        if not writes:
+            return
+        self._unsettled.writes = []
+        folders: set[Path] = set()
+        failures: list[BaseException] = []
+        for future in writes:
+            try:
+                folders |= future.result()
+            except Exception as exc:
+                failures.append(exc)
+        if failures:
+            raise failures[0]
+        assert self._flusher is not None  # it ran the writes
+        try:
+            list(self._flusher.map(_fsync_dir, folders))
+        except OSError as exc:
+            raise StoreError(f"cannot flush the store to disk: {exc.strerror or exc}") from exc
+
+    def _await_pending(self, kind: Kind | None = None, id: str = "") -> None:
+        """Wait for the deferred write of ``(kind, id)`` (every one without ``kind``);
+        a failed one is gone from the index by then."""
+        with self._lock:
+            if kind is None:
+                futures = list(self._pending.values())
+            else:
+                one = self._pending.get((kind, id))
+                futures = [] if one is None else [one]
+        for future in futures:
+            with contextlib.suppress(Exception):
+                future.result()
 
     def _write_atomic(self, path: Path, data: bytes, durable: bool = True) -> None:
         # 0600, as the store's files always were; temporary names the store's clean-up
@@ -210,7 +365,7 @@ class LocalStore(Store):
 
     def _journal(self, entry: dict[str, Any]) -> None:
         try:
-            with open(self.root / INDEX, "a", encoding="utf-8") as fh:
+            with self._lock, open(self.root / INDEX, "a", encoding="utf-8") as fh:
                 fh.write(canonical_json(entry, spaced=True).decode() + "\n")
         except OSError:
             pass  # the index is a cache: rebuilt from the records when it is next opened
@@ -252,13 +407,42 @@ class LocalStore(Store):
         return True
 
     def _clean(self) -> None:
-        """Remove temporary files and orphan data files left by an interrupted write."""
+        """Remove temporary files and orphans left by an interrupted write: a ``.bin``
+        without its record, or a record without its ``.bin`` (a power loss may keep the
+        record's rename and lose the data file's)."""
         for kind in KINDS:
             for path in (self.root / kind).glob("*/*"):
-                orphan = path.suffix == ".bin" and not path.with_suffix(".json").exists()
+                partner = {".bin": ".json", ".json": ".bin"}.get(path.suffix)
+                orphan = partner is not None and not path.with_suffix(partner).exists()
                 if path.name.startswith(_TMP_PREFIX) or orphan:
                     with contextlib.suppress(OSError):
                         path.unlink()
+
+
+def _replace(path: Path, data: bytes, flush: bool) -> None:
+    """``path`` holds ``data`` (written to a temporary file, flushed to disk when
+    ``flush``, then renamed over it; the folder is the caller's to flush)."""
+    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)  # mode 0600
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            if flush:
+                os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Flush ``folder``'s entries (the renames into it) to disk."""
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _record(a: Artifact) -> dict[str, Any]:

@@ -11,6 +11,7 @@ Layout under the prefix::
 
     records/<kind>/<id>.json          the artifact's record: id, kind, size, sha256, meta
     blobs/<kind>/<id>/<sha256>        its bytes, named by their own hash
+    reads/<kind>/<id>                 empty; its LastModified is the artifact's last read
 
 A put writes the blob first, then the record with ``If-None-Match: *``; an artifact exists
 exactly when its record does, and a single S3 PUT is atomic, so a reader sees the whole
@@ -21,6 +22,11 @@ the loser's blob can never replace the bytes the winner's record describes (it i
 orphan, removed by :meth:`S3Store.delete`). A crash between the two writes leaves only
 such an orphan blob. ``durable`` is accepted and ignored: an acknowledged S3 PUT is
 durable.
+
+A read is recorded (:meth:`S3Store.mark_read`) by rewriting the artifact's empty
+``reads/`` marker on a background thread, at most once a minute per artifact and replica;
+one listing of ``reads/<kind>/`` gives every artifact's last read (:meth:`S3Store.read_times`),
+as every replica recorded it.
 
 Records are immutable, so each replica caches those it has read, for ``record_ttl``
 seconds (10 by default): ``info``, asked on every request, costs no round trip on a hit.
@@ -38,6 +44,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import threading
 import time
 from collections.abc import Iterator, Mapping
@@ -76,6 +83,12 @@ from cleave_geometry.canonical import canonical_json
 
 #: Records cached per kind that is not LISTED (results, fragments, sources).
 CACHED_RECORDS = 2048
+#: A replica rewrites an artifact's read marker at most once per this many seconds.
+READ_GRANULARITY = 60.0
+#: Artifacts whose last marker write a replica remembers (for that throttle).
+REMEMBERED_READS = 8192
+
+log = logging.getLogger("cleave.store")
 
 if TYPE_CHECKING:
     from mypy_boto3_s3 import S3Client
@@ -174,6 +187,9 @@ class S3Store(Store):
         self.page_size = page_size
         #: Records read or written, each with the monotonic time it was last confirmed.
         self._cache: dict[Kind, dict[str, tuple[Artifact, float]]] = {k: {} for k in KINDS}
+        #: (kind, id) -> the read time of the marker this replica last wrote, oldest first
+        self._marked: dict[tuple[Kind, str], float] = {}
+        self._marker: ThreadPoolExecutor | None = None
         config = Config(
             s3={"addressing_style": "path"},
             connect_timeout=5,
@@ -236,6 +252,48 @@ class S3Store(Store):
     def _blob_dir(self, kind: Kind, id: str) -> str:
         check_id(kind, id)
         return f"{self.prefix}blobs/{kind}/{id}/"
+
+    def _read_key(self, kind: Kind, id: str) -> str:
+        check_id(kind, id)
+        return f"{self.prefix}reads/{kind}/{id}"
+
+    # -- reads ---------------------------------------------------------------------
+
+    def mark_read(self, kind: Kind, id: str, when: float | None = None) -> None:
+        """Rewrite the artifact's read marker on a background thread, unless this replica
+        did within :data:`READ_GRANULARITY` seconds (the marker's time is the bucket's
+        clock; ``when`` only throttles)."""
+        key = self._read_key(kind, id)
+        when = time.time() if when is None else when
+        with self._lock:
+            if when - self._marked.get((kind, id), -READ_GRANULARITY) < READ_GRANULARITY:
+                return
+            self._marked.pop((kind, id), None)
+            self._marked[(kind, id)] = when
+            if len(self._marked) > REMEMBERED_READS:
+                del self._marked[next(iter(self._marked))]
+            if self._marker is None:
+                self._marker = ThreadPoolExecutor(1, thread_name_prefix="cleave-s3-reads")
+            self._marker.submit(self._write_marker, key)
+
+    def _write_marker(self, key: str) -> None:
+        try:
+            with self._errors("record a read"):
+                self._s3.put_object(Bucket=self.bucket, Key=key, Body=b"")
+        except StoreError as exc:  # the read is not recorded: the artifact looks older
+            log.warning("%s", exc)
+
+    def read_times(self, kind: Kind) -> dict[str, float]:
+        """Every read marker's LastModified under ``reads/<kind>/`` (one listing)."""
+        if kind not in KINDS:
+            raise NotFoundError(f"unknown artifact kind {kind!r}")
+        base = f"{self.prefix}reads/{kind}/"
+        out: dict[str, float] = {}
+        for key, modified in self._stamped_keys(base):
+            name = key[len(base) :]
+            if is_valid_id(name):
+                out[name] = modified
+        return out
 
     # -- interface -----------------------------------------------------------------
 
@@ -331,7 +389,7 @@ class S3Store(Store):
         what = f"delete {kind[:-1]} {id}"
         with self._errors(what):
             self._s3.delete_object(Bucket=self.bucket, Key=record_key)  # gone at once
-            keys = list(self._keys(self._blob_dir(kind, id)))
+            keys = [*self._keys(self._blob_dir(kind, id)), self._read_key(kind, id)]
             for start in range(0, len(keys), 1000):
                 self._s3.delete_objects(
                     Bucket=self.bucket,
@@ -414,6 +472,11 @@ class S3Store(Store):
                 yield name[:-5]
 
     def _keys(self, prefix: str) -> Iterator[str]:
+        for key, _ in self._stamped_keys(prefix):
+            yield key
+
+    def _stamped_keys(self, prefix: str) -> Iterator[tuple[str, float]]:
+        """The keys under ``prefix`` with their LastModified (a Unix time; 0 if absent)."""
         with self._errors(f"list {prefix or 'the bucket'}"):
             pages = self._s3.get_paginator("list_objects_v2").paginate(
                 Bucket=self.bucket, Prefix=prefix, PaginationConfig={"PageSize": self.page_size}
@@ -421,7 +484,8 @@ class S3Store(Store):
             for page in pages:
                 for obj in page.get("Contents", []):
                     if "Key" in obj:
-                        yield obj["Key"]
+                        modified = obj.get("LastModified")
+                        yield obj["Key"], modified.timestamp() if modified else 0.0
 
     @contextmanager
     def _errors(
