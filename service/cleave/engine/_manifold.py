@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.errors import FractureError
+from cleave_geometry.triangles import corner_volume
 
 FloatArray = NDArray[np.float64]
 #: manifold3d ships no type stubs: its objects are typed as Any here.
@@ -38,8 +39,7 @@ class Piece:
         """Enclosed volume (computed once)."""
         if self.known_volume is not None:
             return self.known_volume
-        c = self.positions[self.triangles]
-        vol = float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+        vol = corner_volume(self.positions[self.triangles])
         object.__setattr__(self, "known_volume", vol)
         return vol
 

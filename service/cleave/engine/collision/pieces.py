@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from cleave.engine.collision import _collision_kernel as kern
 from cleave_geometry import _clip_kernel as clipk
 from cleave_geometry import _hull_kernel as hullk
+from cleave_geometry.triangles import cross, enclosed_volume
 
 FloatArray = NDArray[np.float64]
 Piece = tuple[FloatArray, NDArray[np.int32]]
@@ -22,16 +23,15 @@ def clip_buffers() -> tuple[Any, Any, Any]:
 
 
 def piece_volume(piece: Piece) -> float:
-    """The enclosed volume (fans from the origin)."""
-    c = piece[0][np.asarray(piece[1], dtype=np.int64)]
-    return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
+    """The enclosed volume."""
+    return enclosed_volume(piece[0], piece[1])
 
 
 def piece_planes(piece: Piece) -> FloatArray:
     """A convex piece's face planes, pushed out to its vertices' support."""
     verts, tris = piece
     c = verts[np.asarray(tris, dtype=np.int64)]
-    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    n = cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
     length = np.linalg.norm(n, axis=1)
     n = n[length > 0] / length[length > 0, None]
     return np.ascontiguousarray(np.column_stack([n, (verts @ n.T).max(axis=0)]))

@@ -40,6 +40,7 @@ from cleave.engine.source.surface import Source
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 from cleave_geometry import _clip_kernel as clipk
 from cleave_geometry.clip import clip_box
+from cleave_geometry.triangles import cross
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -169,7 +170,7 @@ def _hull_polytope(
     if len(verts) < 4 or len(tris) < 4:
         return None
     c = verts[np.asarray(tris, dtype=np.int64)]
-    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    n = cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
     length = np.linalg.norm(n, axis=1)
     ok = length > 1e-12 * max(float(np.max(length)), 1e-300)
     n = n[ok] / length[ok, None]

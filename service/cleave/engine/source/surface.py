@@ -15,6 +15,7 @@ from cleave.errors import FractureError
 from cleave.prep.materials import INTERIOR_NAME, InteriorStyle, MaterialSet
 from cleave.prep.model import ConvexPiece, PreparedMesh, SurfaceMesh
 from cleave_geometry.hull import HULL_OK, convex_hull
+from cleave_geometry.triangles import corner_volume
 
 FloatArray = NDArray[np.float64]
 
@@ -187,10 +188,7 @@ def _resolve(
         pts = corners[g].reshape(-1, 3)
         nrm = np.repeat(tri_n[g], 3, axis=0)
         uvs[g] = planar_uvs(pts, nrm, uv_scale).reshape(-1, 3, 2).astype(np.float32)
-    volume = (
-        float(np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])).sum())
-        / 6.0
-    )
+    volume = corner_volume(corners)
     if not volume > 0:
         raise FractureError("the mesh encloses no volume (is it closed and outward-wound?)")
     return Source(

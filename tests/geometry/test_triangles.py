@@ -1,0 +1,30 @@
+"""Row-wise triangle helpers: the same numbers as numpy's own, the volume of known solids."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cleave_geometry import cube
+from cleave_geometry.triangles import corner_volume, cross, enclosed_volume
+
+
+def test_cross_is_bitwise_numpy_cross() -> None:
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(5000, 3)) * 10.0 ** rng.integers(-8, 8, (5000, 1))
+    b = rng.normal(size=(5000, 3))
+    assert np.array_equal(cross(a, b), np.cross(a, b))
+    assert np.array_equal(cross(a[:1], b[:1]), np.cross(a[:1], b[:1]))
+
+
+def test_enclosed_volume_of_a_cube_and_a_tetrahedron() -> None:
+    box = cube(0.5)
+    tris = np.array(
+        [[f[0], f[i], f[i + 1]] for f in box.faces for i in range(1, len(f) - 1)],
+        dtype=np.int64,
+    )
+    assert abs(enclosed_volume(box.vertices, tris) - 1.0) < 1e-12
+    tet = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) + 5.0
+    faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    assert abs(enclosed_volume(tet, faces) - 1 / 6) < 1e-12
+    assert corner_volume(tet[faces]) == enclosed_volume(tet, faces)
+    assert abs(enclosed_volume(tet, faces[:, ::-1]) + 1 / 6) < 1e-12
