@@ -6,6 +6,7 @@ it is and decoded), and loaded by three.js with its MeshoptDecoder in Chromium."
 from __future__ import annotations
 
 import copy
+import json
 import os
 from functools import cache
 from pathlib import Path
@@ -324,3 +325,25 @@ def test_three_js_loads_the_compact_bunny() -> None:
 def test_compact_without_meshes_is_unchanged() -> None:
     empty = glb_of({"asset": {"version": "2.0"}, "scenes": [{"nodes": []}], "scene": 0}, b"")
     assert compact_glb(empty) == empty
+
+
+def test_cli_compact_flag(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from cleave.api.sample import SAMPLE_FILENAME, sample_obj
+    from cleave.cli import cli
+
+    mesh = tmp_path / SAMPLE_FILENAME
+    mesh.write_bytes(sample_obj())
+    sizes = {}
+    for flag in ((), ("--compact",)):
+        out = tmp_path / f"rock{len(flag)}.glb"
+        args = ["fracture", str(mesh), "-p", "uniform-64", "--impact", "0,0,0.7", "-o", str(out)]
+        res = CliRunner().invoke(cli, [*args, *flag, "--json"])
+        assert res.exit_code == 0, res.output
+        summary = json.loads(res.output)
+        assert summary["request"]["options"].get("compact", False) is bool(flag)
+        doc, _ = read_glb(out.read_bytes())
+        assert (MESHOPT in doc.get("extensionsRequired", [])) is bool(flag)
+        sizes[bool(flag)] = summary["bytes"]
+    assert sizes[True] < 0.6 * sizes[False]  # a small mesh: the JSON weighs more (50 %)

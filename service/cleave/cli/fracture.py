@@ -41,6 +41,9 @@ from cleave.cli._base import emit_json, option_with_default, parse_vec3
     default=None,
     help="cut faces' base-colour texture (PNG or JPEG)",
 )
+@click.option(
+    "--compact", is_flag=True, help="quantized, meshopt-compressed GLB (a decoder is needed)"
+)
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True)
 @click.option("--json", "as_json", is_flag=True, help="print a JSON summary")
 def fracture(
@@ -58,6 +61,7 @@ def fracture(
     interior_name: str | None,
     interior_colour: str | None,
     interior_texture: Path | None,
+    compact: bool,
     output: Path,
     as_json: bool,
 ) -> None:
@@ -82,6 +86,7 @@ def fracture(
             if interior_texture is None
             else base64.b64encode(interior_texture.read_bytes()).decode()
         ),
+        compact=compact,
     )
     point = parse_vec3(impact, "--impact")
     if point is None:  # click makes --impact required
