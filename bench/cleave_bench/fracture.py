@@ -4,7 +4,8 @@ Sides, each given the same impact and seed in a round (a fresh impact on the mes
 surface and a fresh pattern seed every round):
 
 * ``cleave`` — :func:`cleave.engine.fracture` with the engine's defaults, the compound
-  collision shapes and the GLB bytes included;
+  collision shapes and the GLB bytes included (the compact GLB of every round,
+  ``compact_glb_bytes`` and the pass's ``compact_ms``, is made after the timed rounds);
 * ``manifold_pipeline`` — the same pipeline with ``kernel="manifold"`` (manifold3d
   booleans per cell instead of the compiled cut; the same fragments);
 * ``naive_culled`` — what a hand-written Voronoi fracture does: ``mesh ∩ hull(cell)`` by a
@@ -32,6 +33,7 @@ from cleave.engine import FractureOptions, FractureRequest, fracture, fracture_s
 from cleave.engine import _manifold as mf
 from cleave.engine.cut.reference import source_manifold
 from cleave.engine.fracture import FractureStream, as_source
+from cleave.engine.output.compact import compact_glb
 from cleave.prep import prepare_mesh
 from cleave.prep.model import PreparedMesh
 from cleave_bench.meshes import mesh_path, refine
@@ -115,8 +117,7 @@ def _cleave_side(case: Case, options: FractureOptions | None, sink: list[Any]) -
                 rd.impact, None, rd.radius, None, rd.seed, options or FractureOptions()
             ),
         )
-        glb = res.to_glb()
-        sink.append((res.summary(), len(glb)))
+        sink.append((res.summary(), res.to_glb()))
 
     return side
 
@@ -186,16 +187,28 @@ def _describe(case: Case) -> dict[str, Any]:
 
 
 def _outputs(made: list[Any], streams: list[FractureStream]) -> dict[str, Any]:
-    """Medians of what the timed ``cleave`` rounds made (``made``: summary and GLB size
-    per round; ``streams``: the same requests' streams)."""
+    """Medians of what the timed ``cleave`` rounds made (``made``: summary and GLB per
+    round; ``streams``: the same requests' streams), and of their compact GLBs."""
     summaries = [s for s, _ in made]
+    compact = [_compacted(glb) for _, glb in made]
     return {
         "fragments": statistics.median(s["fragments"] for s in summaries),
         "broken_cells": statistics.median(len(s.broken_cells) for s in streams),
-        "glb_bytes": int(statistics.median(b for _, b in made)),
+        "glb_bytes": int(statistics.median(len(glb) for _, glb in made)),
+        "compact_glb_bytes": int(statistics.median(n for n, _ in compact)),
+        "compact_ms": round(statistics.median(ms for _, ms in compact), 2),
         "stages_ms": _median_stages(summaries),
         "fallbacks": [s["fallback"] for s in summaries if s["fallback"]],
     }
+
+
+def _compacted(glb: bytes) -> tuple[int, float]:
+    """The size of the compact form of ``glb`` (what ``FractureOptions(compact=True)``
+    writes: the same bytes but for the result's IDs, which have the same length) and the
+    time of the pass, ms."""
+    t = time.perf_counter()
+    size = len(compact_glb(glb))
+    return size, 1e3 * (time.perf_counter() - t)
 
 
 def _shift(side: Callable[[int], object]) -> Callable[[int], object]:

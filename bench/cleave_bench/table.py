@@ -12,22 +12,29 @@ def _ms(side: dict[str, Any]) -> str:
 
 
 def fracture_table(report: dict[str, Any]) -> str:
-    """One row per case: medians with quartiles per side, ratios, stages, bytes."""
+    """One row per case: medians with quartiles per side, ratios, stages, bytes (the
+    compact GLB's column only when the report has its figures)."""
+    compact = any("compact_glb_bytes" in c for c in report["cases"])
     rows = [
         "| case | mesh tris | cells | fragments | Cleave ms | naive culled ms | "
-        "manifold pipeline ms | × naive | × manifold | shapes ms | GLB KB | first ms |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "manifold pipeline ms | × naive | × manifold | shapes ms | GLB KB | "
+        + ("compact KB | " if compact else "")
+        + "first ms |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        + ("---:|" if compact else "")
+        + "---:|",
     ]
     for c in report["cases"]:
         sides = c["sides"]
         man = sides.get("manifold_pipeline")
+        compact_kb = f"{_compact_kb(c)} | " if compact else ""
         rows.append(
             f"| {c['case']} | {c['mesh_triangles']:,} | {c['cells']} | {c['fragments']:g} | "
             f"{_ms(sides['cleave'])} | {_ms(sides['naive_culled'])} | "
             f"{_ms(man) if man else '—'} | {c['ratio_vs_naive_culled']:.1f}× | "
             f"{str(c['ratio_vs_manifold_pipeline']) + '×' if man else '—'} | "
             f"{c['stages_ms'].get('shapes', 0):.1f} | {c['glb_bytes'] / 1024:.0f} | "
-            f"{c['first_fracture']['median_ms']:.0f} |"
+            f"{compact_kb}{c['first_fracture']['median_ms']:.0f} |"
         )
     p = report["provenance"]
     rows.append("")
@@ -37,6 +44,14 @@ def fracture_table(report: dict[str, Any]) -> str:
         "interleaved rounds per side after a warm-up round; median (quartiles)."
     )
     return "\n".join(rows)
+
+
+def _compact_kb(case: dict[str, Any]) -> str:
+    """The compact GLB's KB and its share of the standard GLB's, or a dash."""
+    if "compact_glb_bytes" not in case:
+        return "—"
+    size = case["compact_glb_bytes"]
+    return f"{size / 1024:.0f} ({size / case['glb_bytes']:.0%})"
 
 
 def swap_table(report: dict[str, Any]) -> str:

@@ -347,3 +347,15 @@ def test_cli_compact_flag(tmp_path: Path) -> None:
         assert (MESHOPT in doc.get("extensionsRequired", [])) is bool(flag)
         sizes[bool(flag)] = summary["bytes"]
     assert sizes[True] < 0.6 * sizes[False]  # a small mesh: the JSON weighs more (50 %)
+
+
+def test_bench_table_has_the_compact_column_only_with_its_figures() -> None:
+    from cleave_bench.table import fracture_table
+
+    report = json.loads((REPO / "docs" / "bench" / "fracture.json").read_text())
+    assert "compact KB" not in fracture_table(report)  # the committed JSON's table as it was
+    for case in report["cases"]:
+        case["compact_glb_bytes"] = case["glb_bytes"] // 4
+    lines = fracture_table(report).splitlines()
+    assert "| compact KB |" in lines[0] and lines[1].count("|") == lines[0].count("|")
+    assert all("(25%)" in line for line in lines[2 : 2 + len(report["cases"])])
