@@ -105,10 +105,9 @@ def compact_glb(glb: bytes) -> bytes:
     for m, mesh in enumerate(doc["meshes"]):
         if m in shape_meshes:
             _shape_mesh(mesh, reader, out)
-    transforms = {}
-    for m, mesh in enumerate(doc["meshes"]):
-        if m not in shape_meshes:
-            transforms[m] = _render_mesh(mesh, reader, out)
+    render = [m for m in range(len(doc["meshes"])) if m not in shape_meshes]
+    boxes = _render_meshes([doc["meshes"][m] for m in render], reader, out)
+    transforms = dict(zip(render, boxes, strict=True))
     for i in drawn:
         _place_mesh(doc, i, transforms[doc["nodes"][i]["mesh"]])
     return write_glb_chunks(doc, out.finish(doc, reader))
@@ -302,33 +301,58 @@ def _shape_mesh(mesh: dict[str, Any], reader: _Reader, out: _Streams) -> None:
         prim["indices"] = _add_indices(out, indices, len(positions))
 
 
-def _render_mesh(mesh: dict[str, Any], reader: _Reader, out: _Streams) -> list[float] | None:
-    """A render mesh re-encoded (quantized attributes, reordered, shared by its
-    primitives as before); the dequantization ``[cx, cy, cz, half]`` of its positions
-    (``None``: no primitives)."""
-    prims = mesh["primitives"]
-    if not prims:
-        return None
-    names = sorted({name for p in prims for name in p["attributes"]})
-    sources = {name: _first(prims, name) for name in names}
-    indices = [reader.array(p["indices"]).reshape(-1) for p in prims]
-    renumbered, old = _fetch_order(indices)
-    encoded: dict[str, int] = {}
-    transform: list[float] = [0.0, 0.0, 0.0, 1.0]
-    for name, source in sources.items():
-        values = reader.array(source)[old]
+def _render_meshes(
+    meshes: list[dict[str, Any]], reader: _Reader, out: _Streams
+) -> list[list[float] | None]:
+    """Render meshes re-encoded (quantized attributes, vertices in first-use order,
+    shared by each mesh's primitives as before), every attribute encoded for all meshes
+    at once; each mesh's position dequantization ``[cx, cy, cz, half]`` (``None``: no
+    primitives)."""
+    gathered = _Gathered()
+    for k, mesh in enumerate(meshes):
+        gathered.add(k, mesh["primitives"], reader)
+    encoded: dict[tuple[int, str], int] = {}
+    transforms: list[list[float] | None] = [None] * len(meshes)
+    for name, arrays in gathered.values.items():
+        owners = gathered.owners[name]
         if name == "POSITION":
-            encoded[name], transform = _positions(values, out)
+            accessors, boxes = _positions(arrays, out)
+            for k, box in zip(owners, boxes, strict=True):
+                transforms[k] = box
         elif name in ("NORMAL", "TANGENT"):
-            encoded[name] = _unit_vectors(values, name == "TANGENT", out)
+            accessors = _unit_vectors(arrays, name == "TANGENT", out)
         elif name.startswith("TEXCOORD_"):
-            encoded[name] = _uvs(values, out)
+            accessors = _uvs(arrays, out)
         else:
-            encoded[name] = out.add(values, "ATTRIBUTES", "NONE", _float_accessor(values))
-    for prim, triangles in zip(prims, renumbered, strict=True):
-        prim["attributes"] = {name: encoded[name] for name in prim["attributes"]}
-        prim["indices"] = _add_indices(out, triangles, len(old))
-    return transform
+            accessors = [out.add(a, "ATTRIBUTES", "NONE", _float_accessor(a)) for a in arrays]
+        encoded |= {(k, name): a for k, a in zip(owners, accessors, strict=True)}
+    for k, mesh in enumerate(meshes):
+        triangles, count = gathered.triangles.get(k, ([], 0))
+        for prim, indices in zip(mesh["primitives"], triangles, strict=True):
+            prim["attributes"] = {name: encoded[k, name] for name in prim["attributes"]}
+            prim["indices"] = _add_indices(out, indices, count)
+    return transforms
+
+
+@dataclass
+class _Gathered:
+    """The render meshes' vertices in their new order: per attribute the rows of the
+    meshes that have it (``owners``: their positions), per mesh its primitives' new
+    indices and vertex count."""
+
+    values: dict[str, list[NDArray[Any]]] = field(default_factory=dict)
+    owners: dict[str, list[int]] = field(default_factory=dict)
+    triangles: dict[int, tuple[list[NDArray[np.uint32]], int]] = field(default_factory=dict)
+
+    def add(self, k: int, prims: list[dict[str, Any]], reader: _Reader) -> None:
+        """Mesh ``k`` (its ``prims``), vertices renumbered in first-use order."""
+        if not prims:
+            return
+        new, old = _fetch_order([reader.array(p["indices"]).reshape(-1) for p in prims])
+        self.triangles[k] = new, len(old)
+        for name in sorted({n for p in prims for n in p["attributes"]}):
+            self.values.setdefault(name, []).append(reader.array(_first(prims, name))[old])
+            self.owners.setdefault(name, []).append(k)
 
 
 def _first(prims: list[dict[str, Any]], name: str) -> int:
@@ -344,56 +368,98 @@ def _float_accessor(values: NDArray[np.float32]) -> dict[str, Any]:
     return {"componentType": _FLOAT, "count": len(values), "type": f"VEC{values.shape[1]}"}
 
 
-def _positions(values: NDArray[np.float32], out: _Streams) -> tuple[int, list[float]]:
-    """Positions as normalized SHORT on the bounding box's grid (one scale for all axes);
-    the accessor and ``[cx, cy, cz, half]`` (``p = c + half * q / 32767``)."""
-    p = values.astype(np.float64)
-    lo, hi = p.min(axis=0), p.max(axis=0)
+def _starts(arrays: list[NDArray[Any]]) -> tuple[list[int], NDArray[np.intp]]:
+    """The lengths of ``arrays`` and where each starts in their concatenation."""
+    counts = [len(a) for a in arrays]
+    return counts, np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
+
+
+def _positions(
+    arrays: list[NDArray[np.float32]], out: _Streams
+) -> tuple[list[int], list[list[float]]]:
+    """Each mesh's positions as normalized SHORT on its bounding box's grid (one scale
+    for all axes); the accessors and each ``[cx, cy, cz, half]`` (``p = c + half * q /
+    32767``)."""
+    counts, starts = _starts(arrays)
+    p = np.concatenate(arrays).astype(np.float64)
+    lo, hi = np.minimum.reduceat(p, starts), np.maximum.reduceat(p, starts)
     centre = 0.5 * (lo + hi)
-    half = float(np.max(hi - lo)) * 0.5 or 1.0
-    q = np.rint((p - centre) * (_SHORT_STEPS / half))
+    half = 0.5 * np.max(hi - lo, axis=1)
+    half[half == 0] = 1.0
+    steps = np.repeat(_SHORT_STEPS / half, counts)[:, None]
+    q = np.rint((p - np.repeat(centre, counts, axis=0)) * steps)
     rows = np.zeros((len(p), 4), dtype=np.int16)
     rows[:, :3] = np.clip(q, -_SHORT_STEPS, _SHORT_STEPS)
-    accessor = {
-        "componentType": _SHORT,
-        "normalized": True,
-        "count": len(p),
-        "type": "VEC3",
-        "min": rows[:, :3].min(axis=0).tolist(),
-        "max": rows[:, :3].max(axis=0).tolist(),
-    }
-    return out.add(rows, "ATTRIBUTES", "NONE", accessor), [*centre.tolist(), half]
+    q_lo = np.minimum.reduceat(rows[:, :3], starts).tolist()
+    q_hi = np.maximum.reduceat(rows[:, :3], starts).tolist()
+    accessors = []
+    for k, (at, n) in enumerate(zip(starts.tolist(), counts, strict=True)):
+        accessor = {
+            "componentType": _SHORT,
+            "normalized": True,
+            "count": n,
+            "type": "VEC3",
+            "min": q_lo[k],
+            "max": q_hi[k],
+        }
+        accessors.append(out.add(rows[at : at + n], "ATTRIBUTES", "NONE", accessor))
+    boxes = [[*c, h] for c, h in zip(centre.tolist(), half.tolist(), strict=True)]
+    return accessors, boxes
 
 
-def _unit_vectors(values: NDArray[np.float32], tangent: bool, out: _Streams) -> int:
+def _unit_vectors(arrays: list[NDArray[np.float32]], tangent: bool, out: _Streams) -> list[int]:
     """Normals (or tangents, ``w`` the handedness) as normalized BYTE in meshoptimizer's
     octahedral filter (4 bytes a vertex)."""
+    counts, starts = _starts(arrays)
+    values = np.concatenate(arrays)
     xyzw = np.zeros((len(values), 4), dtype=np.float32)
     xyzw[:, : values.shape[1]] = values
     rows = meshopt.encode_filter_oct(xyzw, 4, _NORMAL_BITS)
-    accessor = {
-        "componentType": _BYTE,
-        "normalized": True,
-        "count": len(values),
-        "type": "VEC4" if tangent else "VEC3",
-    }
-    return out.add(rows, "ATTRIBUTES", "OCTAHEDRAL", accessor)
+    kind = "VEC4" if tangent else "VEC3"
+    return [
+        out.add(
+            rows[at : at + n],
+            "ATTRIBUTES",
+            "OCTAHEDRAL",
+            {"componentType": _BYTE, "normalized": True, "count": n, "type": kind},
+        )
+        for at, n in zip(starts.tolist(), counts, strict=True)
+    ]
 
 
-def _uvs(values: NDArray[np.float32], out: _Streams) -> int:
-    """UVs as normalized USHORT in ``[0, 1]``, normalized SHORT in ``[-1, 1]``, else float."""
-    lo, hi = (float(values.min()), float(values.max())) if len(values) else (0.0, 0.0)
-    if lo >= 0.0 and hi <= 1.0:
-        q = np.rint(values.astype(np.float64) * 65535.0).astype(np.uint16)
-        ctype = _USHORT
-    elif lo >= -1.0 and hi <= 1.0:
-        q = np.rint(values.astype(np.float64) * float(_SHORT_STEPS)).astype(np.int16)
-        ctype = _SHORT
-    else:
-        rows = meshopt.encode_filter_exp(values, _UV_BITS, _UV_EXP_MODE)
-        return out.add(rows, "ATTRIBUTES", "EXPONENTIAL", _float_accessor(values))
-    accessor = {"componentType": ctype, "normalized": True, "count": len(q), "type": "VEC2"}
-    return out.add(q, "ATTRIBUTES", "NONE", accessor)
+def _uvs(arrays: list[NDArray[np.float32]], out: _Streams) -> list[int]:
+    """Each mesh's UVs as normalized USHORT in ``[0, 1]``, normalized SHORT in
+    ``[-1, 1]``, else float32 with a 16-bit mantissa (meshopt's exponential filter)."""
+    _, starts = _starts(arrays)
+    values = np.concatenate(arrays)
+    lo = np.minimum.reduceat(values.min(axis=1), starts)
+    hi = np.maximum.reduceat(values.max(axis=1), starts)
+    kinds = np.where((lo >= 0) & (hi <= 1), 0, np.where((lo >= -1) & (hi <= 1), 1, 2))
+    encoded: dict[int, Any] = {}
+    for kind in np.unique(kinds).tolist():
+        chosen = [a for a, k in zip(arrays, kinds.tolist(), strict=True) if k == kind]
+        encoded[kind] = _uv_rows(kind, np.concatenate(chosen)), 0
+    accessors = []
+    for a, kind in zip(arrays, kinds.tolist(), strict=True):
+        (rows, ctype, filter), at = encoded[kind]
+        encoded[kind] = (rows, ctype, filter), at + len(a)
+        accessor: dict[str, Any] = {"componentType": ctype, "count": len(a), "type": "VEC2"}
+        if ctype != _FLOAT:
+            accessor["normalized"] = True
+        accessors.append(out.add(rows[at : at + len(a)], "ATTRIBUTES", filter, accessor))
+    return accessors
+
+
+def _uv_rows(kind: int, values: NDArray[np.float32]) -> tuple[NDArray[Any], int, str]:
+    """UV rows of one kind (0: ``[0, 1]``, 1: ``[-1, 1]``, 2: beyond), their component
+    type and filter."""
+    if kind == 0:
+        return np.rint(values.astype(np.float64) * 65535.0).astype(np.uint16), _USHORT, "NONE"
+    if kind == 1:
+        scaled = values.astype(np.float64) * float(_SHORT_STEPS)
+        return np.rint(scaled).astype(np.int16), _SHORT, "NONE"
+    rows = meshopt.encode_filter_exp(values, _UV_BITS, _UV_EXP_MODE)
+    return rows, _FLOAT, "EXPONENTIAL"
 
 
 def _place_mesh(doc: dict[str, Any], index: int, transform: list[float] | None) -> None:
