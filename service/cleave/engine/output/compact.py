@@ -21,10 +21,10 @@ index data stays as it is (node ``extras``, physics, materials, images):
   its compressed bytes in the GLB's binary chunk and its decoded size in a fallback
   buffer without data (marked ``fallback``), as the extension specifies.
 
-Decoders: three.js's ``GLTFLoader`` with ``setMeshoptDecoder(MeshoptDecoder)``, Babylon.js,
-Godot 4 (meshopt), gltfpack and meshoptimizer's own decoders. The encoder is
-meshoptimizer's, through the ``meshopt`` package (vertex codec version 0, as
-``EXT_meshopt_compression`` defines it).
+Readers: three.js's ``GLTFLoader`` with ``setMeshoptDecoder(MeshoptDecoder)`` (tested),
+Babylon.js, gltfpack, and meshoptimizer's decoders. The Khronos validator reports no
+errors but cannot look inside ``EXT_meshopt_compression``. The encoder is meshoptimizer's,
+through the ``meshopt`` package (vertex codec version 0, as the extension defines it).
 """
 
 from __future__ import annotations
