@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from cleave.engine import align
+from cleave.engine.placement._align_kernel import squared_distances, triangle_distances
+from cleave.engine.placement.align import _nearest, _point_triangle_distance
 from cleave.engine.source.inside import inside_mesh
 from cleave.engine.source.surface import source_from_prepared
 from cleave.errors import FractureError
@@ -55,3 +57,21 @@ def test_bad_requests_are_refused(
     pm = prepared("cow.obj")
     with pytest.raises(FractureError):
         align(pm.surface, impact, direction, scale, seed)  # type: ignore[arg-type]
+
+
+def test_compiled_distances_match_the_reference() -> None:
+    """The kernel's squared distances are einsum's, bit for bit (the 64 nearest
+    centroids must not change with the kernel), and its point-triangle distances agree
+    with the reference, at corners, edges, faces and off the surface."""
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(5000, 3)) * 10.0 ** rng.integers(-3, 3, (5000, 1))
+    for p in (np.zeros(3), rng.normal(size=3), points[17]):
+        offset = points - p
+        assert np.array_equal(squared_distances(points, p), np.einsum("ij,ij->i", offset, offset))
+    tri = np.ascontiguousarray(rng.normal(size=(200, 3, 3)))
+    probes = [tri[0, 0], 0.5 * (tri[1, 0] + tri[1, 2]), tri[2].mean(axis=0), rng.normal(size=3)]
+    for p in probes:
+        fast = triangle_distances(np.ascontiguousarray(p), tri)
+        slow = np.array([_point_triangle_distance(p, t) for t in tri])
+        assert np.allclose(fast, slow, rtol=1e-12, atol=1e-12)
+        assert _nearest(p, tri) == int(np.argmin(slow))

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from cleave.engine.placement._align_kernel import squared_distances, triangle_distances
 from cleave.errors import FractureError
 from cleave.prep.model import SurfaceMesh
 
@@ -108,7 +109,7 @@ def _centroids(surface: SurfaceMesh) -> FloatArray:
     them, the surface never changes)."""
     cent = _CENTROIDS.get(surface)
     if cent is None:
-        cent = np.asarray(surface.positions[surface.triangles].mean(axis=1))
+        cent = np.ascontiguousarray(surface.positions[surface.triangles].mean(axis=1))
         _CENTROIDS[surface] = cent
     return cent
 
@@ -117,18 +118,31 @@ def inward_normal(surface: SurfaceMesh, point: FloatArray) -> FloatArray:
     """Unit inward normal of the triangle nearest ``point`` (exact point-triangle distance
     over the 64 triangles with the nearest centroids)."""
     cent = _centroids(surface)
-    d2 = np.einsum("ij,ij->i", cent - point, cent - point)
+    d2 = squared_distances(cent, np.ascontiguousarray(point, dtype=np.float64))
     k = min(64, len(d2))
     near = np.argpartition(d2, k - 1)[:k] if k < len(d2) else np.arange(len(d2))
     near = np.sort(near)
-    tri = surface.positions[surface.triangles[near]]
-    dist = np.array([_point_triangle_distance(point, t) for t in tri])
-    a, b, c = tri[int(np.argmin(dist))]
+    tri = np.ascontiguousarray(surface.positions[surface.triangles[near]], dtype=np.float64)
+    a, b, c = tri[_nearest(point, tri)]
     n = np.cross(b - a, c - a)
     length = float(np.linalg.norm(n))
     if length == 0.0:
         raise FractureError("the surface at the impact point is degenerate; pass a direction")
     return np.asarray(-n / length)
+
+
+def _nearest(point: FloatArray, tri: FloatArray) -> int:
+    """The first of the triangles ``tri`` nearest ``point``. The compiled distances pick
+    the candidates within a rounding margin; the exact choice among them (a vertex or an
+    edge the impact lies on is shared) is the reference distance's, in index order."""
+    p = np.ascontiguousarray(point, dtype=np.float64)
+    fast = triangle_distances(p, tri)
+    margin = 1e-9 * (float(np.max(np.abs(tri))) + float(np.max(np.abs(p))))
+    near = np.flatnonzero(fast <= float(np.min(fast)) + margin)
+    if len(near) == 1:
+        return int(near[0])
+    dist = [_point_triangle_distance(point, tri[i]) for i in near.tolist()]
+    return int(near[int(np.argmin(dist))])
 
 
 def _point_triangle_distance(p: FloatArray, t: FloatArray) -> float:
