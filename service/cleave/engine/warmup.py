@@ -18,6 +18,7 @@ from cleave.engine._manifold import Piece
 from cleave.engine._parallel import engine_ready
 from cleave.engine.islands.merge import RawIsland, merge_tiny
 from cleave.engine.physics.bodies import collision_hull, mass_properties
+from cleave.engine.placement._align_kernel import squared_distances, triangle_distances
 from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern
 
@@ -38,8 +39,12 @@ def _cube(x0: float) -> Piece:
 
 def warm_kernels() -> None:
     """Run what a fracture may not reach: a tiny-island merge, the exact hull of a
-    small fragment, the one-mesh mass properties; and start the engine's threads."""
+    small fragment, the one-mesh mass properties, the inward normal's search (the first
+    fracture passes a direction); and start the engine's threads."""
     a = _cube(0.0)
+    corners = np.ascontiguousarray(a.positions[a.triangles])
+    squared_distances(corners.mean(axis=1), np.zeros(3))
+    triangle_distances(np.zeros(3), corners)
     merge_tiny([RawIsland(0, a), RawIsland(1, _cube(1.0))], 2.0, 1e-9)
     collision_hull(a.positions, 64)
     mass_properties(a.positions, a.triangles, 1.0)
