@@ -146,3 +146,58 @@ def test_journal_is_compacted_on_open(tmp_path: Path) -> None:
     again = LocalStore(tmp_path)
     assert [a.id for a in again.list("patterns")] == [ID]
     assert len((tmp_path / "index.jsonl").read_text().splitlines()) == 1
+
+
+def test_a_record_without_its_data_is_cleaned_on_open(tmp_path: Path) -> None:
+    """A power loss may keep a record's rename and lose its data file's."""
+    store = LocalStore(tmp_path)
+    store.put("patterns", ID, b"ok", {})
+    store.put("patterns", ID2, b"lost", {})
+    (tmp_path / "patterns" / ID2[-2:] / f"{ID2}.bin").unlink()
+    assert [a.id for a in LocalStore(tmp_path).list("patterns")] == [ID]
+    assert not (tmp_path / "patterns" / ID2[-2:] / f"{ID2}.json").exists()
+
+
+def test_a_failed_deferred_write_fails_the_next_durable_put(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Fragments are flushed in the background; if one cannot be written, the result
+    put after them (same thread) fails instead of landing without it."""
+    store = LocalStore(tmp_path)
+    real = os.replace
+
+    def full(src: str, dst: Path) -> None:
+        if "fragments" in Path(dst).parts:
+            raise OSError(28, "No space left on device")
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", full)
+    frag = "frg_" + "12" * 8
+    store.put("fragments", frag, b"glb", {}, durable=False)
+    with pytest.raises(StoreError, match="No space left"):
+        store.put("results", "res_" + "34" * 16, b"result", {"fragments": [frag]})
+    assert not store.exists("fragments", frag) and not store.exists("results", "res_" + "34" * 16)
+    monkeypatch.setattr(os, "replace", real)
+    store.put("fragments", frag, b"glb", {}, durable=False)  # a retry writes it
+    assert store.get("fragments", frag) == b"glb"
+
+
+def test_job_states_are_flushed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every state's file is fsync'd (never torn); the folder too for the first state
+    (what the 202 acknowledges) and a durable one, not for progress updates."""
+    store = LocalStore(tmp_path)
+    synced: list[str] = []
+    real = os.fsync
+
+    def fsync(fd: int) -> None:
+        synced.append(os.readlink(f"/proc/self/fd/{fd}"))
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    job = "job_" + "ab" * 12
+    folder = str(tmp_path / "jobs")
+    for durable, folder_flushed in ((False, True), (False, False), (True, True)):
+        synced.clear()
+        store.put_job(job, {"id": job, "durable": durable}, durable=durable)
+        assert sum(p.startswith(folder + "/.tmp-") for p in synced) == 1
+        assert (folder in synced) == folder_flushed

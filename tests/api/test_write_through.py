@@ -57,26 +57,32 @@ def test_every_stored_file_is_flushed_before_the_result_lands(
     make_client: AppClient, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Power-loss durability: each artifact's two files are fsync'd before their rename,
-    and its folder after it; the fragments' and meshes' all before any of the result's."""
+    and its folder after it; the fragments' and meshes' all before the result's renames."""
     client = make_client(seed=True)
     root = client.app.state.core.store.root  # type: ignore[attr-defined]
-    synced: list[Path] = []
-    real_fsync = os.fsync
+    events: list[tuple[str, Path]] = []
+    real_fsync, real_replace = os.fsync, os.replace
 
     def fsync(fd: int) -> None:
-        synced.append(Path(os.readlink(f"/proc/self/fd/{fd}")))
+        events.append(("fsync", Path(os.readlink(f"/proc/self/fd/{fd}"))))
         real_fsync(fd)
 
+    def replace(src: Any, dst: Any) -> None:
+        events.append(("flushed before" if ("fsync", Path(src)) in events else "unflushed", dst))
+        real_replace(src, dst)
+
     monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
     live = frames.decode_all(client.post("/v1/meshes/sample/fracture", json=BODY).content)
     assert live[-1].kind == "TAIL"
-    fragments = [f.meta["id"] for f in live[1:-1]]
-    files = [p for p in synced if p.name.startswith(".tmp-")]  # fsync'd before the rename
-    folders = {p for p in synced if p not in files}
-    for kind, ids in (("fragments", fragments), ("sources", fragments), ("results", ["r"])):
-        assert sum(p.parent.parent.name == kind for p in files) == 2 * len(ids), kind
+    fragments, rid = [f.meta["id"] for f in live[1:-1]], live[0].meta["result"]
+    renamed = [Path(dst) for what, dst in events if what != "fsync"]
+    assert all(what != "unflushed" for what, _ in events)
+    for kind, ids in (("fragments", fragments), ("sources", fragments), ("results", [rid])):
+        for i in ids:
+            assert {f"{i}.bin", f"{i}.json"} <= {p.name for p in renamed if kind in p.parts}
+    result_renamed = events.index(("flushed before", root / "results" / rid[-2:] / f"{rid}.bin"))
+    flushed_then = {p for what, p in events[:result_renamed] if what == "fsync"}
     for fid in fragments:
-        assert {root / "fragments" / fid[-2:], root / "sources" / fid[-2:]} <= folders
-    first_of_result = min(i for i, p in enumerate(synced) if "results" in p.parts)
-    assert all("results" in p.parts for p in synced[first_of_result:])
-    assert root / "results" / live[0].meta["result"][-2:] in synced[first_of_result:]
+        assert {root / "fragments" / fid[-2:], root / "sources" / fid[-2:]} <= flushed_then
+    assert ("fsync", root / "results" / rid[-2:]) in events[result_renamed:]

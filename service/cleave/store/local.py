@@ -33,6 +33,7 @@ import os
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -102,18 +103,23 @@ class LocalStore(Store):
     ) -> Artifact:
         _, record_path = self._paths(kind, id)
         deferred = self.durable and not durable
-        if not deferred:
-            self._settle()  # this thread's deferred writes are durable before this one lands
         with self._lock:
             existing = self._index[kind].get(id)
-            if existing is not None and ((kind, id) in self._pending or record_path.is_file()):
-                return existing
+            found = existing is not None and ((kind, id) in self._pending or record_path.is_file())
+        if found and existing is not None:
+            if not deferred:
+                self._settle()
+            return existing
         artifact = Artifact(kind, id, len(data), hashlib.sha256(data).hexdigest(), dict(meta))
         record = canonical_json(_record(artifact), spaced=True)
         if deferred:
             self._defer(artifact, data, record)
         else:
-            self._write_files(artifact, data, record, flush_folders=self.durable)
+            # This thread's deferred writes become durable while this one's files are
+            # flushed, and before they are renamed into place.
+            self._write_files(
+                artifact, data, record, flush_folders=self.durable, before_rename=self._settle
+            )
             self._remember(artifact, len(record))
             self._journal({"op": "put", **_record(_slim(artifact))})
         return artifact
@@ -260,18 +266,29 @@ class LocalStore(Store):
         return True
 
     def _write_files(
-        self, artifact: Artifact, data: bytes, record: bytes, *, flush_folders: bool
+        self,
+        artifact: Artifact,
+        data: bytes,
+        record: bytes,
+        *,
+        flush_folders: bool,
+        before_rename: Callable[[], None] = lambda: None,
     ) -> set[Path]:
         """The artifact's two files, each through a flushed temporary file and a rename
-        (the record last); the folders whose entries changed, flushed if
-        ``flush_folders`` (else the caller's to flush)."""
+        (the record last; ``before_rename`` runs between); the folders whose entries
+        changed, flushed if ``flush_folders`` (else the caller's to flush)."""
         kind, id = artifact.kind, artifact.id
         data_path, record_path = self._paths(kind, id)
         folder = data_path.parent
+        temps: list[str] = []
         try:
             changed = {folder, folder.parent} if self._make_folder(folder) else {folder}
-            _replace(data_path, data, self.durable)
-            _replace(record_path, record, self.durable)
+            temps.append(_flushed_temp(folder, data, self.durable))
+            temps.append(_flushed_temp(folder, record, self.durable))
+            before_rename()
+            for final in (data_path, record_path):  # the record last
+                os.replace(temps[0], final)
+                del temps[0]
             if flush_folders:
                 for changed_folder in changed:
                     _fsync_dir(changed_folder)
@@ -280,6 +297,10 @@ class LocalStore(Store):
                 if not record_path.exists():
                     data_path.unlink(missing_ok=True)
             raise StoreError(f"cannot store {kind[:-1]} {id}: {exc.strerror or exc}") from exc
+        finally:
+            for tmp in temps:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
         return changed
 
     def _remember(self, artifact: Artifact, record_bytes: int) -> None:
@@ -419,16 +440,28 @@ class LocalStore(Store):
                         path.unlink()
 
 
-def _replace(path: Path, data: bytes, flush: bool) -> None:
-    """``path`` holds ``data`` (written to a temporary file, flushed to disk when
-    ``flush``, then renamed over it; the folder is the caller's to flush)."""
-    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)  # mode 0600
+def _flushed_temp(folder: Path, data: bytes, flush: bool) -> str:
+    """A new temporary file in ``folder`` holding ``data`` (flushed to disk when
+    ``flush``); its path."""
+    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=folder)  # mode 0600
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             if flush:
                 os.fsync(fh.fileno())
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return tmp
+
+
+def _replace(path: Path, data: bytes, flush: bool) -> None:
+    """``path`` holds ``data`` (a flushed temporary file renamed over it; the folder is
+    the caller's to flush)."""
+    tmp = _flushed_temp(path.parent, data, flush)
+    try:
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
