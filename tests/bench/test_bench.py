@@ -99,3 +99,32 @@ def test_fill_replaces_only_the_named_block() -> None:
     assert fill(doc, "x", "new") == "a\n<!-- bench:x -->\nnew\n<!-- /bench:x -->\nb\n"
     with pytest.raises(ValueError, match="bench:y"):
         fill(doc, "y", "new")
+
+
+# served() leaves the server's stderr pipe to the garbage collector (bench/cleave_bench/server.py)
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
+def test_service_load_reports_percentiles_statuses_and_rss(tmp_path: Path) -> None:
+    """A few clients for ~2 s against a real ``cleave serve``: fractures with fresh seeds
+    and reads of stored results, every answer 2xx or 503 with Retry-After."""
+    import httpx
+
+    from cleave_bench.server import served
+    from cleave_bench.service import load
+
+    def body(seed: int) -> dict[str, object]:
+        return {"pattern": "uniform-64", "impact": [0.0, 0.0, 0.7], "seed": seed}
+
+    url = "/v1/meshes/sample/fracture"
+    with served(tmp_path / "store", 300) as server:
+        first = httpx.post(server.url + url, json=body(0), timeout=120)
+        assert first.status_code == 200
+        out = load(server.url, server.port, url, body, [first.headers["cleave-result"]], 3, 2.0)
+    assert out["violations"] == [] and out["clients"] == 3 and out["seconds"] >= 2.0
+    assert set(out["routes"]) == {"fracture", "result", "result_glb"}
+    for route in out["routes"].values():
+        assert route["ok"] >= 1 and set(route["statuses"]) <= {"200", "503"}
+        p = route["latency_ms"]
+        assert 0 < p["p50"] <= p["p90"] <= p["p99"] <= p["max"]
+    assert out["ok_per_s"] > 0
+    rss = out["server_rss_mb"]
+    assert rss["start"] > 50 and rss["end"] > 50 and rss["max"] >= rss["end"]
