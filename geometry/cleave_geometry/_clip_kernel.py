@@ -169,25 +169,29 @@ def _start_clip(
 
 
 @nb.njit(cache=True, nogil=True)
+def _known_point(edges: np.ndarray, made: int, edge: Pair) -> int:
+    """The point already made on ``edge`` (among the first ``made`` rows of the
+    edge-point table: both faces of an edge share it), or -1."""
+    a, b = edge
+    for e in range(made):
+        if edges[e, 0] == a and edges[e, 1] == b:
+            return int(edges[e, 2])
+    return -1
+
+
+@nb.njit(cache=True, nogil=True)
 def _edge_point(
-    V: np.ndarray,
-    side: np.ndarray,
-    V2: np.ndarray,
-    edges: np.ndarray,
-    edge: Pair,
-    counts: Pair,
+    V: np.ndarray, V2: np.ndarray, edges: np.ndarray, t: float, edge: Pair, counts: Pair
 ) -> tuple[int, Pair]:
-    """The point where ``edge`` ``(a inside, b outside)`` meets the plane, made once per
-    edge (both faces of the edge share it). ``counts``: ``(nv2, edge points)``; returns
-    ``(index, counts)``, index -1 when a buffer is full."""
+    """The point at ``t`` along ``edge`` ``(a inside, b outside)``, where it meets the
+    plane, into ``V2`` and the edge-point table. ``counts``: ``(nv2, edge points)``;
+    returns ``(index, counts)``, index -1 when a buffer is full. Its arguments are few
+    enough for LLVM to inline it into the face walk (with the side array as well it
+    did not, and the calls cost a fifth of the Voronoi kernel)."""
     a, b = edge
     nv2, ne = counts
-    for e in range(ne):
-        if edges[e, 0] == a and edges[e, 1] == b:
-            return int(edges[e, 2]), counts
     if nv2 >= V2.shape[0] or ne >= edges.shape[0]:
         return -1, counts
-    t = side[a] / (side[a] - side[b])
     for c in range(3):
         V2[nv2, c] = V[a, c] + t * (V[b, c] - V[a, c])
     edges[ne, 0] = a
@@ -274,7 +278,10 @@ def clip_face_records(
             edge = (cur, nxt) if cin else (nxt, cur)
             v = int(idx[edge[0]])
             if side[edge[0]] < -eps:
-                v, counts = _edge_point(V, side, V2, edges, edge, counts)
+                v = _known_point(edges, counts[1], edge)
+                if v < 0:
+                    t = side[edge[0]] / (side[edge[0]] - side[edge[1]])
+                    v, counts = _edge_point(V, V2, edges, t, edge, counts)
                 FV2[wp] = v
                 wp += 1
             if v < 0:

@@ -327,3 +327,23 @@ def voronoi_cells_kernel(
         volumes,
         centroids,
     )
+
+
+@nb.njit(cache=True, nogil=True)
+def block_rows(counts: np.ndarray, take: np.ndarray) -> np.ndarray:
+    """Row indices that lay out the blocks ``take`` in that order, of blocks stored one
+    after another (block ``b`` has ``counts[b]`` rows)."""
+    starts = np.empty(counts.shape[0] + 1, dtype=np.int64)
+    starts[0] = 0
+    for b in range(counts.shape[0]):
+        starts[b + 1] = starts[b] + counts[b]
+    total = 0
+    for t in take:
+        total += counts[t]
+    rows = np.empty(total, dtype=np.int64)
+    w = 0
+    for t in take:
+        for r in range(starts[t], starts[t + 1]):
+            rows[w] = r
+            w += 1
+    return rows

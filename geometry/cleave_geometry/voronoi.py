@@ -6,6 +6,7 @@ import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -151,60 +152,14 @@ def voronoi_cells(
         raise GeometryError(f"site {bad} {pts[bad].tolist()} is not strictly inside the region")
     n = pts.shape[0]
     tree = cKDTree(pts)
-    k = min(neighbours, n - 1)
-    if k > 0:
-        dist, knn = tree.query(pts, k=k + 1, workers=threads)
-        close = np.flatnonzero(dist[:, 1] < MIN_SEPARATION * scale)
-        if len(close):
-            i = int(close[0])
-            j = int(knn[i, 1] if knn[i, 0] == i else knn[i, 0])
-            a, b = sorted((i, j))
-            raise GeometryError(
-                f"sites {a} and {b} coincide (closer than {MIN_SEPARATION * scale:g}, "
-                "the smallest cell size supported)"
-            )
-        # With no coincident sites, query() lists each point itself first.
-        nbr_idx = np.ascontiguousarray(knn[:, 1:], dtype=np.int64).ravel()
-    else:
-        nbr_idx = np.zeros(0, dtype=np.int64)
-    region_buffer = _region_buffer(region)
-
-    done = [0]
-    report = progress or (lambda _f: None)
-
-    def one(
-        chunk: tuple[int, int, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], bool],
-    ) -> _Part:
-        lo, hi, ids, off, idx, exhaustive = chunk
-        sub_off = off[lo : hi + 1] - off[lo]
-        sub_idx = idx[off[lo] : off[hi]]
-        res = _k.voronoi_cells_kernel(
-            pts, ids[lo:hi], sub_off, sub_idx, exhaustive, region_buffer, eps
-        )
-        return ids[lo:hi], res
-
-    def run(
-        ids: NDArray[np.int64], off: NDArray[np.int64], idx: NDArray[np.int64], exhaustive: bool
-    ) -> list[_Part]:
-        # At least one chunk per thread once there is enough work to share (>= 256 cells).
-        size = min(1024, max(256, -(-len(ids) // max(1, threads))))
-        chunks = [(lo, hi, ids, off, idx, exhaustive) for lo, hi in _chunks(len(ids), size)]
-        out: list[_Part] = []
-        with ThreadPoolExecutor(max(1, min(threads, len(chunks)))) as pool:
-            for part in pool.map(one, chunks):
-                out.append(part)
-                done[0] += len(part[0])
-                report(min(1.0, done[0] / (1.25 * n)))
-        return out
-
-    all_ids = np.arange(n, dtype=np.int64)
-    parts = run(all_ids, np.arange(n + 1, dtype=np.int64) * k, nbr_idx, False)
+    passes = _Passes(pts, _region_buffer(region), eps, threads, progress or (lambda _f: None))
+    parts = passes.first(tree, min(neighbours, n - 1), MIN_SEPARATION * scale)
     retry = np.concatenate([ids[res[0] == _k.INCOMPLETE] for ids, res in parts])
     if len(retry):
-        off2, idx2 = _cutting_candidates(tree, pts, parts, retry, 8.0 * eps)
-        parts += run(retry, off2, idx2, True)
+        off2, idx2 = _cutting_candidates(tree, pts, parts, retry, 8.0 * eps, threads)
+        parts += passes.run(retry, off2, idx2)
     order, merged = _merge(parts)
-    report(1.0)
+    passes.report(1.0)
     (
         status,
         cell_voff,
@@ -257,11 +212,96 @@ def voronoi_cells(
     )
 
 
-def _chunks(count: int, size: int = 1024) -> list[tuple[int, int]]:
-    """Split ``range(count)`` into contiguous chunks of about ``size`` cells."""
-    parts = max(1, -(-count // size))
+def _chunks(count: int, threads: int) -> list[tuple[int, int]]:
+    """Split ``range(count)`` into contiguous chunks of at most about 1024 cells, as many
+    as a multiple of ``threads`` (each thread gets an equal share) while each holds at
+    least 64 cells."""
+    rounds = -(-count // (1024 * max(1, threads)))
+    parts = max(1, min(-(-count // 64), max(1, threads) * rounds))
     bounds = np.linspace(0, count, parts + 1).astype(int)
     return [(int(bounds[p]), int(bounds[p + 1])) for p in range(parts)]
+
+
+class _Passes:
+    """Runs the kernel over chunks of cells on a thread pool and reports progress."""
+
+    def __init__(
+        self,
+        pts: FloatArray,
+        region_buffer: tuple[NDArray[Any], ...],
+        eps: float,
+        threads: int,
+        progress: Callable[[float], None],
+    ) -> None:
+        self.pts = pts
+        self.region_buffer = region_buffer
+        self.eps = eps
+        self.threads = max(1, threads)
+        self.report = progress
+        self.done = 0
+
+    def _map(self, work: Callable[[tuple[int, int]], Any], count: int) -> list[Any]:
+        chunks = _chunks(count, self.threads)
+        out = []
+        with ThreadPoolExecutor(min(self.threads, len(chunks))) as pool:
+            for part in pool.map(work, chunks):
+                out.append(part)
+                self.done += chunks[len(out) - 1][1] - chunks[len(out) - 1][0]
+                self.report(min(1.0, self.done / (1.25 * len(self.pts))))
+        return out
+
+    def first(self, tree: cKDTree, k: int, separation: float) -> list[_Part]:
+        """Every cell clipped by its ``k`` nearest sites (queried per chunk, on the
+        chunk's thread); refuses sites closer than ``separation``."""
+        pts = self.pts
+
+        def chunk(bounds: tuple[int, int]) -> _Part | tuple[int, int]:
+            lo, hi = bounds
+            ids = np.arange(lo, hi, dtype=np.int64)
+            if k > 0:
+                dist, knn = tree.query(pts[lo:hi], k=k + 1)
+                close = np.flatnonzero(dist[:, 1] < separation)
+                if len(close):
+                    c = int(close[0])
+                    return lo + c, int(knn[c, 1] if knn[c, 0] == lo + c else knn[c, 0])
+                # With no coincident sites, query() lists each point itself first.
+                idx = np.ascontiguousarray(knn[:, 1:], dtype=np.int64).ravel()
+            else:
+                idx = np.zeros(0, dtype=np.int64)
+            off = np.arange(hi - lo + 1, dtype=np.int64) * k
+            res = _k.voronoi_cells_kernel(pts, ids, off, idx, False, self.region_buffer, self.eps)
+            return ids, res
+
+        parts = self._map(chunk, len(pts))
+        close = [p for p in parts if isinstance(p[0], int)]
+        if close:
+            a, b = sorted(min(close))
+            raise GeometryError(
+                f"sites {a} and {b} coincide (closer than {separation:g}, "
+                "the smallest cell size supported)"
+            )
+        return parts
+
+    def run(
+        self, ids: NDArray[np.int64], off: NDArray[np.int64], idx: NDArray[np.int64]
+    ) -> list[_Part]:
+        """The cells ``ids``, cell ``ids[c]`` clipped by ``idx[off[c]:off[c+1]]``: every
+        site that can reach it."""
+
+        def chunk(bounds: tuple[int, int]) -> _Part:
+            lo, hi = bounds
+            res = _k.voronoi_cells_kernel(
+                self.pts,
+                ids[lo:hi],
+                off[lo : hi + 1] - off[lo],
+                idx[off[lo] : off[hi]],
+                True,
+                self.region_buffer,
+                self.eps,
+            )
+            return ids[lo:hi], res
+
+        return self._map(chunk, len(ids))
 
 
 def _cutting_candidates(
@@ -270,6 +310,7 @@ def _cutting_candidates(
     parts: list[_Part],
     retry: NDArray[np.int64],
     eps: float,
+    threads: int = 1,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Every site that can still cut each partial cell in ``retry``, nearest first.
 
@@ -292,10 +333,10 @@ def _cutting_candidates(
     owner = np.concatenate(owner_parts)
     verts = np.concatenate(vert_parts)
     radii = np.linalg.norm(verts - pts[owner], axis=1) * (1.0 + 1e-9) + eps
-    lists = tree.query_ball_point(verts, radii)
-    lengths = np.array([len(x) for x in lists], dtype=np.int64)
+    lists = tree.query_ball_point(verts, radii, workers=threads, return_sorted=False)
+    lengths = np.fromiter(map(len, lists), dtype=np.int64, count=len(lists))
     cell = np.repeat(owner, lengths)
-    cand = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists])
+    cand = np.fromiter(chain.from_iterable(lists), dtype=np.int64, count=int(lengths.sum()))
     # Unique (cell, candidate) pairs, without the cell's own site.
     keep = cand != cell
     key = np.unique(cell[keep] * len(pts) + cand[keep])
@@ -332,13 +373,10 @@ def _merge(parts: list[_Part]) -> tuple[NDArray[np.int64], dict[str, NDArray[Any
 
 def _block_rows(counts: NDArray[np.int64], take: NDArray[np.int64]) -> NDArray[np.int64]:
     """Row indices that lay out the blocks ``take`` (block sizes ``counts``) in that order."""
-    starts = np.zeros(len(counts) + 1, dtype=np.int64)
-    np.cumsum(counts, out=starts[1:])
-    sizes = counts[take]
-    total = int(sizes.sum())
-    new_starts = np.zeros(len(take), dtype=np.int64)
-    np.cumsum(sizes[:-1], out=new_starts[1:])
-    return np.repeat(starts[take] - new_starts, sizes) + np.arange(total, dtype=np.int64)
+    rows: NDArray[np.int64] = _k.block_rows(
+        np.ascontiguousarray(counts, dtype=np.int64), np.ascontiguousarray(take, dtype=np.int64)
+    )
+    return rows
 
 
 def _gather(ids: NDArray[np.int64], m: dict[str, NDArray[Any]], n: int) -> tuple[NDArray[Any], ...]:

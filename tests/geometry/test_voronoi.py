@@ -89,6 +89,17 @@ def test_coincident_sites_are_refused(gap: float) -> None:
         voronoi_cells(sites, CUBE)
 
 
+def test_the_first_coincident_pair_is_named_whichever_chunk_finds_it() -> None:
+    """Each thread's chunk queries its own neighbours: the pair reported is still the
+    one with the smallest index, as with one chunk."""
+    sites = np.random.default_rng(9).uniform(-0.9, 0.9, (3000, 3))
+    sites[2900] = sites[2000] + 1e-9
+    sites[2500] = sites[40]
+    for threads in (1, 2, 4):
+        with pytest.raises(GeometryError, match="sites 40 and 2500 coincide"):
+            voronoi_cells(sites, CUBE, threads=threads)
+
+
 def test_sites_just_above_the_separation_limit_are_exact() -> None:
     rng = np.random.default_rng(5)
     base = rng.uniform(-0.8, 0.8, (30, 3))
