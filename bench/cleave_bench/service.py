@@ -412,11 +412,15 @@ async def _send_fracture(
     last = None
     body = target.body(next(target.seeds))
     async with http.stream("POST", target.fracture_path, json=body) as r:
-        async for chunk in r.aiter_bytes():
-            for frame in decoder.feed(chunk):
-                last = frame
         if r.status_code != 200:
+            await r.aread()  # a problem (JSON), not frames
             return r.status_code, r.headers, None
+        try:
+            async for chunk in r.aiter_bytes():
+                for frame in decoder.feed(chunk):
+                    last = frame
+        except frames.FrameError as exc:
+            return r.status_code, r.headers, f"unreadable stream: {exc}"
         if last is None or last.kind != "TAIL":
             return r.status_code, r.headers, f"stream ended with {last.kind if last else 'nothing'}"
         target.stored.append(r.headers["cleave-result"])  # readable by the next GETs

@@ -103,9 +103,12 @@ def test_fill_replaces_only_the_named_block() -> None:
 
 # served() leaves the server's stderr pipe to the garbage collector (bench/cleave_bench/server.py)
 @pytest.mark.filterwarnings("ignore::ResourceWarning")
-def test_service_load_reports_percentiles_statuses_and_rss(tmp_path: Path) -> None:
-    """A few clients for ~2 s against a real ``cleave serve``: fractures with fresh seeds
-    and reads of stored results, every answer 2xx or 503 with Retry-After."""
+def test_service_load_reports_percentiles_statuses_and_rss(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A few clients for ~2 s against a real ``cleave serve`` with one worker and one
+    queue place: fractures with fresh seeds (some refused with 503 and Retry-After) and
+    reads of stored results, every answer 2xx or 503 with Retry-After."""
     import httpx
 
     from cleave_bench.server import served
@@ -115,11 +118,14 @@ def test_service_load_reports_percentiles_statuses_and_rss(tmp_path: Path) -> No
         return {"pattern": "uniform-64", "impact": [0.0, 0.0, 0.7], "seed": seed}
 
     url = "/v1/meshes/sample/fracture"
+    monkeypatch.setenv("CLEAVE_WORKERS", "1")  # read by the server process
+    monkeypatch.setenv("CLEAVE_QUEUE_SIZE", "1")
     with served(tmp_path / "store", 300) as server:
         first = httpx.post(server.url + url, json=body(0), timeout=120)
         assert first.status_code == 200
-        out = load(server.url, server.port, url, body, [first.headers["cleave-result"]], 3, 2.0)
-    assert out["violations"] == [] and out["clients"] == 3 and out["seconds"] >= 2.0
+        out = load(server.url, server.port, url, body, [first.headers["cleave-result"]], 6, 2.0)
+    assert out["violations"] == [] and out["clients"] == 6 and out["seconds"] >= 2.0
+    assert out["routes"]["fracture"]["statuses"].get("503", 0) >= 1  # and honoured
     assert set(out["routes"]) == {"fracture", "result", "result_glb"}
     for route in out["routes"].values():
         assert route["ok"] >= 1 and set(route["statuses"]) <= {"200", "503"}
