@@ -70,6 +70,8 @@ def test_a_hot_result_is_not_touched_on_every_read(opener: Opener) -> None:
         store.mark_read("results", IDS[0])  # within the granularity: nothing written
     time.sleep(0.5)
     assert store.read_times("results")[IDS[0]] == first
+    store.delete("results", IDS[0])  # its read goes with it
+    assert IDS[0] not in store.read_times("results")
 
 
 def test_local_reads_are_the_record_times(tmp_path: Path) -> None:
