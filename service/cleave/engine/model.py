@@ -13,6 +13,7 @@ from cleave.engine.output.glb import GlbNode, write_glb
 from cleave.engine.output.gltf_physics import BodyPhysics, principal_inertia
 from cleave.engine.placement.align import Alignment
 from cleave.prep.model import ConvexPiece, SurfaceMesh
+from cleave_geometry.triangles import enclosed_volume
 
 FloatArray = NDArray[np.float64]
 
@@ -120,18 +121,15 @@ class Fragment:
         )
 
 
-def _piece_volume(piece: ConvexPiece) -> float:
-    c = piece.vertices[np.asarray(piece.triangles, dtype=np.int64)]
-    return float(np.einsum("ij,ij->i", c[:, 0], np.cross(c[:, 1], c[:, 2])).sum()) / 6.0
-
-
 def shape_summary(fragments: list[Fragment]) -> dict[str, Any]:
     """The collision shapes in numbers: how many (in all, at most per fragment), the most
     vertices of one, and the shapes' summed volume over their fragment's (median, p90,
     max less one: an upper bound of the excess, as shapes of one fragment may overlap).
     ``cleave fracture --json`` adds the exact figures (``collision_check``)."""
     ratios = sorted(
-        sum(_piece_volume(h) for h in f.hulls) / f.volume - 1.0 for f in fragments if f.volume > 0
+        sum(enclosed_volume(h.vertices, h.triangles) for h in f.hulls) / f.volume - 1.0
+        for f in fragments
+        if f.volume > 0
     )
     counts = [len(f.hulls) for f in fragments]
 
