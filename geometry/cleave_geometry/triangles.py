@@ -3,6 +3,8 @@ encloses."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -29,3 +31,17 @@ def corner_volume(corners: FloatArray) -> float:
     return (
         float(np.einsum("ij,ij->i", corners[:, 0], cross(corners[:, 1], corners[:, 2])).sum()) / 6.0
     )
+
+
+def enclosed_volumes(
+    meshes: Sequence[tuple[FloatArray, NDArray[np.integer]]],
+) -> list[float]:
+    """:func:`enclosed_volume` of each ``(positions, triangles)``, the fans of all of them
+    computed at once (the same numbers: each mesh's fans are summed on their own)."""
+    if not meshes:
+        return []
+    tris = [np.asarray(t, dtype=np.int64) for _, t in meshes]
+    corners = np.concatenate([p[t] for (p, _), t in zip(meshes, tris, strict=True)])
+    fans = np.einsum("ij,ij->i", corners[:, 0], cross(corners[:, 1], corners[:, 2]))
+    ends = np.cumsum([len(t) for t in tris]).tolist()
+    return [float(fans[a:b].sum()) / 6.0 for a, b in zip([0, *ends[:-1]], ends, strict=True)]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cleave_geometry import cube
-from cleave_geometry.triangles import corner_volume, cross, enclosed_volume
+from cleave_geometry.triangles import corner_volume, cross, enclosed_volume, enclosed_volumes
 
 
 def test_cross_is_bitwise_numpy_cross() -> None:
@@ -28,3 +28,13 @@ def test_enclosed_volume_of_a_cube_and_a_tetrahedron() -> None:
     assert abs(enclosed_volume(tet, faces) - 1 / 6) < 1e-12
     assert corner_volume(tet[faces]) == enclosed_volume(tet, faces)
     assert abs(enclosed_volume(tet, faces[:, ::-1]) + 1 / 6) < 1e-12
+
+
+def test_enclosed_volumes_are_each_meshs_own() -> None:
+    rng = np.random.default_rng(11)
+    meshes = []
+    for n in (4, 9, 30, 1):
+        pts = rng.normal(size=(n + 3, 3))
+        meshes.append((pts, rng.integers(0, n + 3, (n, 3))))
+    assert enclosed_volumes(meshes) == [enclosed_volume(p, t) for p, t in meshes]
+    assert enclosed_volumes([]) == []

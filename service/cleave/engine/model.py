@@ -13,7 +13,7 @@ from cleave.engine.output.glb import GlbNode, write_glb
 from cleave.engine.output.gltf_physics import BodyPhysics, principal_inertia
 from cleave.engine.placement.align import Alignment
 from cleave.prep.model import ConvexPiece, SurfaceMesh
-from cleave_geometry.triangles import enclosed_volume
+from cleave_geometry.triangles import enclosed_volumes
 
 FloatArray = NDArray[np.float64]
 
@@ -126,10 +126,12 @@ def shape_summary(fragments: list[Fragment]) -> dict[str, Any]:
     vertices of one, and the shapes' summed volume over their fragment's (median, p90,
     max less one: an upper bound of the excess, as shapes of one fragment may overlap).
     ``cleave fracture --json`` adds the exact figures (``collision_check``)."""
+    volumes = iter(
+        enclosed_volumes([(h.vertices, h.triangles) for f in fragments for h in f.hulls])
+    )
+    shape_volumes = [sum(next(volumes) for _ in f.hulls) for f in fragments]
     ratios = sorted(
-        sum(enclosed_volume(h.vertices, h.triangles) for h in f.hulls) / f.volume - 1.0
-        for f in fragments
-        if f.volume > 0
+        v / f.volume - 1.0 for f, v in zip(fragments, shape_volumes, strict=True) if f.volume > 0
     )
     counts = [len(f.hulls) for f in fragments]
 
