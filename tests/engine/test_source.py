@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import trimesh
 
 from cleave.engine.fracture import as_source
+from cleave.engine.source.inside import _count, _one_cell, _yz_grid, inside_surface
 from cleave.engine.source.surface import _edge_pairs, spatially_ordered
 from cleave.errors import FractureError
 from cleave.prep.model import SurfaceMesh
@@ -116,3 +118,25 @@ def test_spatial_order_keeps_unused_vertices_and_refuses_bad_indices() -> None:
     bad = SurfaceMesh(pos, tri + 3, None, s.corner_normals, s.materials, s.generated)
     with pytest.raises(FractureError, match="vertex"):
         spatially_ordered(bad)
+
+
+def test_point_queries_by_one_cell_and_by_the_grid_agree() -> None:
+    """Few queries test every triangle (a one-cell grid); the answers are the grid's, on
+    points inside, outside, at vertices, edge midpoints and on the box's faces."""
+    sphere = trimesh.creation.icosphere(subdivisions=4)
+    p = np.ascontiguousarray(sphere.vertices, dtype=np.float64)
+    t = np.ascontiguousarray(sphere.faces, dtype=np.int64)
+    rng = np.random.default_rng(5)
+    q = np.concatenate(
+        [
+            rng.uniform(-1.1, 1.1, (400, 3)),
+            p[:100],
+            0.5 * (p[t[:100, 0]] + p[t[:100, 1]]),
+            [[0.0, p[:, 1].max(), 0.0], [0.0, 0.0, p[:, 2].min()]],
+        ]
+    )
+    direct = _count(p, t, *_one_cell(p, t), q)
+    grid = _count(p, t, *_yz_grid(p, t), q)
+    assert np.array_equal(direct, grid)
+    assert direct[:400].any() and not direct[:400].all()
+    assert np.array_equal(inside_surface(p, t, q[:3]), grid[:3])

@@ -126,5 +126,23 @@ def inside_surface(
     q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     if len(tris) == 0 or len(q) == 0:
         return np.zeros(len(q), dtype=bool)
-    starts, items, origin, cell, dims = _yz_grid(p, tris)
+    few = len(tris) * len(q) <= _DIRECT_WORK
+    starts, items, origin, cell, dims = _one_cell(p, tris) if few else _yz_grid(p, tris)
     return np.asarray(_count(p, tris, starts, items, origin, cell, dims, q))
+
+
+#: Below this many (triangle, point) pairs a query tests every triangle (a grid of one
+#: cell): building the grid would cost more than it saves.
+_DIRECT_WORK = 500_000
+
+
+def _one_cell(
+    p: FloatArray, tris: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray, FloatArray, NDArray[np.int64]]:
+    """:func:`_yz_grid` with one cell (every triangle in it), the same origin and
+    extent: a ray crosses the same triangles, a point outside the box none."""
+    lo, hi = p[:, 1:].min(axis=0), p[:, 1:].max(axis=0)
+    ext = np.maximum(hi - lo, 1e-12 * max(float(np.max(hi - lo)), 1e-300))
+    starts = np.array([0, len(tris)], dtype=np.int64)
+    items = np.arange(len(tris), dtype=np.int64)
+    return starts, items, lo.astype(np.float64), ext.astype(np.float64), np.ones(2, dtype=np.int64)
