@@ -86,26 +86,58 @@ def _yz_grid(
     p: FloatArray, tris: NDArray[np.int64]
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray, FloatArray, NDArray[np.int64]]:
     """A (y, z) grid of the triangles' boxes: CSR ``(starts, items)``, origin, cell, dims."""
-    c = p[tris][:, :, 1:]
-    tlo, thi = c.min(axis=1), c.max(axis=1)
     lo, hi = p[:, 1:].min(axis=0), p[:, 1:].max(axis=0)
     ext = np.maximum(hi - lo, 1e-12 * max(float(np.max(hi - lo)), 1e-300))
     g = int(max(1, min(1024, np.sqrt(len(tris) / 2.0))))
     dims = np.array([g, g], dtype=np.int64)
     cell = ext / dims
-    a = np.clip(np.floor((tlo - lo) / cell), 0, dims - 1).astype(np.int64)
-    b = np.clip(np.floor((thi - lo) / cell), 0, dims - 1).astype(np.int64)
-    span = b - a + 1
-    counts = span[:, 0] * span[:, 1]
-    tri = np.repeat(np.arange(len(tris), dtype=np.int64), counts)
-    local = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-    cy = a[tri, 0] + local // span[tri, 1]
-    cz = a[tri, 1] + local % span[tri, 1]
-    flat = cy * dims[1] + cz
-    order = np.argsort(flat, kind="stable")
-    items = tri[order]
-    starts = np.searchsorted(flat[order], np.arange(g * g + 1)).astype(np.int64)
+    starts, items = _bin_triangles(
+        np.ascontiguousarray(p, dtype=np.float64),
+        np.ascontiguousarray(tris, dtype=np.int64),
+        lo.astype(np.float64),
+        cell.astype(np.float64),
+        g,
+    )
     return starts, items, lo.astype(np.float64), cell.astype(np.float64), dims
+
+
+@nb.njit(cache=True, nogil=True)
+def _cell_span(
+    p: np.ndarray, tris: np.ndarray, t: int, axis: int, lo: float, cell: float, g: int
+) -> tuple[int, int]:
+    """The first and last grid row the triangle's box covers along ``axis`` (y or z)."""
+    a, b, c = p[tris[t, 0], axis], p[tris[t, 1], axis], p[tris[t, 2], axis]
+    first = min(max(np.floor((min(a, b, c) - lo) / cell), 0.0), g - 1.0)
+    last = min(max(np.floor((max(a, b, c) - lo) / cell), 0.0), g - 1.0)
+    return int(first), int(last)
+
+
+@nb.njit(cache=True, nogil=True)
+def _bin_triangles(
+    p: np.ndarray, tris: np.ndarray, lo: np.ndarray, cell: np.ndarray, g: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every triangle listed in each ``g × g`` cell its (y, z) box covers: CSR
+    ``(starts, items)``, each cell's triangles in index order (a counting sort)."""
+    n = tris.shape[0]
+    span = np.empty((n, 4), dtype=np.int64)
+    starts = np.zeros(g * g + 1, dtype=np.int64)
+    for t in range(n):
+        y0, y1 = _cell_span(p, tris, t, 1, lo[0], cell[0], g)
+        z0, z1 = _cell_span(p, tris, t, 2, lo[1], cell[1], g)
+        span[t, 0], span[t, 1], span[t, 2], span[t, 3] = y0, y1, z0, z1
+        for cy in range(y0, y1 + 1):
+            for cz in range(z0, z1 + 1):
+                starts[cy * g + cz + 1] += 1
+    for k in range(g * g):
+        starts[k + 1] += starts[k]
+    fill = starts[:-1].copy()
+    items = np.empty(starts[g * g], dtype=np.int64)
+    for t in range(n):
+        for cy in range(span[t, 0], span[t, 1] + 1):
+            for cz in range(span[t, 2], span[t, 3] + 1):
+                items[fill[cy * g + cz]] = t
+                fill[cy * g + cz] += 1
+    return starts, items
 
 
 def inside_mesh(source: Source, points: FloatArray) -> NDArray[np.bool_]:
@@ -126,14 +158,14 @@ def inside_surface(
     q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     if len(tris) == 0 or len(q) == 0:
         return np.zeros(len(q), dtype=bool)
-    few = len(tris) * len(q) <= _DIRECT_WORK
+    few = len(q) <= _DIRECT_POINTS
     starts, items, origin, cell, dims = _one_cell(p, tris) if few else _yz_grid(p, tris)
     return np.asarray(_count(p, tris, starts, items, origin, cell, dims, q))
 
 
-#: Below this many (triangle, point) pairs a query tests every triangle (a grid of one
-#: cell): building the grid would cost more than it saves.
-_DIRECT_WORK = 500_000
+#: Up to this many points a query tests every triangle (a grid of one cell): building
+#: the grid (~0.1 µs a triangle) would cost more than it saves.
+_DIRECT_POINTS = 16
 
 
 def _one_cell(
