@@ -19,6 +19,7 @@ from cleave.engine._parallel import engine_ready
 from cleave.engine.islands.merge import RawIsland, merge_tiny
 from cleave.engine.physics.bodies import collision_hull, mass_properties
 from cleave.engine.placement._align_kernel import squared_distances, triangle_distances
+from cleave.engine.source.inside import inside_surface
 from cleave.prep.model import PreparedMesh
 from cleave_patterns import Pattern
 
@@ -40,11 +41,13 @@ def _cube(x0: float) -> Piece:
 def warm_kernels() -> None:
     """Run what a fracture may not reach: a tiny-island merge, the exact hull of a
     small fragment, the one-mesh mass properties, the inward normal's search (the first
-    fracture passes a direction); and start the engine's threads."""
+    fracture passes a direction), point-in-mesh queries; and start the engine's threads."""
     a = _cube(0.0)
     corners = np.ascontiguousarray(a.positions[a.triangles])
     squared_distances(corners.mean(axis=1), np.zeros(3))
     triangle_distances(np.zeros(3), corners)
+    inside_surface(a.positions, a.triangles, np.full((20, 3), 0.5))  # binned and direct
+    inside_surface(a.positions, a.triangles, np.full((1, 3), 0.5))
     merge_tiny([RawIsland(0, a), RawIsland(1, _cube(1.0))], 2.0, 1e-9)
     collision_hull(a.positions, 64)
     mass_properties(a.positions, a.triangles, 1.0)
