@@ -135,3 +135,24 @@ def test_building_needs_the_api_key_when_one_is_set(make_client: AppClient) -> N
     client = make_client(api_key="s3cret")
     res = client.post("/v1/meshes/sample/variants", json={"pattern": "uniform-64", "count": 2})
     assert_problem(res, 401, "unauthorized")
+
+
+def test_a_set_built_elsewhere_becomes_current_after_the_ttl(
+    spot_client: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Replicas share the store: one that cached a mesh's current set picks up a newer set
+    another replica built once ``CURRENT_TTL`` has passed, never sooner."""
+    from cleave.api import variant_sets
+    from cleave.api.variant_sets import VariantSets
+
+    client, mesh_id, set_id = spot_client
+    other = VariantSets(client.app.state.core)  # another replica's view of the store
+    assert other.current_set(mesh_id) == set_id
+    job = _build(client, mesh_id, pattern="uniform-64", count=2, seed=9)
+    assert job["status"] == "succeeded", job
+    newer = job["result"]["set_id"]
+    # (the last test of the module: the others expect the first set to be current)
+    assert client.get(f"/v1/meshes/{mesh_id}/variants").json()["current"] == newer
+    assert other.current_set(mesh_id) == set_id  # still within the TTL
+    monkeypatch.setattr(variant_sets, "CURRENT_TTL", 0.0)
+    assert other.current_set(mesh_id) == newer

@@ -22,6 +22,10 @@ from cleave.store import Artifact
 from cleave.variants import VariantIndex, build_variants
 from cleave_geometry.canonical import canonical_json
 
+#: How long a replica answers swaps from the current set it last looked up before it
+#: asks the store again (the store is shared by every replica; a swap is hot).
+CURRENT_TTL = 2.0
+
 
 class VariantSets:
     """The variant sets of every mesh, with an in-memory index per set."""
@@ -29,7 +33,8 @@ class VariantSets:
     def __init__(self, core: Core) -> None:
         self.core = core
         self._index: dict[str, VariantIndex] = {}
-        self._current: dict[str, str] = {}  # mesh ID -> set ID built last
+        # mesh ID -> (set ID built last, when the store said so)
+        self._current: dict[str, tuple[str, float]] = {}
         self._lock = threading.Lock()
 
     def start_build(
@@ -67,7 +72,7 @@ class VariantSets:
             core.store.put("variants", vset.id, data, meta)
             with self._lock:
                 self._index[vset.id] = VariantIndex.from_manifest(manifest)
-                self._current[mesh_id] = vset.id
+                self._current[mesh_id] = (vset.id, time.monotonic())
             return {
                 "set_id": vset.id,
                 "mesh_id": mesh_id,
@@ -91,11 +96,13 @@ class VariantSets:
         return data
 
     def current_set(self, mesh_id: str) -> str:
-        """The set swaps use by default: the one built last."""
+        """The set swaps use by default: the one built last (in the shared store: a set
+        another replica built is used here within ``CURRENT_TTL`` seconds)."""
+        now = time.monotonic()
         with self._lock:
             known = self._current.get(mesh_id)
-        if known is not None:
-            return known
+        if known is not None and now - known[1] < CURRENT_TTL:
+            return known[0]
         sets = self.sets(mesh_id)
         if not sets:
             raise NotFoundError(
@@ -103,8 +110,8 @@ class VariantSets:
                 f"POST /v1/meshes/{mesh_id}/variants"
             )
         with self._lock:
-            self._current.setdefault(mesh_id, sets[-1].id)
-            return self._current[mesh_id]
+            self._current[mesh_id] = (sets[-1].id, now)
+        return sets[-1].id
 
     def index(self, mesh_id: str, set_id: str | None = None) -> tuple[str, VariantIndex]:
         """``(set ID, index)`` for a swap on ``mesh_id`` (``set_id``: that set, checked)."""
