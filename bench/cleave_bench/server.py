@@ -6,10 +6,12 @@ import contextlib
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import click
 import httpx
@@ -17,10 +19,11 @@ import httpx
 
 @dataclass(frozen=True)
 class Server:
-    """A running server: its base URL and port."""
+    """A running server: its base URL, port and process ID."""
 
     url: str
     port: int
+    pid: int
 
 
 def free_port() -> int:
@@ -38,25 +41,29 @@ def served(store: Path, timeout: float = 300.0) -> Iterator[Server]:
     port = free_port()
     cmd = [sys.executable, "-m", "cleave.cli", "serve", "--host", "127.0.0.1", "--port",
            str(port), "--store", str(store), "--log-level", "warning"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    server = Server(f"http://127.0.0.1:{port}", port)
-    try:
-        _wait_ready(server.url, proc, timeout)
-        yield server
-    finally:
-        proc.terminate()
+    # stderr to a file, not a pipe: nobody reads a pipe while the bench runs, and a full
+    # one would stall the server
+    with tempfile.TemporaryFile() as log:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log)
+        server = Server(f"http://127.0.0.1:{port}", port, proc.pid)
         try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+            _wait_ready(server.url, proc, log, timeout)
+            yield server
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
 
 
-def _wait_ready(url: str, proc: subprocess.Popen[bytes], timeout: float) -> None:
+def _wait_ready(url: str, proc: subprocess.Popen[bytes], log: IO[bytes], timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while True:
         if proc.poll() is not None:
-            err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
+            log.seek(0)
+            err = log.read().decode(errors="replace")
             raise click.ClickException(f"the server exited during start-up: {err[-500:]}")
         try:
             if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:

@@ -26,7 +26,6 @@ import asyncio
 import dataclasses
 import itertools
 import math
-import os
 import statistics
 import tempfile
 import threading
@@ -129,7 +128,7 @@ def run(
         if clients:
             loaded = load(
                 server.url,
-                server.port,
+                server.pid,
                 request.url,
                 request.body,
                 samples.result_ids,
@@ -325,7 +324,7 @@ class _Target:
 
 def load(
     url: str,
-    port: int,
+    pid: int | None,
     fracture_path: str,
     body: Callable[[int], dict[str, Any]],
     stored: list[str],
@@ -337,7 +336,6 @@ def load(
     if not stored:
         raise click.ClickException("the load needs a stored result to read")
     target = _Target(fracture_path, body, list(stored), itertools.count(1_000_000))
-    pid = _server_pid(port)
     rss = _RssSampler(pid)
     rss.start()
     t0 = time.perf_counter()
@@ -425,22 +423,6 @@ async def _send_fracture(
             return r.status_code, r.headers, f"stream ended with {last.kind if last else 'nothing'}"
         target.stored.append(r.headers["cleave-result"])  # readable by the next GETs
         return r.status_code, r.headers, None
-
-
-def _server_pid(port: int) -> int | None:
-    """The process ID of this process's child ``cleave serve ... --port <port>``."""
-    me, wanted = os.getpid(), str(port).encode()
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            args = (entry / "cmdline").read_bytes().split(b"\0")
-        except (OSError, ValueError, IndexError):
-            continue  # gone meanwhile
-        if ppid == me and b"serve" in args and wanted in args:
-            return int(entry.name)
-    return None
 
 
 def _rss_mb(pid: int | None) -> float | None:

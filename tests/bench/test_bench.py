@@ -101,8 +101,6 @@ def test_fill_replaces_only_the_named_block() -> None:
         fill(doc, "y", "new")
 
 
-# served() leaves the server's stderr pipe to the garbage collector (bench/cleave_bench/server.py)
-@pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_service_load_reports_percentiles_statuses_and_rss(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -123,7 +121,7 @@ def test_service_load_reports_percentiles_statuses_and_rss(
     with served(tmp_path / "store", 300) as server:
         first = httpx.post(server.url + url, json=body(0), timeout=120)
         assert first.status_code == 200
-        out = load(server.url, server.port, url, body, [first.headers["cleave-result"]], 6, 2.0)
+        out = load(server.url, server.pid, url, body, [first.headers["cleave-result"]], 6, 2.0)
     assert out["violations"] == [] and out["clients"] == 6 and out["seconds"] >= 2.0
     assert out["routes"]["fracture"]["statuses"].get("503", 0) >= 1  # and honoured
     assert set(out["routes"]) == {"fracture", "result", "result_glb"}
