@@ -143,3 +143,25 @@ def test_unknown_and_malformed_ids(client: TestClient) -> None:
         assert r.headers["content-type"].startswith("application/problem+json")
     r = client.get("/v1/patterns/pat_123")
     assert_problem(r, 422, "validation-error", "pattern_id")
+
+
+def test_a_pattern_generated_by_another_replica_is_found_in_the_store(
+    make_client: AppClient,
+) -> None:
+    """Replicas share the store: a spec another replica generated is not refused as over
+    this one's limit, nor generated again; one deleted elsewhere is no longer named."""
+    from dataclasses import replace
+
+    from cleave.api.services.patterns import Patterns, spec_key
+
+    client = make_client()
+    core = client.app.state.core
+    other = Patterns(replace(core.settings, max_pattern_cells=10), core.store, core.pool)
+    made = client.post("/v1/patterns", json={"kind": "uniform", "cells": 12, "seed": 5})
+    assert made.status_code in (200, 201), made.text
+    pid = made.json()["id"]
+    spec = cp.PatternSpec.create("uniform", 12, 5)
+    other.check_size(spec)  # no 422 although over its limit: the store has it
+    assert other.create(spec).artifact.id == pid
+    core.store.delete("patterns", pid)
+    assert other._known_spec(spec_key(spec)) is None

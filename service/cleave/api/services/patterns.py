@@ -72,10 +72,28 @@ class Patterns:
                 self._names[name] = pid
         return Created(art, not existed)
 
+    def _known_spec(self, key: str) -> str | None:
+        """The stored pattern generated from spec ``key``: as this process remembers it
+        (still stored), else as the store lists it (another replica may have made it);
+        ``None`` when there is none."""
+        with self._lock:
+            known = self._spec_ids.get(key)
+        if known is not None and self.store.exists("patterns", known):
+            return known
+        found = next(
+            (a.id for a in self.store.list("patterns") if a.meta.get("spec_key") == key), None
+        )
+        with self._lock:
+            if found is None:
+                self._spec_ids.pop(key, None)  # deleted (here or on another replica)
+            else:
+                self._spec_ids[key] = found
+        return found
+
     def create(self, spec: cp.PatternSpec, name: str | None = None) -> Created:
         """Generate (or find) the pattern for ``spec``; run in a worker."""
-        known = self._spec_ids.get(spec_key(spec))
-        if known is not None and self.store.exists("patterns", known):
+        known = self._known_spec(spec_key(spec))
+        if known is not None:
             return Created(self.store.info("patterns", known), False)
         pattern = cp.generate(spec)
         return self._store(pattern, cp.to_bytes(pattern), name)
@@ -83,7 +101,7 @@ class Patterns:
     def check_size(self, spec: cp.PatternSpec) -> None:
         """Refuse a generation request over the service's cell limit (before any work)."""
         limit = self.settings.max_pattern_cells
-        if spec.cells > limit and self._spec_ids.get(spec_key(spec)) is None:
+        if spec.cells > limit and self._known_spec(spec_key(spec)) is None:
             raise ProblemError(
                 422,
                 f"cells ({spec.cells}) is over this service's generation limit of {limit}; "
@@ -143,7 +161,7 @@ class Patterns:
             return await self.pool.run(self.resolve, ref)
         kind, cells, seed, region, extra = pattern_spec_args(ref)
         spec = cp.PatternSpec.create(kind, cells, seed, region, **extra)
-        known = self._spec_ids.get(spec_key(spec))
+        known = self._known_spec(spec_key(spec))
         if known is not None:
             return known
         self.check_size(spec)
