@@ -353,7 +353,10 @@ def test_bench_table_has_the_compact_column_only_with_its_figures() -> None:
     from cleave_bench.table import fracture_table
 
     report = json.loads((REPO / "docs" / "bench" / "fracture.json").read_text())
-    assert "compact KB" not in fracture_table(report)  # the committed JSON's table as it was
+    for case in report["cases"]:  # as a bench from before the compact output wrote it
+        case.pop("compact_glb_bytes", None)
+        case.pop("compact_ms", None)
+    assert "compact KB" not in fracture_table(report)
     for case in report["cases"]:
         case["compact_glb_bytes"] = case["glb_bytes"] // 4
     lines = fracture_table(report).splitlines()
