@@ -215,6 +215,20 @@ class Run:
             yield f.id, bytes(to_bytes(mesh))
 
 
+@dataclass(frozen=True)
+class Finished:
+    """A run whose fragments are all made: what storing its result takes (``glb``: the
+    result's GLB when already encoded)."""
+
+    id: str
+    source: str
+    pattern_id: str
+    run: Run
+    fragments: list[FragmentOut]
+    timings: dict[str, float]
+    glb: bytes | None = None
+
+
 def set_engine_threads(threads: int | None) -> None:
     """Split one fracture over ``threads`` (1 to 8); ``None``: the environment's setting."""
     from cleave.engine import set_engine_threads as set_threads

@@ -34,6 +34,16 @@ class Fracture:
         cells = results.patterns.info(pattern_id).meta.get("cells")
         self._head = {"mesh": source, "pattern": pattern_id, "result": self.id, "cells": cells}
 
+    def _finished(
+        self,
+        run: backend.Run,
+        made: list[backend.FragmentOut],
+        timings: dict[str, float],
+        glb: bytes | None = None,
+    ) -> backend.Finished:
+        """This request's finished run, to be stored."""
+        return backend.Finished(self.id, self.source, self.pattern_id, run, made, timings, glb)
+
     async def cached(self) -> bool:
         """Whether the result is stored (once a write of it in progress is done); a stored
         one counts as read (retention) and as a cache hit (metrics)."""
@@ -60,9 +70,8 @@ class Fracture:
             whole = run.result_glb()
             seconds = time.perf_counter() - started
             results.fractured(seconds, len(made), run.fallback)
-            results.store_later(
-                self.id, self.source, self.pattern_id, run, made, {"total": seconds}, whole
-            ).result()
+            done = self._finished(run, made, {"total": seconds}, whole)
+            results.store_later(done).result()
             return whole
 
         return await results.pool.run(compute)
@@ -120,9 +129,7 @@ class Fracture:
             results.fractured(total, len(made), holder[0].fallback)
             results.replays.put(rid, b"".join(f.frame for f in made))
             # written through: TAIL acknowledges a stored result (a failure is a FAIL)
-            stored = results.store_later(
-                rid, self.source, self.pattern_id, holder[0], made, timings
-            )
+            stored = results.store_later(self._finished(holder[0], made, timings))
             await asyncio.wrap_future(stored)
             yield frames.trailer(fragments=len(made), cached=False, timings=timings)
         except Exception as exc:

@@ -115,26 +115,18 @@ class Results:
         """A stored result's or fragment's GLB."""
         return self.store.get(kind, id)
 
-    def store_later(
-        self,
-        rid: str,
-        source: str,
-        pattern_id: str,
-        run: backend.Run,
-        fragments: list[backend.FragmentOut],
-        timings: dict[str, float],
-        glb: bytes | None = None,
-    ) -> Future[Artifact]:
+    def store_later(self, done: backend.Finished) -> Future[Artifact]:
         """Write a finished result on a store writer; lookups of the result or its
         fragments wait for it (:meth:`settle`), so none ever sees it half-written. The
         fracture routes wait for the future before they acknowledge the result (the
         stream's ``TAIL``, the GLB); a failure is logged, counted and raised as a
         :class:`StoreError`, so the client sees it."""
-        ids = [rid, *(f.id for f in fragments)]
+        rid = done.id
+        ids = [rid, *(f.id for f in done.fragments)]
 
         def write() -> Artifact:
             try:
-                return self.store_result(rid, source, pattern_id, run, fragments, timings, glb)
+                return self.store_result(done)
             except Exception as exc:
                 log.error("storing result %s failed: %s", rid, exc, exc_info=exc)
                 if self.on_store_failure is not None:
@@ -154,21 +146,14 @@ class Results:
                 self.pending[key] = future
         return future
 
-    def store_result(
-        self,
-        rid: str,
-        source: str,
-        pattern_id: str,
-        run: backend.Run,
-        fragments: list[backend.FragmentOut],
-        timings: dict[str, float],
-        glb: bytes | None = None,
-    ) -> Artifact:
+    def store_result(self, done: backend.Finished) -> Artifact:
         """Store the fragments, their meshes, then the result (last: a result exists only
-        when whole). Fragments can be recomputed, so they skip the flush to disk."""
+        when whole). The fragments and meshes are flushed to disk in the background
+        (``durable=False``); the result's own put waits for them before it lands."""
+        rid, run = done.id, done.run
         if self.store.exists("results", rid):
             return self.store.info("results", rid)
-        for f in fragments:
+        for f in done.fragments:
             record = {**f.meta, "result_id": rid}
             self.store.put("fragments", f.id, f.glb, record, durable=False)
         for fid, blob in run.sources():
@@ -176,18 +161,18 @@ class Results:
         summary = run.summary()
         meta: dict[str, Any] = {
             "id": rid,
-            "source": source,
-            "pattern_id": pattern_id,
+            "source": done.source,
+            "pattern_id": done.pattern_id,
             "stored_at": round(time.time(), 3),
             "request": run.request.to_json(),
-            "fragments": [f.id for f in fragments],
+            "fragments": [f.id for f in done.fragments],
             "engine": {
                 k: summary.get(k)
                 for k in ("id", "triangles", "volume", "mass", "kernel", "fallback", "collision")
             },
-            "timings": {k: round(v, 6) for k, v in timings.items()},
+            "timings": {k: round(v, 6) for k, v in done.timings.items()},
         }
-        return self.store.put("results", rid, glb or run.result_glb(), meta)
+        return self.store.put("results", rid, done.glb or run.result_glb(), meta)
 
     def stored_fragments(self, rid: str) -> list[backend.FragmentOut]:
         """The fragments of a stored result, from the store."""
