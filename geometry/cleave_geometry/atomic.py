@@ -29,13 +29,8 @@ def write_atomic(
     folder = target.parent
     prefix = f".{target.name}." if tmp_prefix is None else tmp_prefix
     suffix = ".tmp" if tmp_prefix is None else ""
-    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
+    tmp = write_temp(folder, data, flush=durable, prefix=prefix, suffix=suffix)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            if durable:
-                os.fsync(fh.fileno())
         os.chmod(tmp, _default_mode() if mode is None else mode)  # mkstemp creates 0600
         os.replace(tmp, target)
     except BaseException:
@@ -43,8 +38,27 @@ def write_atomic(
             os.unlink(tmp)
         raise
     if durable:
-        _fsync_dir(folder)
+        fsync_dir(folder, strict=False)
     return target
+
+
+def write_temp(
+    folder: str | os.PathLike[str], data: bytes, *, flush: bool, prefix: str, suffix: str = ""
+) -> str:
+    """A new temporary file (mode 0600) in ``folder`` holding ``data``, flushed to disk
+    (``fsync``) when ``flush``; its path. Removed again if writing fails."""
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            if flush:
+                os.fsync(fh.fileno())
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return tmp
 
 
 def _default_mode() -> int:
@@ -53,17 +67,22 @@ def _default_mode() -> int:
     return 0o666 & ~umask
 
 
-def _fsync_dir(folder: Path) -> None:
-    """Make the rename itself durable (a no-op where folders cannot be opened)."""
+def fsync_dir(folder: str | os.PathLike[str], *, strict: bool = True) -> None:
+    """Flush ``folder``'s entries (the renames into it) to disk. ``strict=False``: a
+    no-op where folders cannot be opened or flushed, instead of an ``OSError``."""
     try:
         fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     except OSError:
+        if strict:
+            raise
         return
     try:
-        with contextlib.suppress(OSError):
-            os.fsync(fd)
+        os.fsync(fd)
+    except OSError:
+        if strict:
+            raise
     finally:
         os.close(fd)
 
 
-__all__ = ["write_atomic"]
+__all__ = ["fsync_dir", "write_atomic", "write_temp"]

@@ -30,7 +30,6 @@ import contextlib
 import hashlib
 import json
 import os
-import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -41,7 +40,7 @@ from typing import Any
 from cleave.cache import LRU
 from cleave.errors import NotFoundError, StoreError
 from cleave.store.base import KINDS, LISTED, Artifact, Kind, Store, check_id, check_job_id
-from cleave_geometry.atomic import write_atomic
+from cleave_geometry.atomic import fsync_dir, write_atomic, write_temp
 from cleave_geometry.canonical import canonical_json
 
 INDEX = "index.jsonl"
@@ -82,7 +81,7 @@ class LocalStore(Store):
             self.root.mkdir(parents=True, exist_ok=True)
             new = [kind for kind in KINDS if self._make_folder(self.root / kind)]
             if new and self.durable:
-                _fsync_dir(self.root)
+                fsync_dir(self.root)
         except OSError as exc:
             raise StoreError(f"cannot create the store at {self.root}: {exc.strerror}") from exc
         self._clean()
@@ -214,9 +213,9 @@ class LocalStore(Store):
             first = not path.exists()
             _replace(path, canonical_json(state), self.durable)
             if self.durable and (durable or first):
-                _fsync_dir(path.parent)
+                fsync_dir(path.parent)
                 if new_folder:
-                    _fsync_dir(self.root)
+                    fsync_dir(self.root)
         except OSError as exc:
             raise StoreError(f"cannot store job {id}: {exc.strerror or exc}") from exc
 
@@ -291,7 +290,7 @@ class LocalStore(Store):
                 del temps[0]
             if flush_folders:
                 for changed_folder in changed:
-                    _fsync_dir(changed_folder)
+                    fsync_dir(changed_folder)
         except OSError as exc:
             with contextlib.suppress(OSError):
                 if not record_path.exists():
@@ -360,7 +359,7 @@ class LocalStore(Store):
             raise failures[0]
         assert self._flusher is not None  # it ran the writes
         try:
-            list(self._flusher.map(_fsync_dir, folders))
+            list(self._flusher.map(fsync_dir, folders))
         except OSError as exc:
             raise StoreError(f"cannot flush the store to disk: {exc.strerror or exc}") from exc
 
@@ -443,18 +442,7 @@ class LocalStore(Store):
 def _flushed_temp(folder: Path, data: bytes, flush: bool) -> str:
     """A new temporary file in ``folder`` holding ``data`` (flushed to disk when
     ``flush``); its path."""
-    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=folder)  # mode 0600
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            if flush:
-                os.fsync(fh.fileno())
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return tmp
+    return write_temp(folder, data, flush=flush, prefix=_TMP_PREFIX)
 
 
 def _replace(path: Path, data: bytes, flush: bool) -> None:
@@ -467,15 +455,6 @@ def _replace(path: Path, data: bytes, flush: bool) -> None:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-
-
-def _fsync_dir(folder: Path) -> None:
-    """Flush ``folder``'s entries (the renames into it) to disk."""
-    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _record(a: Artifact) -> dict[str, Any]:
