@@ -14,12 +14,13 @@ import time
 import urllib.error
 import urllib.request
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+from cleave.store import LocalStore, Store
 from cleave.store.s3 import S3Options, S3Store
 from tests.live_server import free_port
 
@@ -147,3 +148,17 @@ def minio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Minio]:
 def s3_prefix() -> str:
     """A fresh prefix in the session bucket: each test sees an empty store."""
     return f"t-{uuid.uuid4().hex[:12]}"
+
+
+#: ``open()`` a store at the test's location; called again, a second replica of it.
+Opener = Callable[[], Store]
+
+
+@pytest.fixture(params=["local", "s3"])
+def opener(request: pytest.FixtureRequest, tmp_path: Path) -> Opener:
+    """Both backends: a local directory, and a prefix of the real MinIO."""
+    if request.param == "local":
+        return lambda: LocalStore(tmp_path / "store")
+    minio: Minio = request.getfixturevalue("minio")
+    prefix: str = request.getfixturevalue("s3_prefix")
+    return lambda: minio.store(prefix)

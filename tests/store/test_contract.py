@@ -5,31 +5,18 @@ from __future__ import annotations
 import hashlib
 import os
 import threading
-from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from typing import Any
 
 import pytest
 
 from cleave.errors import NotFoundError
-from cleave.store import LocalStore, Store
+from cleave.store import Store
+from tests.store.conftest import Opener
 
 ID = "pat_" + "ab" * 16
 ID2 = "pat_" + "cd" * 16
 MESH = "msh_" + "ef" * 16
-
-#: ``open()`` a store at the test's location; called again, a second replica of it.
-Opener = Callable[[], Store]
-
-
-@pytest.fixture(params=["local", "s3"])
-def opener(request: pytest.FixtureRequest, tmp_path: Path) -> Opener:
-    if request.param == "local":
-        return lambda: LocalStore(tmp_path / "store")
-    minio = request.getfixturevalue("minio")
-    prefix = request.getfixturevalue("s3_prefix")
-    return lambda: minio.store(prefix)
 
 
 @pytest.fixture

@@ -5,25 +5,13 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
 from pathlib import Path
-
-import pytest
 
 from cleave.api.retention import Retention
 from cleave.store import LocalStore, Store
+from tests.store.conftest import Opener
 
-Opener = Callable[[], Store]
 IDS = [f"res_{i:032x}" for i in (1, 2, 3)]
-
-
-@pytest.fixture(params=["local", "s3"])
-def opener(request: pytest.FixtureRequest, tmp_path: Path) -> Opener:
-    if request.param == "local":
-        return lambda: LocalStore(tmp_path / "store")
-    minio = request.getfixturevalue("minio")
-    prefix = request.getfixturevalue("s3_prefix")
-    return lambda: minio.store(prefix)
 
 
 def _stored(store: Store) -> None:
