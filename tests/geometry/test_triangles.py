@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cleave_geometry import cube
+from cleave_geometry._triangle_kernel import triangle_normal
 from cleave_geometry.triangles import corner_volume, cross, enclosed_volume, enclosed_volumes
 
 
@@ -38,3 +39,11 @@ def test_enclosed_volumes_are_each_meshs_own() -> None:
         meshes.append((pts, rng.integers(0, n + 3, (n, 3))))
     assert enclosed_volumes(meshes) == [enclosed_volume(p, t) for p, t in meshes]
     assert enclosed_volumes([]) == []
+
+
+def test_the_compiled_triangle_normal_is_the_edges_cross_product() -> None:
+    rng = np.random.default_rng(13)
+    p = rng.normal(size=(30, 3))
+    for a, b, c in rng.integers(0, 30, (50, 3)).tolist():
+        got = np.array(triangle_normal(p, a, b, c))
+        assert np.array_equal(got, cross(p[b] - p[a], p[c] - p[a]))

@@ -21,6 +21,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from cleave_geometry._triangle_kernel import triangle_normal
 from cleave_geometry.buffers import grow
 
 MAXP = 96
@@ -440,15 +441,7 @@ def _edge_point(key: Key, nf: int, p: np.ndarray, en: np.ndarray, ed: np.ndarray
 @nb.njit(cache=True)
 def _triangle_plane(p: np.ndarray, a: int, b: int, c: int) -> tuple[float, float, float, float]:
     """The plane ``tn . x = td`` of triangle ``a, b, c`` (normal not normalised)."""
-    e10 = p[b, 0] - p[a, 0]
-    e11 = p[b, 1] - p[a, 1]
-    e12 = p[b, 2] - p[a, 2]
-    e20 = p[c, 0] - p[a, 0]
-    e21 = p[c, 1] - p[a, 1]
-    e22 = p[c, 2] - p[a, 2]
-    tn0 = e11 * e22 - e12 * e21
-    tn1 = e12 * e20 - e10 * e22
-    tn2 = e10 * e21 - e11 * e20
+    tn0, tn1, tn2 = triangle_normal(p, a, b, c)
     td = tn0 * p[a, 0] + tn1 * p[a, 1] + tn2 * p[a, 2]
     return tn0, tn1, tn2, td
 

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cleave.engine.source.surface import Source
+from cleave_geometry._triangle_kernel import triangle_normal
 
 FloatArray = NDArray[np.float64]
 
@@ -53,15 +54,7 @@ def _count(
             if not ((o1 > 0 and o2 > 0 and o3 > 0) or (o1 < 0 and o2 < 0 and o3 < 0)):
                 continue
             # x of the triangle's plane at (qy, qz)
-            e1x = p[a1, 0] - p[a0, 0]
-            e1y = p[a1, 1] - p[a0, 1]
-            e1z = p[a1, 2] - p[a0, 2]
-            e2x = p[a2, 0] - p[a0, 0]
-            e2y = p[a2, 1] - p[a0, 1]
-            e2z = p[a2, 2] - p[a0, 2]
-            nx = e1y * e2z - e1z * e2y
-            ny = e1z * e2x - e1x * e2z
-            nz = e1x * e2y - e1y * e2x
+            nx, ny, nz = triangle_normal(p, a0, a1, a2)
             if nx == 0.0:
                 continue
             x = p[a0, 0] - (ny * (qy - p[a0, 1]) + nz * (qz - p[a0, 2])) / nx
