@@ -93,17 +93,22 @@ def test_zero_or_unset_engine_threads_means_the_cores(monkeypatch: pytest.Monkey
 def test_fracture_bytes_do_not_depend_on_the_thread_count(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    """Also a local fracture: its remainder's shapes are shared by the threads."""
     pm = prepared("spot.obj")
     pattern = cleave_patterns.build("uniform-200")
-    out = []
-    for threads in ("1", "2", "3"):
-        monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
-        r = fracture(
-            pm, pattern, FractureRequest(centre(pm), None, None, covering_scale(pm) / 2, 3)
-        )
-        assert not r.fallback
-        out.append(r.to_glb())
-    assert out[0] == out[1] == out[2]
+    size = float(np.max(np.subtract(*pm.bounds[::-1])))
+    requests = [
+        FractureRequest(centre(pm), None, None, covering_scale(pm) / 2, 3),
+        FractureRequest(centre(pm), None, 0.15 * size, None, 4),
+    ]
+    for request in requests:
+        out = []
+        for threads in ("1", "2", "3"):
+            monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
+            r = fracture(pm, pattern, request)
+            assert not r.fallback
+            out.append(r.to_glb())
+        assert out[0] == out[1] == out[2]
 
 
 def test_set_engine_threads_overrides_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:

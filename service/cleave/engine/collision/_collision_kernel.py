@@ -651,12 +651,13 @@ def _volume(v: np.ndarray, t: np.ndarray) -> float:
     return total / 6.0
 
 
-Acc = tuple[Any, Any, Any, Any, Any, Any, Any]
+Acc = tuple[Any, Any, Any, Any, Any, Any, Any, Any]
 
 
 @nb.njit(cache=True, nogil=True)
 def _acc_new() -> Any:
-    """An empty shape accumulator: buffers and counts ``[vertices, triangles, shapes]``."""
+    """An empty shape accumulator: buffers (vertices, triangles, their offsets, fragment,
+    volume, slot) and counts ``[vertices, triangles, shapes]``."""
     return (
         np.empty((1024, 3)),
         np.empty((2048, 3), dtype=np.int32),
@@ -665,13 +666,15 @@ def _acc_new() -> Any:
         np.zeros(64, dtype=np.int64),
         np.zeros(64),
         np.zeros(3, dtype=np.int64),
+        np.zeros(64, dtype=np.int64),
     )
 
 
 @nb.njit(cache=True, nogil=True)
-def _emit_shape(acc: Any, v: np.ndarray, t: np.ndarray, f: int) -> Any:
-    """``acc`` with shape ``v, t`` of fragment ``f`` appended (buffers grown)."""
-    out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n = acc
+def _emit_shape(acc: Any, v: np.ndarray, t: np.ndarray, f: int, slot: int) -> Any:
+    """``acc`` with shape ``v, t`` of fragment ``f`` (from ``slot``; -1: its one shape)
+    appended (buffers grown)."""
+    out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n, shape_s = acc
     nvt, ntt, ns = n[0], n[1], n[2]
     out_v = grow(out_v, nvt + v.shape[0])
     out_t = grow(out_t, ntt + t.shape[0])
@@ -681,20 +684,22 @@ def _emit_shape(acc: Any, v: np.ndarray, t: np.ndarray, f: int) -> Any:
     shape_t = grow(shape_t, ns + 2)
     shape_f = grow(shape_f, ns + 1)
     shape_vol = grow(shape_vol, ns + 1)
+    shape_s = grow(shape_s, ns + 1)
+    shape_s[ns] = slot
     shape_v[ns + 1] = nvt + v.shape[0]
     shape_t[ns + 1] = ntt + t.shape[0]
     shape_f[ns] = f
     shape_vol[ns] = _volume(v, t)
     n[0], n[1], n[2] = nvt + v.shape[0], ntt + t.shape[0], ns + 1
-    return out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n
+    return out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n, shape_s
 
 
 @nb.njit(cache=True, nogil=True)
 def _acc_result(
     acc: Any,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The accumulated shapes, trimmed."""
-    out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n = acc
+    out_v, out_t, shape_v, shape_t, shape_f, shape_vol, n, shape_s = acc
     nvt, ntt, ns = n[0], n[1], n[2]
     return (
         out_v[:nvt].copy(),
@@ -703,6 +708,7 @@ def _acc_result(
         shape_t[: ns + 1].copy(),
         shape_f[:ns].copy(),
         shape_vol[:ns].copy(),
+        shape_s[:ns].copy(),
     )
 
 
@@ -729,14 +735,18 @@ def fragment_shapes(
     eps: float,
     dirs: np.ndarray,
     skip_whole: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    part: int,
+    parts: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The shapes of fragments ``f0..f1``: ``(vertices, triangles, vertex offsets,
-    triangle offsets, fragment, volume)`` per shape (triangles index the shape's own
-    vertices). A fragment within one cell whose one shape (of all its vertices) exceeds
-    it by at most ``single`` keeps that shape; any other gets one shape per slot it
-    reaches. ``extra``: ``(offsets per fragment, slot, points)`` of the slots' extra
-    points; ``dirs``: the directions whose farthest points guide each shape;
-    ``skip_whole``: no shapes for the whole-space region (the caller uses the hulls)."""
+    triangle offsets, fragment, volume, slot)`` per shape (triangles index the shape's
+    own vertices). A fragment within one cell whose one shape (of all its vertices)
+    exceeds it by at most ``single`` keeps that shape (slot -1); any other gets one shape
+    per slot it reaches. ``extra``: ``(offsets per fragment, slot, points)`` of the
+    slots' extra points; ``dirs``: the directions whose farthest points guide each
+    shape; ``skip_whole``: no shapes for the whole-space region (the caller uses the
+    hulls). ``part`` of ``parts``: only every ``parts``-th slot that holds points,
+    starting at the ``part``-th (1: all; a large fragment is shared by threads so)."""
     n_hulls = hs[3].shape[0]
     rp_off, rp = reg[3], reg[4]
     buffers = (clipk.poly_buffers(), clipk.poly_buffers(), clipk.work_buffers())
@@ -752,7 +762,8 @@ def fragment_shapes(
             cell_planes = rp[rp_off[r] : rp_off[r + 1]]
             v, t = _shape(pos[v0:v1], cell_planes, budget, eps, buffers, dirs)
             if t.shape[0] >= 4 and _volume(v, t) <= (1.0 + single) * fvol[f]:
-                acc = _emit_shape(acc, v, t, f)
+                if part == 0:
+                    acc = _emit_shape(acc, v, t, f, -1)
                 continue
         c_off, c_hull, c_in = triangle_candidates(
             pos, tris, src, toff[f], toff[f + 1], v0, v1, hs, eps
@@ -780,9 +791,13 @@ def fragment_shapes(
             ex_slot[ex_off[f] : ex_off[f + 1]], ex_off[f + 1] - ex_off[f], n_slots
         )
         stamp = np.full(v1 - v0, -1, dtype=np.int64)
+        taken = 0
         for s in range(n_slots):
             n_extra = e_start[s + 1] - e_start[s]
             if start[s + 1] == start[s] and n_extra == 0:
+                continue
+            taken += 1
+            if (taken - 1) % parts != part:
                 continue
             j, rl = s % n_hulls, s // n_hulls
             planes_buf = _slot_planes(j, regs[rl], simple[f], hs, reg, planes_buf)
@@ -809,7 +824,7 @@ def fragment_shapes(
             r = regs[rl]
             v, t = _shape(pts[:n], rp[rp_off[r] : rp_off[r + 1]], budget, eps, buffers, dirs)
             if t.shape[0] >= 4:
-                acc = _emit_shape(acc, v, t, f)
+                acc = _emit_shape(acc, v, t, f, s)
     return _acc_result(acc)
 
 

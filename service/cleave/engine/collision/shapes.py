@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._parallel import run_parts, split_weighted
+from cleave.engine._parallel import engine_threads, run_parts, split_weighted
 from cleave.engine.collision import _collision_kernel as kern
 from cleave.engine.collision.merge import merge_shapes
 from cleave.engine.collision.pieces import Piece, clip_buffers, piece_planes, piece_volume
@@ -488,7 +488,7 @@ def _shapes(
 
     fvol = np.array([p.volume for p in parts], dtype=np.float64)
 
-    def run(f0: int, f1: int) -> tuple[Any, ...]:
+    def run(f0: int, f1: int, part: int, of: int) -> tuple[Any, ...]:
         out: tuple[Any, ...] = kern.fragment_shapes(
             pos,
             tris,
@@ -511,14 +511,46 @@ def _shapes(
             hs.eps,
             GUIDE_DIRECTIONS,
             direct,
+            part,
+            of,
         )
         return out
 
     out: list[list[Shape]] = [[] for _ in parts]
-    for v, t, vo, to, frag, vol in run_parts(run, split_weighted(np.diff(toff))):
-        for i, f in enumerate(frag.tolist()):
-            out[f].append((v[vo[i] : vo[i + 1]], t[to[i] : to[i + 1]], float(vol[i])))
+    units = _work_units(np.diff(toff), simple)
+    shared: dict[int, list[tuple[int, Shape]]] = {f: [] for f, _, _, of in units if of > 1}
+    for v, t, vo, to, frag, vol, slot in run_parts(run, units):
+        for i, (f, s) in enumerate(zip(frag.tolist(), slot.tolist(), strict=True)):
+            shape = (v[vo[i] : vo[i + 1]], t[to[i] : to[i + 1]], float(vol[i]))
+            if f in shared:
+                shared[f].append((s, shape))
+            else:
+                out[f].append(shape)
+    for f, rows in shared.items():  # in slot order, as one part would have made them
+        out[f] = [shape for _, shape in sorted(rows, key=lambda row: row[0])]
     return out
+
+
+def _work_units(weights: IntArray, simple: NDArray[np.bool_]) -> list[tuple[int, int, int, int]]:
+    """``(f0, f1, part, parts)`` for the shapes' kernel: runs of fragments of about equal
+    weight (triangles), and every fragment not within one cell that outweighs a thread's
+    share (a local fracture's remainder) alone, its slots shared by every thread."""
+    threads = engine_threads()
+    total = int(weights.sum())
+    heavy = [
+        f
+        for f in range(len(weights))
+        if threads > 1 and not simple[f] and weights[f] * threads > total
+    ]
+    units: list[tuple[int, int, int, int]] = []
+    lo = 0
+    for f in [*heavy, len(weights)]:
+        if f > lo:
+            units += [(lo + a, lo + b, 0, 1) for a, b in split_weighted(weights[lo:f])]
+        if f < len(weights):
+            units += [(f, f + 1, part, threads) for part in range(threads)]
+        lo = f + 1
+    return units
 
 
 def _concat_meshes(parts: list[FragmentPart], ref: FloatArray) -> tuple[Any, ...]:
