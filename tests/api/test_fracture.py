@@ -191,11 +191,11 @@ def test_failure_after_the_status_line_is_a_fail_frame(
     real = backend.fragment_out
     calls = {"n": 0}
 
-    def flaky(fragment: Any) -> backend.FragmentOut:
+    def flaky(fragment: Any, compact: bool = False) -> backend.FragmentOut:
         calls["n"] += 1
         if calls["n"] == 3:
             raise RuntimeError("disk on fire at /secret/path")
-        return real(fragment)
+        return real(fragment, compact)
 
     monkeypatch.setattr(backend, "fragment_out", flaky)
     body = {**BODY, "seed": 999}

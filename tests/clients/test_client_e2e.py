@@ -169,11 +169,11 @@ def test_failure_mid_stream_raises_stream_error(
     real = backend.fragment_out
     count = {"n": 0}
 
-    def flaky(fragment: Any) -> backend.FragmentOut:
+    def flaky(fragment: Any, compact: bool = False) -> backend.FragmentOut:
         count["n"] += 1
         if count["n"] == 2:
             raise RuntimeError("kaboom")
-        return real(fragment)
+        return real(fragment, compact)
 
     monkeypatch.setattr(backend, "fragment_out", flaky)
     with Client(live.url) as client:

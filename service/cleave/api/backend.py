@@ -179,7 +179,7 @@ class Run:
         self.stream = fracture_stream(self.target, self.pattern, self.request)
         compact = self.request.options.compact
         for fragment in self.stream.fragments():
-            yield fragment_out(fragment, compact=True) if compact else fragment_out(fragment)
+            yield fragment_out(fragment, compact)
 
     @property
     def fallback(self) -> dict[str, str] | None:
