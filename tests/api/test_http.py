@@ -6,7 +6,7 @@ import pytest
 from starlette.requests import Request
 
 from cleave.api.errors import NotAcceptableError
-from cleave.api.http import etag_matches, negotiate
+from cleave.api.http import accepts_with, etag_matches, negotiate
 
 OFFERED = ["application/vnd.cleave.fragments", "model/gltf-binary"]
 
@@ -47,3 +47,22 @@ def test_if_none_match() -> None:
     assert etag_matches(_request(if_none_match="*"), tag)
     assert not etag_matches(_request(if_none_match='"other"'), tag)
     assert not etag_matches(_request(), tag)
+
+
+@pytest.mark.parametrize(
+    ("accept", "asked"),
+    [
+        ("model/gltf-binary; compression=meshopt", True),
+        ('Model/GLTF-Binary;compression="meshopt";q=0.5', True),
+        ("application/vnd.cleave.fragments, model/gltf-binary; compression = meshopt", True),
+        ("model/gltf-binary", False),
+        ("model/gltf-binary; compression=meshopt; q=0", False),
+        ("model/gltf-binary; compression=meshopt; q=0.000", False),
+        ("model/gltf-binary; compression=draco", False),
+        ("model/*; compression=meshopt", False),
+        ("", False),
+    ],
+)
+def test_accepts_with_a_parameter(accept: str, asked: bool) -> None:
+    request = _request(accept=accept)
+    assert accepts_with(request, "model/gltf-binary", "compression=meshopt") is asked

@@ -69,6 +69,16 @@ def negotiate(request: Request, offered: list[str]) -> str:
     return chosen
 
 
+def accepts_with(request: Request, media: str, param: str) -> bool:
+    """Whether ``Accept`` lists ``media`` with the parameter ``param`` (``name=value``;
+    spaces and quotes ignored) at a quality above 0."""
+    for part in request.headers.get("accept", "").split(","):
+        bits = [b.strip().replace(" ", "").replace('"', "").lower() for b in part.split(";")]
+        if bits[0] == media and param in bits[1:] and _q_value(bits[1:]) > 0:
+            return True
+    return False
+
+
 def _accept_ranges(accept: str) -> list[tuple[float, int, str]]:
     """``(quality, position, media range)`` of each range an ``Accept`` header lists."""
     ranges: list[tuple[float, int, str]] = []

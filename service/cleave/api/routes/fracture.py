@@ -12,7 +12,7 @@ from starlette.responses import StreamingResponse
 from cleave.api import backend, frames
 from cleave.api.core import Core
 from cleave.api.deps import ArtifactId, CoreDep, JsonBody, MeshId, WriteAccess
-from cleave.api.http import immutable, immutable_json, immutable_loaded, negotiate
+from cleave.api.http import accepts_with, immutable, immutable_json, immutable_loaded, negotiate
 from cleave.api.schemas import FractureRequest
 
 if TYPE_CHECKING:
@@ -51,16 +51,6 @@ def _engine_request(body: FractureRequest, compact: bool = False) -> EngineReque
     return backend.fracture_request(
         body.impact, body.direction, body.radius, body.scale, body.seed, options
     )
-
-
-def _asks_meshopt(request: Request) -> bool:
-    """Whether ``Accept`` lists ``model/gltf-binary; compression=meshopt`` (not ``q=0``)."""
-    for part in request.headers.get("accept", "").lower().split(","):
-        media, *params = [b.strip().replace(" ", "").replace('"', "") for b in part.split(";")]
-        refused = any(p.startswith("q=") and p[2:].strip("0.") == "" for p in params)
-        if media == GLB and MESHOPT in params and not refused:
-            return True
-    return False
 
 
 @router.post(
@@ -108,7 +98,7 @@ async def _fracture(
 ) -> Response:
     core.meshes.check_lengths(source, body.scale, body.radius)  # before any work (422)
     pattern_id = await core.patterns.id_for(body.pattern)
-    compact = media == GLB and _asks_meshopt(request)
+    compact = media == GLB and accepts_with(request, GLB, MESHOPT)
     fracture = core.results.fracture(source, pattern_id, _engine_request(body, compact))
     headers = {"Cleave-Result": fracture.id}
     cached = await fracture.cached()
