@@ -161,7 +161,8 @@ class Patterns:
             return await self.pool.run(self.resolve, ref)
         kind, cells, seed, region, extra = pattern_spec_args(ref)
         spec = cp.PatternSpec.create(kind, cells, seed, region, **extra)
-        known = self._known_spec(spec_key(spec))
+        with self._lock:  # on the event loop: memory only (create asks the store)
+            known = self._spec_ids.get(spec_key(spec))
         if known is not None:
             return known
         self.check_size(spec)
