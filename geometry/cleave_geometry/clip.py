@@ -2,10 +2,23 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from cleave_geometry import _clip_kernel
+
+
+def clip_buffers() -> tuple[Any, Any, Any]:
+    """Scratch buffers of the clip kernel: two polytopes and the work arrays (sizes
+    given: a compiled function called with its defaults omitted pays for a slow dispatch,
+    ~40 µs)."""
+    return (
+        _clip_kernel.poly_buffers(512, 256),
+        _clip_kernel.poly_buffers(512, 256),
+        _clip_kernel.work_buffers(512),
+    )
 
 
 def clip_box(
@@ -13,11 +26,7 @@ def clip_box(
 ) -> tuple[NDArray[np.float64], NDArray[np.int32], float]:
     """The box ``[lo, hi]`` clipped by ``planes`` (rows ``(n, d)``: ``n · x <= d`` kept):
     ``(vertices, outward triangles, volume)`` (empty arrays when nothing is left)."""
-    # explicit sizes: a compiled function called with its defaults omitted pays for a
-    # slow dispatch (~40 µs)
-    P = _clip_kernel.poly_buffers(512, 256)
-    Q = _clip_kernel.poly_buffers(512, 256)
-    W = _clip_kernel.work_buffers(512)
+    P, Q, W = clip_buffers()
     lo = np.ascontiguousarray(lo, dtype=np.float64)
     hi = np.ascontiguousarray(hi, dtype=np.float64)
     nv, nf = _clip_kernel.box_into(P, lo, hi)

@@ -16,12 +16,12 @@ from numpy.typing import NDArray
 
 from cleave.engine.collision.pieces import (
     Piece,
-    clip_buffers,
     merged_hull,
     overlap_volume,
     piece_planes,
     piece_volume,
 )
+from cleave_geometry.clip import clip_buffers
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

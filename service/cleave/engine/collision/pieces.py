@@ -11,15 +11,11 @@ from numpy.typing import NDArray
 from cleave.engine.collision import _collision_kernel as kern
 from cleave_geometry import _clip_kernel as clipk
 from cleave_geometry import _hull_kernel as hullk
+from cleave_geometry.clip import clip_buffers
 from cleave_geometry.triangles import cross, enclosed_volume
 
 FloatArray = NDArray[np.float64]
 Piece = tuple[FloatArray, NDArray[np.int32]]
-
-
-def clip_buffers() -> tuple[Any, Any, Any]:
-    """Scratch buffers of the clip kernel: two polytopes and the work arrays."""
-    return clipk.poly_buffers(512, 256), clipk.poly_buffers(512, 256), clipk.work_buffers(512)
 
 
 def piece_volume(piece: Piece) -> float:

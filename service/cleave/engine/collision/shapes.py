@@ -32,14 +32,14 @@ from numpy.typing import NDArray
 from cleave.engine._parallel import engine_threads, run_parts, split_weighted
 from cleave.engine.collision import _collision_kernel as kern
 from cleave.engine.collision.merge import merge_shapes
-from cleave.engine.collision.pieces import Piece, clip_buffers, piece_planes, piece_volume
+from cleave.engine.collision.pieces import Piece, piece_planes, piece_volume
 from cleave.engine.cut.fast import canonical_planes
 from cleave.engine.placement.cells import AlignedCells
 from cleave.engine.source.inside import inside_mesh, inside_surface
 from cleave.engine.source.surface import Source
 from cleave.prep.model import ConvexPiece, SurfaceMesh
 from cleave_geometry import _clip_kernel as clipk
-from cleave_geometry.clip import clip_box
+from cleave_geometry.clip import clip_box, clip_buffers
 from cleave_geometry.triangles import cross
 
 FloatArray = NDArray[np.float64]
