@@ -79,8 +79,7 @@ def _yz_grid(
     p: FloatArray, tris: NDArray[np.int64]
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray, FloatArray, NDArray[np.int64]]:
     """A (y, z) grid of the triangles' boxes: CSR ``(starts, items)``, origin, cell, dims."""
-    lo, hi = p[:, 1:].min(axis=0), p[:, 1:].max(axis=0)
-    ext = np.maximum(hi - lo, 1e-12 * max(float(np.max(hi - lo)), 1e-300))
+    lo, ext = _yz_frame(p)
     g = int(max(1, min(1024, np.sqrt(len(tris) / 2.0))))
     dims = np.array([g, g], dtype=np.int64)
     cell = ext / dims
@@ -92,6 +91,12 @@ def _yz_grid(
         g,
     )
     return starts, items, lo.astype(np.float64), cell.astype(np.float64), dims
+
+
+def _yz_frame(p: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The (y, z) box the grid covers: its low corner and extent (never zero)."""
+    lo, hi = p[:, 1:].min(axis=0), p[:, 1:].max(axis=0)
+    return lo, np.maximum(hi - lo, 1e-12 * max(float(np.max(hi - lo)), 1e-300))
 
 
 @nb.njit(cache=True, nogil=True)
@@ -166,8 +171,7 @@ def _one_cell(
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray, FloatArray, NDArray[np.int64]]:
     """:func:`_yz_grid` with one cell (every triangle in it), the same origin and
     extent: a ray crosses the same triangles, a point outside the box none."""
-    lo, hi = p[:, 1:].min(axis=0), p[:, 1:].max(axis=0)
-    ext = np.maximum(hi - lo, 1e-12 * max(float(np.max(hi - lo)), 1e-300))
+    lo, ext = _yz_frame(p)
     starts = np.array([0, len(tris)], dtype=np.int64)
     items = np.arange(len(tris), dtype=np.int64)
     return starts, items, lo.astype(np.float64), ext.astype(np.float64), np.ones(2, dtype=np.int64)
