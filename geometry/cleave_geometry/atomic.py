@@ -15,6 +15,7 @@ def write_atomic(
     mode: int | None = None,
     durable: bool = True,
     tmp_prefix: str | None = None,
+    flush_folder: bool | None = None,
 ) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
 
@@ -22,8 +23,9 @@ def write_atomic(
     and its folder after it, so the new contents survive a crash once this returns.
     ``mode``: the file's permission bits (default: ``0o666`` less the umask, as
     :func:`open` would create it). ``tmp_prefix`` names the temporary file (default:
-    ``.<name>.``, ending ``.tmp``). On any failure the temporary file is removed and
-    ``path`` is left as it was. Returns ``path``.
+    ``.<name>.``, ending ``.tmp``). ``flush_folder`` (default: ``durable``) flushes the
+    folder after the rename. On any failure the temporary file is removed and ``path``
+    is left as it was. Returns ``path``.
     """
     target = Path(path)
     folder = target.parent
@@ -37,7 +39,7 @@ def write_atomic(
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-    if durable:
+    if durable if flush_folder is None else flush_folder:
         fsync_dir(folder, strict=False)
     return target
 

@@ -211,7 +211,7 @@ class LocalStore(Store):
         try:
             new_folder = self._make_folder(path.parent)
             first = not path.exists()
-            _replace(path, canonical_json(state), self.durable)
+            self._write_atomic(path, canonical_json(state), flush_folder=False)
             if self.durable and (durable or first):
                 fsync_dir(path.parent)
                 if new_folder:
@@ -376,11 +376,18 @@ class LocalStore(Store):
             with contextlib.suppress(Exception):
                 future.result()
 
-    def _write_atomic(self, path: Path, data: bytes, durable: bool = True) -> None:
+    def _write_atomic(
+        self, path: Path, data: bytes, durable: bool = True, flush_folder: bool | None = None
+    ) -> None:
         # 0600, as the store's files always were; temporary names the store's clean-up
         # recognises (a crash may leave one behind).
         write_atomic(
-            path, data, mode=0o600, durable=self.durable and durable, tmp_prefix=_TMP_PREFIX
+            path,
+            data,
+            mode=0o600,
+            durable=self.durable and durable,
+            tmp_prefix=_TMP_PREFIX,
+            flush_folder=flush_folder,
         )
 
     def _journal(self, entry: dict[str, Any]) -> None:
@@ -443,18 +450,6 @@ def _flushed_temp(folder: Path, data: bytes, flush: bool) -> str:
     """A new temporary file in ``folder`` holding ``data`` (flushed to disk when
     ``flush``); its path."""
     return write_temp(folder, data, flush=flush, prefix=_TMP_PREFIX)
-
-
-def _replace(path: Path, data: bytes, flush: bool) -> None:
-    """``path`` holds ``data`` (a flushed temporary file renamed over it; the folder is
-    the caller's to flush)."""
-    tmp = _flushed_temp(path.parent, data, flush)
-    try:
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def _record(a: Artifact) -> dict[str, Any]:
