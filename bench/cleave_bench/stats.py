@@ -13,6 +13,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from cleave.engine import freeze_heap
+
 LIBRARIES = ("cleave", "numpy", "numba", "scipy", "manifold3d", "trimesh", "fastapi", "uvicorn")
 
 
@@ -35,11 +37,13 @@ def interleave(
 ) -> dict[str, list[float]]:
     """Run every side once per round, in an order that rotates from round to round
     (so load and cache effects fall on all alike); round ``r`` passes ``r`` to each side
-    (its seed or impact). ``warmup`` untimed rounds first. Wall milliseconds per side."""
+    (its seed or impact). ``warmup`` untimed rounds first, then the heap is frozen as the
+    service freezes it after its start-up warm-up. Wall milliseconds per side."""
     names = list(sides)
     for w in range(warmup):
         for name in names:
             sides[name](-1 - w)
+    freeze_heap()
     out: dict[str, list[float]] = {n: [] for n in names}
     for r in range(rounds):
         k = r % len(names)

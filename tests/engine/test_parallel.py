@@ -64,6 +64,50 @@ def test_run_parts_runs_every_part_once_and_raises_a_parts_error(
         _parallel.run_parts(fail, [(i,) for i in range(5)])
 
 
+@pytest.mark.parametrize("threads", ["1", "2", "3"])
+def test_run_pulled_runs_every_part_once_in_part_order(
+    monkeypatch: pytest.MonkeyPatch, threads: str
+) -> None:
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
+    runs: dict[int, int] = {}
+    who: set[str] = set()
+    lock = threading.Lock()
+    last = threading.Event()
+
+    def work(i: int) -> int:
+        with lock:
+            runs[i] = runs.get(i, 0) + 1
+            who.add(threading.current_thread().name)
+        if i == 11:
+            last.set()
+        elif i == 0 and threads != "1":
+            # uneven parts: the first lasts until another thread has taken all the rest
+            assert last.wait(10)
+        return i * i
+
+    assert _parallel.run_pulled(work, [(i,) for i in range(12)]) == [i * i for i in range(12)]
+    assert runs == dict.fromkeys(range(12), 1)
+    assert len(who) == 1 if threads == "1" else len(who) >= 2
+    assert _parallel.run_pulled(work, []) == []
+
+
+def test_run_pulled_raises_the_first_failing_part_after_the_others_finish(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "2")
+    done: list[int] = []
+
+    def fail(i: int) -> int:
+        if i in (2, 5):
+            raise ValueError(f"part {i}")
+        done.append(i)
+        return i
+
+    with pytest.raises(ValueError, match="part 2"):
+        _parallel.run_pulled(fail, [(i,) for i in range(8)])
+    assert sorted(done) == [0, 1, 3, 4, 6, 7]
+
+
 @pytest.mark.parametrize("raw", ["1", "2", "3"])
 def test_engine_threads_setting(monkeypatch: pytest.MonkeyPatch, raw: str) -> None:
     monkeypatch.setenv("CLEAVE_ENGINE_THREADS", raw)

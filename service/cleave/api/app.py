@@ -21,6 +21,7 @@ from cleave.api.json_limit import JsonBodyLimitMiddleware
 from cleave.api.metrics import Metrics, MetricsMiddleware
 from cleave.api.routes import fracture, health, jobs, meshes, patterns, variants, viewer
 from cleave.api.schemas import MAX_JSON_BYTES, PatternCells, PatternParams, Problem
+from cleave.engine import freeze_heap
 from cleave.store import Store, open_store
 
 log = logging.getLogger("cleave.api")
@@ -107,6 +108,7 @@ def startup(core: Core) -> None:
         w = time.perf_counter()
         core.warm_engine()
         log.info("start-up: engine warm in %.1f s", time.perf_counter() - w)
+    freeze_heap()
     core.warm = True
 
 

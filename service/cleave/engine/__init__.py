@@ -1,6 +1,7 @@
 """The fracture engine: an aligned pattern × a prepared mesh → closed fragments with
 physics data (library API; the CLI and the HTTP service call it)."""
 
+from cleave.engine._gc import freeze_heap
 from cleave.engine._parallel import engine_threads, set_engine_threads
 from cleave.engine.fracture import FractureStream, as_source, fracture, fracture_stream
 from cleave.engine.model import SCHEMA_VERSION, FractureResult, Fragment
@@ -25,6 +26,7 @@ __all__ = [
     "engine_threads",
     "fracture",
     "fracture_stream",
+    "freeze_heap",
     "result_id",
     "set_engine_threads",
 ]

@@ -21,3 +21,12 @@ def paused() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
+
+
+def freeze_heap() -> None:
+    """Collect once, then move every object alive now (modules, caches, what a warm-up
+    made) to the collector's permanent generation: the collections requests trigger
+    then scan only what requests make (a full collection of a warm service's heap takes
+    tens of milliseconds, inside whichever request triggers it)."""
+    gc.collect()
+    gc.freeze()

@@ -77,6 +77,43 @@ def run_parts(fn: Callable[..., T], parts: Sequence[tuple[Any, ...]]) -> list[T]
     return out
 
 
+def run_pulled(fn: Callable[..., T], parts: Sequence[tuple[Any, ...]]) -> list[T]:
+    """``[fn(*part) for part in parts]``, the parts taken in order, one at a time, by the
+    calling thread and the engine's threads as each becomes free (parts of uneven cost
+    balance out); a part is run by one thread only, and a thread that starts after the
+    last part is taken does nothing. The first failure (by part) is raised."""
+    threads = min(engine_threads(), len(parts))
+    if threads <= 1:
+        return [fn(*part) for part in parts]
+    results: list[Any] = [None] * len(parts)
+    errors: list[tuple[int, BaseException]] = []
+    taken = iter(range(len(parts)))
+    lock = threading.Lock()
+
+    def drain() -> None:
+        while True:
+            with lock:
+                i = next(taken, -1)
+            if i < 0:
+                return
+            try:
+                results[i] = fn(*parts[i])
+            except BaseException as exc:  # re-raised by the caller, by part
+                errors.append((i, exc))
+
+    pool = _executor()
+    futures = [pool.submit(drain) for _ in range(threads - 1)]
+    try:
+        drain()
+    finally:
+        for fut in futures:
+            if not fut.cancel():
+                fut.result()
+    if errors:
+        raise min(errors, key=lambda e: e[0])[1]
+    return results
+
+
 #: The least work (rows, triangles) worth a part of its own: smaller passes stay whole.
 MIN_PART = 2048
 

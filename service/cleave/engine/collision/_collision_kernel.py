@@ -31,6 +31,9 @@ WHOLE = 2
 #: of a shape's points (every k-th): they only choose the planes; every point then sets
 #: how far each plane is pushed out.
 GUIDE_POINTS = 256
+#: A fragment whose guide hull exceeds the single-shape limit by more than this fraction
+#: skips the single shape (which holds that hull, up to slivers of the ``eps`` clip).
+GUIDE_MARGIN = 1e-6
 
 
 @nb.njit(cache=True, nogil=True)
@@ -610,6 +613,16 @@ def _by_slot(slot: np.ndarray, n: int, n_slots: int) -> tuple[np.ndarray, np.nda
 
 
 @nb.njit(cache=True, nogil=True)
+def _guide(pts: np.ndarray, dirs: np.ndarray, eps: float) -> tuple[np.ndarray, int, np.ndarray]:
+    """The guide of a shape of ``pts``: the points farthest along ``dirs`` (all of them
+    when few), and the status and outward triangles of their exact hull."""
+    n = pts.shape[0]
+    sub = pts if n <= 48 else _extremes(pts, dirs, (n + GUIDE_POINTS - 1) // GUIDE_POINTS)
+    status, _, tri = hullk.convex_hull(sub, eps)
+    return sub, status, tri
+
+
+@nb.njit(cache=True, nogil=True)
 def _shape(
     pts: np.ndarray, bounds: np.ndarray, budget: int, eps: float, buffers: Any, dirs: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -618,9 +631,22 @@ def _shape(
     it (its largest faces, pushed out to all points; :func:`support_polytope`). Nothing
     (no triangles) when the points span no volume; when no hull can be made, their box
     clipped by ``bounds``."""
-    n = pts.shape[0]
-    sub = pts if n <= 48 else _extremes(pts, dirs, (n + GUIDE_POINTS - 1) // GUIDE_POINTS)
-    status, _, tri = hullk.convex_hull(sub, eps)
+    sub, status, tri = _guide(pts, dirs, eps)
+    return _guided_shape(pts, sub, status, tri, bounds, budget, eps, buffers)
+
+
+@nb.njit(cache=True, nogil=True)
+def _guided_shape(
+    pts: np.ndarray,
+    sub: np.ndarray,
+    status: int,
+    tri: np.ndarray,
+    bounds: np.ndarray,
+    budget: int,
+    eps: float,
+    buffers: Any,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_shape` of ``pts`` from its guide (:func:`_guide`)."""
     if status == hullk.FLAT:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int32)
     if status == hullk.OK:
@@ -760,11 +786,18 @@ def fragment_shapes(
         if simple[f]:
             r = regs[0]
             cell_planes = rp[rp_off[r] : rp_off[r + 1]]
-            v, t = _shape(pos[v0:v1], cell_planes, budget, eps, buffers, dirs)
-            if t.shape[0] >= 4 and _volume(v, t) <= (1.0 + single) * fvol[f]:
-                if part == 0:
-                    acc = _emit_shape(acc, v, t, f, -1)
-                continue
+            limit = (1.0 + single) * fvol[f]
+            sub, status, tri = _guide(pos[v0:v1], dirs, eps)
+            # the shape holds its guide's hull: when that alone exceeds the limit, the
+            # fragment is too concave for one shape, whatever the planes make of it
+            if status != hullk.OK or _volume(sub, tri) <= limit * (1.0 + GUIDE_MARGIN):
+                v, t = _guided_shape(
+                    pos[v0:v1], sub, status, tri, cell_planes, budget, eps, buffers
+                )
+                if t.shape[0] >= 4 and _volume(v, t) <= limit:
+                    if part == 0:
+                        acc = _emit_shape(acc, v, t, f, -1)
+                    continue
         c_off, c_hull, c_in = triangle_candidates(
             pos, tris, src, toff[f], toff[f + 1], v0, v1, hs, eps
         )

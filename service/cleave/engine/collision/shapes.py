@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cleave.engine._parallel import engine_threads, run_parts, split_weighted
+from cleave.engine._parallel import engine_threads, run_parts, run_pulled, split_weighted
 from cleave.engine.collision import _collision_kernel as kern
 from cleave.engine.collision.merge import merge_shapes
 from cleave.engine.collision.pieces import Piece, piece_planes, piece_volume
@@ -519,7 +519,7 @@ def _shapes(
     out: list[list[Shape]] = [[] for _ in parts]
     units = _work_units(np.diff(toff), simple)
     shared: dict[int, list[tuple[int, Shape]]] = {f: [] for f, _, _, of in units if of > 1}
-    for v, t, vo, to, frag, vol, slot in run_parts(run, units):
+    for v, t, vo, to, frag, vol, slot in run_pulled(run, units):
         for i, (f, s) in enumerate(zip(frag.tolist(), slot.tolist(), strict=True)):
             shape = (v[vo[i] : vo[i + 1]], t[to[i] : to[i + 1]], float(vol[i]))
             if f in shared:
@@ -529,6 +529,12 @@ def _shapes(
     for f, rows in shared.items():  # in slot order, as one part would have made them
         out[f] = [shape for _, shape in sorted(rows, key=lambda row: row[0])]
     return out
+
+
+#: Runs of fragments per engine thread in the shapes' kernel: the threads take them as
+#: they become free, so fragments of uneven cost (concave ones get a shape per hull)
+#: balance out.
+UNITS_PER_THREAD = 4
 
 
 def _work_units(weights: IntArray, simple: NDArray[np.bool_]) -> list[tuple[int, int, int, int]]:
@@ -546,7 +552,8 @@ def _work_units(weights: IntArray, simple: NDArray[np.bool_]) -> list[tuple[int,
     lo = 0
     for f in [*heavy, len(weights)]:
         if f > lo:
-            units += [(lo + a, lo + b, 0, 1) for a, b in split_weighted(weights[lo:f])]
+            runs = split_weighted(weights[lo:f], parts=UNITS_PER_THREAD * threads)
+            units += [(lo + a, lo + b, 0, 1) for a, b in runs]
         if f < len(weights):
             units += [(f, f + 1, part, threads) for part in range(threads)]
         lo = f + 1
