@@ -41,7 +41,14 @@ def enclosed_volumes(
     if not meshes:
         return []
     tris = [np.asarray(t, dtype=np.int64) for _, t in meshes]
-    corners = np.concatenate([p[t] for (p, _), t in zip(meshes, tris, strict=True)])
+    positions = [np.asarray(p) for p, _ in meshes]
+    if len({p.dtype for p in positions}) == 1:
+        # one gather: every mesh's triangles shifted to its rows of all positions
+        shift = np.cumsum([0] + [len(p) for p in positions[:-1]])
+        rows = np.concatenate(tris) + np.repeat(shift, [len(t) for t in tris])[:, None]
+        corners = np.concatenate(positions)[rows]
+    else:  # mixed precisions: the corners gathered one mesh at a time (then widened)
+        corners = np.concatenate([p[t] for p, t in zip(positions, tris, strict=True)])
     fans = np.einsum("ij,ij->i", corners[:, 0], cross(corners[:, 1], corners[:, 2]))
     ends = np.cumsum([len(t) for t in tris]).tolist()
     return [float(fans[a:b].sum()) / 6.0 for a, b in zip([0, *ends[:-1]], ends, strict=True)]

@@ -39,6 +39,13 @@ def test_enclosed_volumes_are_each_meshs_own() -> None:
         meshes.append((pts, rng.integers(0, n + 3, (n, 3))))
     assert enclosed_volumes(meshes) == [enclosed_volume(p, t) for p, t in meshes]
     assert enclosed_volumes([]) == []
+    # int32 triangles, and positions of mixed precision (computed in the wider one)
+    mixed = [
+        (p.astype(np.float32) if i % 2 else p, t.astype(np.int32))
+        for i, (p, t) in enumerate(meshes)
+    ]
+    wide = [enclosed_volume(p.astype(np.float64), t) for p, t in mixed]
+    assert enclosed_volumes(mixed) == wide
 
 
 def test_the_compiled_triangle_normal_is_the_edges_cross_product() -> None:
