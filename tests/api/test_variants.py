@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
+from cleave.errors import NotFoundError
 from tests.api.conftest import AppClient, assert_problem
 from tests.conftest import mesh_path
 
@@ -141,7 +142,8 @@ def test_a_set_built_elsewhere_becomes_current_after_the_ttl(
     spot_client: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Replicas share the store: one that cached a mesh's current set picks up a newer set
-    another replica built once ``CURRENT_TTL`` has passed, never sooner."""
+    another replica built once ``CURRENT_TTL`` has passed, never sooner; the store is
+    asked in the background, so the swap that finds the TTL passed answers at once."""
     from cleave.api import variant_sets
     from cleave.api.variant_sets import VariantSets
 
@@ -154,5 +156,51 @@ def test_a_set_built_elsewhere_becomes_current_after_the_ttl(
     # (the last test of the module: the others expect the first set to be current)
     assert client.get(f"/v1/meshes/{mesh_id}/variants").json()["current"] == newer
     assert other.current_set(mesh_id) == set_id  # still within the TTL
+    listed: list[str] = []
+    sets = other.sets
+
+    def slow_sets(mid: str) -> Any:
+        time.sleep(0.3)  # a slow store (S3): the swap must not wait for it
+        listed.append(mid)
+        return sets(mid)
+
+    monkeypatch.setattr(other, "sets", slow_sets)
     monkeypatch.setattr(variant_sets, "CURRENT_TTL", 0.0)
-    assert other.current_set(mesh_id) == newer
+    t = time.monotonic()
+    assert other.current_set(mesh_id) == set_id  # answered from memory, refreshing
+    assert other.current_set(mesh_id) == set_id
+    assert time.monotonic() - t < 0.2
+    deadline = time.monotonic() + 10
+    while other.current_set(mesh_id) != newer:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    assert listed[0] == mesh_id
+
+
+def test_a_named_set_is_checked_in_the_store_once(spot_client: Any) -> None:
+    """A swap naming a set checks in the store that it is a set of that mesh, once (a
+    set's record never changes); another mesh's set stays refused."""
+    client, mesh_id, set_id = spot_client
+    core = client.app.state.core
+    from cleave.api.variant_sets import VariantSets
+
+    other = VariantSets(core)
+    asked: list[str] = []
+    info = core.store.info
+
+    def counted(kind: str, key: str) -> Any:
+        asked.append(key)
+        return info(kind, key)
+
+    core.store.info = counted
+    try:
+        assert other.index(mesh_id, set_id)[0] == set_id  # checked, its manifest loaded
+        assert set_id in asked
+        asked.clear()
+        for _ in range(3):
+            assert other.index(mesh_id, set_id)[0] == set_id
+        with pytest.raises(NotFoundError):
+            other.index("msh_" + "0" * 24, set_id)
+    finally:
+        del core.store.info
+    assert asked == []

@@ -9,9 +9,11 @@ is the one built last; swaps use it unless a request names another set.
 from __future__ import annotations
 
 import json
+import logging
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from cleave.api import backend
@@ -23,8 +25,11 @@ from cleave.variants import VariantIndex, build_variants
 from cleave_geometry.canonical import canonical_json
 
 #: How long a replica answers swaps from the current set it last looked up before it
-#: asks the store again (the store is shared by every replica; a swap is hot).
+#: asks the store again (the store is shared by every replica). The store is asked in
+#: the background: a swap never waits for it, except a mesh's first.
 CURRENT_TTL = 2.0
+
+log = logging.getLogger("cleave.api")
 
 
 class VariantSets:
@@ -35,6 +40,10 @@ class VariantSets:
         self._index: dict[str, VariantIndex] = {}
         # mesh ID -> (set ID built last, when the store said so)
         self._current: dict[str, tuple[str, float]] = {}
+        # set ID -> its mesh ID, for sets a swap named (a set's record never changes)
+        self._owner: dict[str, str] = {}
+        self._refreshing: set[str] = set()
+        self._refresher = ThreadPoolExecutor(1, thread_name_prefix="cleave-variant-sets")
         self._lock = threading.Lock()
 
     def start_build(
@@ -96,13 +105,20 @@ class VariantSets:
         return data
 
     def current_set(self, mesh_id: str) -> str:
-        """The set swaps use by default: the one built last (in the shared store: a set
-        another replica built is used here within ``CURRENT_TTL`` seconds)."""
-        now = time.monotonic()
+        """The set swaps use by default: the one built last. The shared store is asked
+        for a mesh's first swap, then again in the background once ``CURRENT_TTL`` has
+        passed (a set another replica built is used here soon after)."""
         with self._lock:
             known = self._current.get(mesh_id)
-        if known is not None and now - known[1] < CURRENT_TTL:
-            return known[0]
+        if known is None:
+            return self._look_up(mesh_id)
+        if time.monotonic() - known[1] >= CURRENT_TTL:
+            self._refresh_later(mesh_id)
+        return known[0]
+
+    def _look_up(self, mesh_id: str) -> str:
+        """Ask the store for the set built last (remembered with the time)."""
+        now = time.monotonic()
         sets = self.sets(mesh_id)
         if not sets:
             raise NotFoundError(
@@ -110,8 +126,28 @@ class VariantSets:
                 f"POST /v1/meshes/{mesh_id}/variants"
             )
         with self._lock:
-            self._current[mesh_id] = (sets[-1].id, now)
+            held = self._current.get(mesh_id)
+            if held is None or held[1] <= now:  # a build here since is newer still
+                self._current[mesh_id] = (sets[-1].id, now)
         return sets[-1].id
+
+    def _refresh_later(self, mesh_id: str) -> None:
+        """:meth:`_look_up` on the background thread (once at a time per mesh)."""
+        with self._lock:
+            if mesh_id in self._refreshing:
+                return
+            self._refreshing.add(mesh_id)
+
+        def refresh() -> None:
+            try:
+                self._look_up(mesh_id)
+            except Exception as exc:  # the cached set stays; the next swap tries again
+                log.warning("variant sets of %s: refresh failed: %s", mesh_id, exc)
+            finally:
+                with self._lock:
+                    self._refreshing.discard(mesh_id)
+
+        self._refresher.submit(refresh)
 
     def index(self, mesh_id: str, set_id: str | None = None) -> tuple[str, VariantIndex]:
         """``(set ID, index)`` for a swap on ``mesh_id`` (``set_id``: that set, checked)."""
@@ -119,8 +155,15 @@ class VariantSets:
             sid = self.current_set(mesh_id)
         else:
             sid = set_id
-            info = self.core.store.info("variants", sid)
-            if info.meta.get("type") != "set" or info.meta.get("mesh_id") != mesh_id:
+            with self._lock:
+                owner = self._owner.get(sid)
+            if owner is None:
+                info = self.core.store.info("variants", sid)
+                if info.meta.get("type") == "set":
+                    owner = str(info.meta.get("mesh_id"))
+                    with self._lock:
+                        self._owner[sid] = owner
+            if owner != mesh_id:
                 raise NotFoundError(f"{sid} is not a variant set of mesh {mesh_id}")
         with self._lock:
             hit = self._index.get(sid)
