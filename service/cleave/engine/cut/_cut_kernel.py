@@ -16,11 +16,13 @@ This module is private; :mod:`cleave.engine.cut.fast` is its entry point.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numba as nb
 import numpy as np
 
+from cleave.engine._parallel import run_parts, split_even
 from cleave_geometry._triangle_kernel import triangle_normal
 from cleave_geometry.buffers import grow
 
@@ -757,10 +759,11 @@ def _cut_range(
     crossing: np.ndarray,
     cnt: np.ndarray,
 ) -> int:
-    """The triangles from ``cnt[3]`` on, into the given buffers (counts ``cnt[0:3]``: keys,
-    surface triangles, edges). Returns 0 when done; 1 on a polygon buffer overflow; 2, 3,
-    4, 5 when the key, key table, surface or edge buffers are full (``cnt`` then holds the
-    counts before the triangle ``cnt[3]`` to redo; its new keys stay).
+    """The triangles from ``cnt[3]`` up to ``cnt[4]``, into the given buffers (counts
+    ``cnt[0:3]``: keys, surface triangles, edges). Returns 0 when done; 1 on a polygon
+    buffer overflow; 2, 3, 4, 5 when the key, key table, surface or edge buffers are full
+    (``cnt`` then holds the counts before the triangle ``cnt[3]`` to redo; its new keys
+    stay).
 
     A crossing triangle is clipped against each cell it may cross, face by face, keeping a
     sphere around its points (the triangle's, growing with every crossing point): a face
@@ -782,7 +785,7 @@ def _cut_range(
     ne = cnt[2]
     cap_s = surface[0].shape[0]
     mark[:] = -1  # a redone triangle meets its cells again
-    for t in range(cnt[3], tris.shape[0]):
+    for t in range(cnt[3], cnt[4]):
         ns0 = ns
         ne0 = ne
         tri = (t, tris[t, 0], tris[t, 1], tris[t, 2])
@@ -869,7 +872,7 @@ def _cut_range(
             return _pause(cnt, 4, t, nk, ns0, ne0)
         _put_surface(surface, ns, whole, t, a, b, c)
         ns += 1
-    return _pause(cnt, 0, tris.shape[0], nk, ns, ne)
+    return _pause(cnt, 0, cnt[4], nk, ns, ne)
 
 
 @nb.njit(cache=True)
@@ -945,6 +948,71 @@ def _normal_lengths(pn: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def cut_frame(
+    p: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    crow: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+    cell_face_off: np.ndarray,
+    face_nb: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    broken: np.ndarray,
+    rlo: np.ndarray,
+    rhi: np.ndarray,
+) -> tuple[Planes, Cells, Bins]:
+    """What every triangle's cut reads: the planes, the cells and their grid."""
+    planes = (pn, pd, _normal_lengths(pn), crow, np.concatenate((pn, rn)), np.concatenate((pd, rd)))
+    cells = (cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
+    return planes, cells, _cell_grid(p, lo, hi, broken)
+
+
+@nb.njit(cache=True)
+def _cut_span(
+    mesh: Mesh,
+    frame: tuple[Planes, Cells, Bins],
+    t0: int,
+    t1: int,
+    crossing: np.ndarray,
+) -> tuple[Store, Surface, Edges, np.ndarray, int]:
+    """The triangles ``t0..t1-1`` cut into fresh buffers (grown and the triangle redone
+    whenever one is full; key IDs from ``len(p)`` on in order of first appearance):
+    ``(store, surface, edges, cnt, code)``, ``cnt`` as :func:`_cut_range` leaves it
+    (counts, the triangle it stopped at), ``code`` 0 or 1 (polygon buffer overflow)."""
+    p = mesh[0]
+    planes, cells, bins = frame
+    scratch = _scratch(cells[4].shape[0])
+    store = _mesh_keys(p)
+    cap_s = t1 - t0 + 1024
+    surface = (
+        np.empty(cap_s, dtype=np.int64),
+        np.empty(cap_s, dtype=np.int64),
+        np.empty((cap_s, 3), dtype=np.int64),
+    )
+    cap_e = 4096
+    edges = (
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+        np.empty(cap_e, dtype=np.int64),
+    )
+    cnt = np.zeros(5, dtype=np.int64)
+    cnt[0] = p.shape[0]
+    cnt[3] = t0
+    cnt[4] = t1
+    while True:
+        code = _cut_range(mesh, planes, cells, bins, store, scratch, surface, edges, crossing, cnt)
+        if code <= 1:
+            break
+        # a buffer was full: grow it and redo the triangle (its keys are found again)
+        store, surface, edges = _grown(code, store, surface, edges, cnt[0], p.shape[0])
+    return store, surface, edges, cnt, code
+
+
+@nb.njit(cache=True)
 def cut_triangles(
     p: np.ndarray,
     tris: np.ndarray,
@@ -970,36 +1038,11 @@ def cut_triangles(
     reversed: the cap of cell ``e_cell`` towards generator ``e_gen``) with their source
     triangle; per triangle whether it was split; status 0, or 1 on a buffer overflow.
     """
-    n_t = tris.shape[0]
-    mesh = (p, tris, labels)
-    planes = (pn, pd, _normal_lengths(pn), crow, np.concatenate((pn, rn)), np.concatenate((pd, rd)))
-    cells = (cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
-    bins = _cell_grid(p, lo, hi, broken)
-    scratch = _scratch(broken.shape[0])
-    store = _mesh_keys(p)
-    cap_s = n_t + 1024
-    surface = (
-        np.empty(cap_s, dtype=np.int64),
-        np.empty(cap_s, dtype=np.int64),
-        np.empty((cap_s, 3), dtype=np.int64),
+    frame = cut_frame(p, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
+    crossing = np.zeros(tris.shape[0], dtype=np.bool_)
+    store, surface, edges, cnt, code = _cut_span(
+        (p, tris, labels), frame, 0, tris.shape[0], crossing
     )
-    cap_e = 4096
-    edges = (
-        np.empty(cap_e, dtype=np.int64),
-        np.empty(cap_e, dtype=np.int64),
-        np.empty(cap_e, dtype=np.int64),
-        np.empty(cap_e, dtype=np.int64),
-        np.empty(cap_e, dtype=np.int64),
-    )
-    crossing = np.zeros(n_t, dtype=np.bool_)
-    cnt = np.zeros(4, dtype=np.int64)
-    cnt[0] = p.shape[0]
-    while True:
-        code = _cut_range(mesh, planes, cells, bins, store, scratch, surface, edges, crossing, cnt)
-        if code <= 1:
-            break
-        # a buffer was full: grow it and redo the triangle (its keys are found again)
-        store, surface, edges = _grown(code, store, surface, edges, cnt[0], p.shape[0])
     nk, ns, ne = cnt[0], cnt[1], cnt[2]
     s_lab, s_tri, s_key = surface
     e_tri, e_cell, e_gen, e_from, e_to = edges
@@ -1015,5 +1058,151 @@ def cut_triangles(
         e_from[:ne],
         e_to[:ne],
         crossing,
-        1 if code == 1 else 0,
+        code,
+    )
+
+
+@nb.njit(cache=True, nogil=True)
+def cut_part(
+    mesh: Mesh,
+    frame: tuple[Planes, Cells, Bins],
+    t0: int,
+    t1: int,
+    crossing: np.ndarray,
+) -> tuple[Store, Surface, Edges, int, int, int]:
+    """The triangles ``t0..t1-1`` cut on their own (GIL free), their ``crossing`` flags
+    written: the key store (``nk`` keys), surface triangles and edges (trimmed), ``(store,
+    surface, edges, nk, code, stop)``: ``code`` 1 when the polygon buffer overflowed at
+    triangle ``stop`` (its surface rows dropped, its new keys kept), else 0."""
+    store, surface, edges, cnt, code = _cut_span(mesh, frame, t0, t1, crossing)
+    ns, ne = cnt[1], cnt[2]
+    s_lab, s_tri, s_key = surface
+    e_tri, e_cell, e_gen, e_from, e_to = edges
+    kept = (s_lab[:ns], s_tri[:ns], s_key[:ns])
+    cap = (e_tri[:ne], e_cell[:ne], e_gen[:ne], e_from[:ne], e_to[:ne])
+    return store, kept, cap, cnt[0], code, cnt[3]
+
+
+@nb.njit(cache=True)
+def join_keys(
+    store: Store, nk: int, part_keys: np.ndarray, part_kpos: np.ndarray, nv: int, share: bool
+) -> tuple[Store, int, np.ndarray]:
+    """A later part's new keys (its rows ``nv..``) appended to the joined ``store`` of
+    ``nk`` keys, but those it already has (only mesh-edge keys can be met by two parts: a
+    Voronoi-edge key names its triangle); with ``share``, those appended are entered in
+    the table for the parts after. ``(store, nk, kmap)``: ``kmap[i]`` is the joined ID of
+    the part's key ``nv + i``. A key's position depends on the key alone, so the joined
+    positions are those the sequential cut computes."""
+    table, keys, kpos = store
+    m = part_keys.shape[0] - nv
+    keys = grow(keys, nk + m)
+    kpos = grow(kpos, nk + m)
+    kmap = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        r = nv + i
+        kid = -1
+        slot = np.int64(-1)
+        if part_keys[r, 0] == 1:
+            if share and 2 * (nk - nv + 1) > table.shape[0]:
+                table = _rehash(table, keys, nv, nk)
+            key = (
+                part_keys[r, 0],
+                part_keys[r, 1],
+                part_keys[r, 2],
+                part_keys[r, 3],
+                part_keys[r, 4],
+            )
+            slot = _slot(table, keys, key)
+            kid = table[slot]
+        if kid < 0:
+            kid = nk
+            keys[nk] = part_keys[r]
+            kpos[nk] = part_kpos[r]
+            if share and slot >= 0:
+                table[slot] = nk
+            nk += 1
+        kmap[i] = kid
+    return (table, keys, kpos), nk, kmap
+
+
+@nb.njit(cache=True, nogil=True)
+def renumber(ids: np.ndarray, kmap: np.ndarray, nv: int) -> None:
+    """Key IDs ``ids`` (any shape, C order) of a part renumbered in place: ``k >= nv``
+    becomes ``kmap[k - nv]``."""
+    flat = ids.reshape(-1)
+    for i in range(flat.shape[0]):
+        k = flat[i]
+        if k >= nv:
+            flat[i] = kmap[k - nv]
+
+
+#: The fewest triangles worth a part of their own (smaller meshes are cut in one go).
+MIN_PART_TRIANGLES = 4096
+
+
+def cut_in_parts(
+    p: np.ndarray,
+    tris: np.ndarray,
+    labels: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    crow: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+    cell_face_off: np.ndarray,
+    face_nb: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    broken: np.ndarray,
+    rlo: np.ndarray,
+    rhi: np.ndarray,
+    ranges: Sequence[tuple[int, int]] | None = None,
+) -> tuple[Any, ...]:
+    """:func:`cut_triangles` over triangle ``ranges`` (default: even ones, one per engine
+    thread) on the engine's threads, joined into exactly its result, but for the surface
+    arrays ``s_lab, s_tri, s_key``: lists of the parts' rows, in order (the caller
+    concatenates them)."""
+    if ranges is None:
+        ranges = split_even(len(tris), min_size=MIN_PART_TRIANGLES)
+    args = (p, tris, labels, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken)
+    if len(ranges) <= 1:
+        out = cut_triangles(*args, rlo, rhi)
+        return (out[0], out[1], [out[2]], [out[3]], [out[4]], *out[5:])
+    frame = cut_frame(p, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
+    crossing = np.zeros(len(tris), dtype=np.bool_)
+    mesh = (p, tris, labels)
+    parts = run_parts(cut_part, [(mesh, frame, t0, t1, crossing) for t0, t1 in ranges])
+    return _joined(parts, crossing, len(p))
+
+
+def _joined(parts: list[tuple[Any, ...]], crossing: np.ndarray, nv: int) -> tuple[Any, ...]:
+    """The parts' results (of :func:`cut_part`, in triangle order) as the sequential cut
+    gives them: later parts' new keys renumbered in order of first appearance after the
+    earlier parts' keys (shared mesh-edge keys take the earlier IDs), their key IDs
+    renumbered (in place); after a polygon-buffer overflow, what the sequential cut had
+    when it stopped there."""
+    store, surface, edges, nk, code, stop = parts[0]
+    surfaces, cap_edges = [surface], [edges]
+    for i in range(1, len(parts)):
+        if code != 0:
+            break
+        part_store, surface, edges, part_nk, code, stop = parts[i]
+        part_keys, part_kpos = part_store[1][:part_nk], part_store[2][:part_nk]
+        store, nk, kmap = join_keys(store, nk, part_keys, part_kpos, nv, i + 1 < len(parts))
+        for ids in (surface[2], edges[3], edges[4]):
+            renumber(ids, kmap, nv)
+        surfaces.append(surface)
+        cap_edges.append(edges)
+    if code != 0:
+        crossing[stop:] = False  # the sequential cut did not get there
+    joined_edges = [np.concatenate(column) for column in zip(*cap_edges, strict=True)]
+    return (
+        store[1][:nk],
+        store[2][:nk],
+        [s[0] for s in surfaces],
+        [s[1] for s in surfaces],
+        [s[2] for s in surfaces],
+        *joined_edges,
+        crossing,
+        code,
     )

@@ -80,7 +80,8 @@ def _soup(
         ck.vertex_labels,
         [(p, sites, i0, i1, rn, rd, cfo, fnb, pn, pd, labels) for i0, i1 in split_even(len(p))],
     )
-    out = ck.cut_triangles(
+    # the surface rows come in parts (one per thread), concatenated once below
+    out = ck.cut_in_parts(
         p, tris, labels, pn, pd, crow, rn, rd, cfo, fnb, lo, hi, brk, rv.min(axis=0), rv.max(axis=0)
     )
     keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to, crossing, status = out
@@ -123,10 +124,10 @@ def _soup(
     code2 = np.concatenate([r_tri, np.where(other, twin, faces)])
     surface = np.concatenate([np.ones(n_r, dtype=bool), np.zeros(n_c, dtype=bool)])
     x_lab, x_code, x_key, x_mesh = wk.emit(tri, tri_off, lab1, code1, lab2, code2, surface)
-    lab = np.concatenate([s_lab, x_lab])
-    fid = np.concatenate([s_tri, x_code])
-    mesh_flag = np.concatenate([np.ones(len(s_lab), dtype=bool), x_mesh])
-    tk = np.concatenate([s_key, x_key])
+    lab = np.concatenate([*s_lab, x_lab])
+    fid = np.concatenate([*s_tri, x_code])
+    mesh_flag = np.concatenate([np.ones(len(lab) - len(x_lab), dtype=bool), x_mesh])
+    tk = np.concatenate([*s_key, x_key])
     return lab, fid, mesh_flag, tk, kpos + ref
 
 
