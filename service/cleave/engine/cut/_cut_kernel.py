@@ -1084,15 +1084,33 @@ def cut_part(
 
 
 @nb.njit(cache=True)
+def mark_edge_ends(keys: np.ndarray, first: int, nk: int, met: np.ndarray) -> None:
+    """``met[v] = True`` for both ends ``v`` of the mesh edge of every mesh-edge key among
+    the key rows ``first..nk-1``."""
+    for kid in range(first, nk):
+        if keys[kid, 0] == 1:
+            met[keys[kid, 1]] = True
+            met[keys[kid, 2]] = True
+
+
+@nb.njit(cache=True)
 def join_keys(
-    store: Store, nk: int, part_keys: np.ndarray, part_kpos: np.ndarray, nv: int, share: bool
+    store: Store,
+    nk: int,
+    met: np.ndarray,
+    part_keys: np.ndarray,
+    part_kpos: np.ndarray,
+    nv: int,
+    share: bool,
 ) -> tuple[Store, int, np.ndarray]:
     """A later part's new keys (its rows ``nv..``) appended to the joined ``store`` of
-    ``nk`` keys, but those it already has (only mesh-edge keys can be met by two parts: a
-    Voronoi-edge key names its triangle); with ``share``, those appended are entered in
-    the table for the parts after. ``(store, nk, kmap)``: ``kmap[i]`` is the joined ID of
-    the part's key ``nv + i``. A key's position depends on the key alone, so the joined
-    positions are those the sequential cut computes."""
+    ``nk`` keys, but those it already has: only mesh-edge keys can be met by two parts (a
+    Voronoi-edge key names its triangle), and only those whose edge ends are both ``met``
+    (:func:`mark_edge_ends` of the joined keys) are looked up. With ``share``, those
+    appended are entered in the table and ``met`` for the parts after. ``(store, nk,
+    kmap)``: ``kmap[i]`` is the joined ID of the part's key ``nv + i``. A key's position
+    depends on the key alone, so the joined positions are those the sequential cut
+    computes."""
     table, keys, kpos = store
     m = part_keys.shape[0] - nv
     keys = grow(keys, nk + m)
@@ -1102,24 +1120,24 @@ def join_keys(
         r = nv + i
         kid = -1
         slot = np.int64(-1)
-        if part_keys[r, 0] == 1:
+        u, w = part_keys[r, 1], part_keys[r, 2]
+        edge_key = part_keys[r, 0] == 1
+        if edge_key and (share or (met[u] and met[w])):
             if share and 2 * (nk - nv + 1) > table.shape[0]:
                 table = _rehash(table, keys, nv, nk)
-            key = (
-                part_keys[r, 0],
-                part_keys[r, 1],
-                part_keys[r, 2],
-                part_keys[r, 3],
-                part_keys[r, 4],
-            )
+            key = (1, u, w, part_keys[r, 3], part_keys[r, 4])
             slot = _slot(table, keys, key)
             kid = table[slot]
         if kid < 0:
             kid = nk
-            keys[nk] = part_keys[r]
-            kpos[nk] = part_kpos[r]
+            for q in range(5):
+                keys[nk, q] = part_keys[r, q]
+            for q in range(3):
+                kpos[nk, q] = part_kpos[r, q]
             if share and slot >= 0:
                 table[slot] = nk
+                met[u] = True
+                met[w] = True
             nk += 1
         kmap[i] = kid
     return (table, keys, kpos), nk, kmap
@@ -1183,12 +1201,16 @@ def _joined(parts: list[tuple[Any, ...]], crossing: np.ndarray, nv: int) -> tupl
     when it stopped there."""
     store, surface, edges, nk, code, stop = parts[0]
     surfaces, cap_edges = [surface], [edges]
+    met = np.zeros(nv, dtype=np.bool_)
+    if len(parts) > 1:
+        mark_edge_ends(store[1], nv, nk, met)
     for i in range(1, len(parts)):
         if code != 0:
             break
         part_store, surface, edges, part_nk, code, stop = parts[i]
         part_keys, part_kpos = part_store[1][:part_nk], part_store[2][:part_nk]
-        store, nk, kmap = join_keys(store, nk, part_keys, part_kpos, nv, i + 1 < len(parts))
+        share = i + 1 < len(parts)
+        store, nk, kmap = join_keys(store, nk, met, part_keys, part_kpos, nv, share)
         for ids in (surface[2], edges[3], edges[4]):
             renumber(ids, kmap, nv)
         surfaces.append(surface)
