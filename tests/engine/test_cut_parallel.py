@@ -124,9 +124,8 @@ def test_uneven_parts_and_buffer_growth(mesh: str) -> None:
     ranges = [(0, 1), (1, n - 1), (n - 1, n)]
     _assert_same(sequential, _flat(ck.cut_in_parts(*args, ranges=ranges)))
     _assert_same(sequential, _flat(ck.cut_in_parts(*args, ranges=[(0, n // 5), (n // 5, n)])))
-    frame = ck.cut_frame(p, *args[3:])
     crossing = np.zeros(n, dtype=np.bool_)
-    store, surface, edges, nk, code, _ = ck.cut_part((p, tris, args[2]), frame, 1, n - 1, crossing)
+    store, surface, edges, nk, code, _ = ck.cut_part(*args, 1, n - 1, crossing)
     part = (store[1][:nk], None, surface[0], None, None, edges[0])
     assert code == 0 and _grown(mesh, part, len(p), n - 2)
 
@@ -145,11 +144,10 @@ def test_an_overflow_keeps_what_the_sequential_cut_had_when_it_stopped() -> None
     args = _arguments("sphere-5", "uniform-200", None)
     p, tris = args[0], args[1]
     ranges = _even(len(tris), 3)
-    frame = ck.cut_frame(p, *args[3:])
     crossing = np.zeros(len(tris), dtype=np.bool_)
 
     def cut() -> list[tuple[Any, ...]]:  # afresh: the join renumbers the parts in place
-        return [ck.cut_part((p, tris, args[2]), frame, t0, t1, crossing) for t0, t1 in ranges]
+        return [ck.cut_part(*args, t0, t1, crossing) for t0, t1 in ranges]
 
     stop = ranges[1][1] - 10
     want = _flat(ck._joined(cut()[:2], crossing.copy(), len(p)))

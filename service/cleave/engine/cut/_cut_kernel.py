@@ -1064,8 +1064,21 @@ def cut_triangles(
 
 @nb.njit(cache=True, nogil=True)
 def cut_part(
-    mesh: Mesh,
-    frame: tuple[Planes, Cells, Bins],
+    p: np.ndarray,
+    tris: np.ndarray,
+    labels: np.ndarray,
+    pn: np.ndarray,
+    pd: np.ndarray,
+    crow: np.ndarray,
+    rn: np.ndarray,
+    rd: np.ndarray,
+    cell_face_off: np.ndarray,
+    face_nb: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    broken: np.ndarray,
+    rlo: np.ndarray,
+    rhi: np.ndarray,
     t0: int,
     t1: int,
     crossing: np.ndarray,
@@ -1073,7 +1086,11 @@ def cut_part(
     """The triangles ``t0..t1-1`` cut on their own (GIL free), their ``crossing`` flags
     written: the key store (``nk`` keys), surface triangles and edges (trimmed), ``(store,
     surface, edges, nk, code, stop)``: ``code`` 1 when the polygon buffer overflowed at
-    triangle ``stop`` (its surface rows dropped, its new keys kept), else 0."""
+    triangle ``stop`` (its surface rows dropped, its new keys kept), else 0. Each part
+    makes its own :func:`cut_frame` (arrays made by one compiled call and handed to
+    several threads would have their reference counts contended: ~6% slower)."""
+    frame = cut_frame(p, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
+    mesh = (p, tris, labels)
     store, surface, edges, cnt, code = _cut_span(mesh, frame, t0, t1, crossing)
     ns, ne = cnt[1], cnt[2]
     s_lab, s_tri, s_key = surface
@@ -1186,10 +1203,8 @@ def cut_in_parts(
     if len(ranges) <= 1:
         out = cut_triangles(*args, rlo, rhi)
         return (out[0], out[1], [out[2]], [out[3]], [out[4]], *out[5:])
-    frame = cut_frame(p, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
     crossing = np.zeros(len(tris), dtype=np.bool_)
-    mesh = (p, tris, labels)
-    parts = run_parts(cut_part, [(mesh, frame, t0, t1, crossing) for t0, t1 in ranges])
+    parts = run_parts(cut_part, [(*args, rlo, rhi, t0, t1, crossing) for t0, t1 in ranges])
     return _joined(parts, crossing, len(p))
 
 
