@@ -11,6 +11,13 @@ vertex (closed fragments by construction), and each key's position is computed o
 
 Side tests use one plane per face for both of its cells (exactly negated; ties go to the
 lower cell index), so neighbouring cells agree on which side of a face a point lies.
+
+A triangle's cut does not depend on the triangles before it (a point one of them made is
+the same when made again: a mesh-edge key's position depends on the key alone, and a
+Voronoi-edge key names its triangle), so ranges of triangles can be cut on the engine's
+threads and joined into exactly the sequential result (:func:`cut_in_parts`): only the
+key IDs, given in order of first appearance, need renumbering.
+
 This module is private; :mod:`cleave.engine.cut.fast` is its entry point.
 """
 
@@ -1193,10 +1200,11 @@ def cut_in_parts(
     rhi: np.ndarray,
     ranges: Sequence[tuple[int, int]] | None = None,
 ) -> tuple[Any, ...]:
-    """:func:`cut_triangles` over triangle ``ranges`` (default: even ones, one per engine
-    thread) on the engine's threads, joined into exactly its result, but for the surface
-    arrays ``s_lab, s_tri, s_key``: lists of the parts' rows, in order (the caller
-    concatenates them)."""
+    """:func:`cut_triangles` over consecutive triangle ``ranges`` covering the mesh
+    (default: even ones, one per engine thread, one range under ``2 *
+    MIN_PART_TRIANGLES`` triangles) on the engine's threads, joined into exactly its
+    result, but for the surface arrays ``s_lab, s_tri, s_key``: lists of the parts' rows,
+    in order (the caller concatenates them)."""
     if ranges is None:
         ranges = split_even(len(tris), min_size=MIN_PART_TRIANGLES)
     args = (p, tris, labels, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken)
