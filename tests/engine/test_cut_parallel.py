@@ -101,6 +101,7 @@ def test_the_engine_threads_give_the_sequential_cut(
 ) -> None:
     args = _arguments("sphere-5", "uniform-200", None)
     monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
+    monkeypatch.setattr(ck, "MIN_SPLIT_WORK", 0)  # the sphere is split at any size
     _assert_same(ck.cut_triangles(*args), _flat(ck.cut_in_parts(*args)))
 
 
@@ -130,11 +131,30 @@ def test_uneven_parts_and_buffer_growth(mesh: str) -> None:
     assert code == 0 and _grown(mesh, part, len(p), n - 2)
 
 
-def test_small_meshes_stay_in_one_part(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_small_work_stays_in_one_part(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Few triangles, or an estimated work under ``MIN_SPLIT_WORK``, are cut in one part."""
     monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "2")
-    args = _arguments("sphere-2", "uniform-1000", None)
+    small = _arguments("sphere-2", "uniform-1000", None)
+    args = _arguments("sphere-5", "uniform-200", None)
+    tris, labels, broken = args[1], args[2], args[12]
+    work = ck.sampled_work(tris, labels, broken, ck.SAMPLE_STEP, ck.CLIP_COST)
+    assert len(tris) < work < ck.MIN_SPLIT_WORK
+    assert ck.part_ranges(tris, labels, broken) == [(0, len(tris))]
     assert len(ck.cut_in_parts(*args)[2]) == 1
-    assert len(ck.cut_in_parts(*_arguments("sphere-5", "uniform-200", None))[2]) == 2
+    monkeypatch.setattr(ck, "MIN_SPLIT_WORK", work)
+    assert len(ck.cut_in_parts(*args)[2]) == 2
+    monkeypatch.setattr(ck, "MIN_SPLIT_WORK", 0)
+    assert len(ck.cut_in_parts(*small)[2]) == 1  # 320 triangles
+    monkeypatch.setenv("CLEAVE_ENGINE_THREADS", "1")
+    assert len(ck.cut_in_parts(*args)[2]) == 1
+
+
+def test_the_estimated_work_counts_the_clipped_triangles() -> None:
+    args = _arguments("sphere-5", "uniform-1000", None)
+    tris, labels, broken = args[1], args[2], args[12]
+    clipped = int(ck.cut_triangles(*args)[10].sum())
+    estimate = (ck.sampled_work(tris, labels, broken, 1, 1) - len(tris)) / clipped
+    assert 0.9 < estimate < 1.3  # a few are clipped to nothing
 
 
 def test_an_overflow_keeps_what_the_sequential_cut_had_when_it_stopped() -> None:

@@ -29,7 +29,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from cleave.engine._parallel import run_parts, split_even
+from cleave.engine._parallel import engine_threads, run_parts, split_even
 from cleave_geometry._triangle_kernel import triangle_normal
 from cleave_geometry.buffers import grow
 
@@ -1180,6 +1180,40 @@ def renumber(ids: np.ndarray, kmap: np.ndarray, nv: int) -> None:
 
 #: The fewest triangles worth a part of their own (smaller meshes are cut in one go).
 MIN_PART_TRIANGLES = 4096
+#: A clipped triangle's cost in whole triangles' (measured on the bunny: ~0.8 us, ~16 ns).
+CLIP_COST = 50
+#: The least work, in whole triangles' cost, worth splitting (~3 ms): below it the parts'
+#: overhead and the threads' contention for memory take back what the second core gains.
+MIN_SPLIT_WORK = 200_000
+#: One triangle in this many is looked at to estimate how many are clipped.
+SAMPLE_STEP = 16
+
+
+@nb.njit(cache=True)
+def sampled_work(
+    tris: np.ndarray, labels: np.ndarray, broken: np.ndarray, step: int, clip_cost: int
+) -> int:
+    """The cut's work in whole triangles' cost, estimated from every ``step``-th triangle:
+    those whose vertices lie in different cells, one of them broken, are clipped."""
+    clipped = 0
+    for t in range(0, tris.shape[0], step):
+        la, lb, lc = labels[tris[t, 0]], labels[tris[t, 1]], labels[tris[t, 2]]
+        if la == lb and lb == lc:
+            continue
+        if (la >= 0 and broken[la]) or (lb >= 0 and broken[lb]) or (lc >= 0 and broken[lc]):
+            clipped += 1
+    return int(tris.shape[0] + clip_cost * step * clipped)
+
+
+def part_ranges(tris: np.ndarray, labels: np.ndarray, broken: np.ndarray) -> list[tuple[int, int]]:
+    """Even triangle ranges, one per engine thread; one range for fewer than ``2 *
+    MIN_PART_TRIANGLES`` triangles or an estimated work under ``MIN_SPLIT_WORK``."""
+    n = len(tris)
+    if n < 2 * MIN_PART_TRIANGLES or engine_threads() <= 1:
+        return [(0, n)]
+    if sampled_work(tris, labels, broken, SAMPLE_STEP, CLIP_COST) < MIN_SPLIT_WORK:
+        return [(0, n)]
+    return split_even(n, min_size=MIN_PART_TRIANGLES)
 
 
 def cut_in_parts(
@@ -1201,12 +1235,11 @@ def cut_in_parts(
     ranges: Sequence[tuple[int, int]] | None = None,
 ) -> tuple[Any, ...]:
     """:func:`cut_triangles` over consecutive triangle ``ranges`` covering the mesh
-    (default: even ones, one per engine thread, one range under ``2 *
-    MIN_PART_TRIANGLES`` triangles) on the engine's threads, joined into exactly its
+    (default: :func:`part_ranges`) on the engine's threads, joined into exactly its
     result, but for the surface arrays ``s_lab, s_tri, s_key``: lists of the parts' rows,
     in order (the caller concatenates them)."""
     if ranges is None:
-        ranges = split_even(len(tris), min_size=MIN_PART_TRIANGLES)
+        ranges = part_ranges(tris, labels, broken)
     args = (p, tris, labels, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken)
     if len(ranges) <= 1:
         out = cut_triangles(*args, rlo, rhi)
