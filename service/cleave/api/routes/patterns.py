@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from functools import partial
 from typing import Any
 
@@ -83,7 +84,9 @@ async def create_pattern(request: Request, core: CoreDep, _auth: WriteAccess) ->
             ) from None
         kind_name, cells, seed, region, extra = pattern_spec_args(params)
         spec = cp.PatternSpec.create(kind_name, cells, seed, region, **extra)
-        core.patterns.check_size(spec)
+        # off the event loop: a spec over the limit that this process does not know is
+        # looked up in the store (another replica may have made it)
+        await asyncio.to_thread(core.patterns.check_size, spec)
         result = await core.pool.run(core.patterns.create, spec)
     art = result.artifact
     return JSONResponse(
