@@ -1,5 +1,5 @@
 """The fast cut's triangle split over threads: the parts, joined, give exactly the
-sequential kernel's arrays (same order, same bytes) at any number of parts."""
+arrays of one part over every triangle (same order, same bytes) at any number of parts."""
 
 from __future__ import annotations
 
@@ -53,6 +53,14 @@ def _arguments(mesh: str, pattern: str, radius: float | None) -> Args:
     return _cut_arguments(pm, pattern, radius)
 
 
+def _sequential(args: Args) -> tuple[Any, ...]:
+    """One :func:`ck.cut_part` over every triangle, trimmed (no join): the sequential cut."""
+    n = len(args[1])
+    crossing = np.zeros(n, dtype=np.bool_)
+    store, surface, edges, nk, code, _ = ck.cut_part(*args, 0, n, crossing)
+    return (store[1][:nk], store[2][:nk], *surface, *edges, crossing, code)
+
+
 def _even(n: int, parts: int) -> list[tuple[int, int]]:
     return [(n * i // parts, n * (i + 1) // parts) for i in range(parts)]
 
@@ -89,7 +97,7 @@ def test_parts_join_into_the_sequential_cut(
     mesh: str, pattern: str, radius: float | None, parts: int
 ) -> None:
     args = _arguments(mesh, pattern, radius)
-    sequential = ck.cut_triangles(*args)
+    sequential = _sequential(args)
     assert sequential[-1] == 0
     joined = _flat(ck.cut_in_parts(*args, ranges=_even(len(args[1]), parts)))
     _assert_same(sequential, joined)
@@ -102,7 +110,7 @@ def test_the_engine_threads_give_the_sequential_cut(
     args = _arguments("sphere-5", "uniform-200", None)
     monkeypatch.setenv("CLEAVE_ENGINE_THREADS", threads)
     monkeypatch.setattr(ck, "MIN_SPLIT_WORK", 0)  # the sphere is split at any size
-    _assert_same(ck.cut_triangles(*args), _flat(ck.cut_in_parts(*args)))
+    _assert_same(_sequential(args), _flat(ck.cut_in_parts(*args)))
 
 
 def _grown(mesh: str, out: tuple[Any, ...], nv: int, nt: int) -> bool:
@@ -120,7 +128,7 @@ def test_uneven_parts_and_buffer_growth(mesh: str) -> None:
     args = _arguments(mesh, "uniform-1000", None)
     p, tris = args[0], args[1]
     n = len(tris)
-    sequential = ck.cut_triangles(*args)
+    sequential = _sequential(args)
     assert _grown(mesh, sequential, len(p), n)
     ranges = [(0, 1), (1, n - 1), (n - 1, n)]
     _assert_same(sequential, _flat(ck.cut_in_parts(*args, ranges=ranges)))
@@ -152,7 +160,7 @@ def test_small_work_stays_in_one_part(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_the_estimated_work_counts_the_clipped_triangles() -> None:
     args = _arguments("sphere-5", "uniform-1000", None)
     tris, labels, broken = args[1], args[2], args[12]
-    clipped = int(ck.cut_triangles(*args)[10].sum())
+    clipped = int(_sequential(args)[10].sum())
     estimate = (ck.sampled_work(tris, labels, broken, 1, 1) - len(tris)) / clipped
     assert 0.9 < estimate < 1.3  # a few are clipped to nothing
 

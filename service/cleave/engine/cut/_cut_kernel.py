@@ -51,7 +51,7 @@ Cells = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.nda
 Bins = tuple[np.ndarray, int, np.ndarray, np.ndarray]  # see _cell_grid
 Store = tuple[np.ndarray, np.ndarray, np.ndarray]  # key table, key rows, key positions
 Surface = tuple[np.ndarray, np.ndarray, np.ndarray]  # label, source triangle, key IDs
-Edges = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # see cut_triangles
+Edges = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # see cut_in_parts
 # polygon keys, edge supports, sides, plane values; the clipped polygon's keys, supports
 Poly = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 Local = tuple[np.ndarray, np.ndarray]  # the triangle's points met: keys, key IDs
@@ -1019,56 +1019,6 @@ def _cut_span(
     return store, surface, edges, cnt, code
 
 
-@nb.njit(cache=True)
-def cut_triangles(
-    p: np.ndarray,
-    tris: np.ndarray,
-    labels: np.ndarray,
-    pn: np.ndarray,
-    pd: np.ndarray,
-    crow: np.ndarray,
-    rn: np.ndarray,
-    rd: np.ndarray,
-    cell_face_off: np.ndarray,
-    face_nb: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    broken: np.ndarray,
-    rlo: np.ndarray,
-    rhi: np.ndarray,
-) -> tuple[Any, ...]:
-    """Split every triangle among the broken cells.
-
-    Returns ``(keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to,
-    crossing, status)``: the key table and positions; surface triangles (label: cell or
-    -1 = remainder; source triangle; three key IDs); directed cap-boundary edges (already
-    reversed: the cap of cell ``e_cell`` towards generator ``e_gen``) with their source
-    triangle; per triangle whether it was split; status 0, or 1 on a buffer overflow.
-    """
-    frame = cut_frame(p, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken, rlo, rhi)
-    crossing = np.zeros(tris.shape[0], dtype=np.bool_)
-    store, surface, edges, cnt, code = _cut_span(
-        (p, tris, labels), frame, 0, tris.shape[0], crossing
-    )
-    nk, ns, ne = cnt[0], cnt[1], cnt[2]
-    s_lab, s_tri, s_key = surface
-    e_tri, e_cell, e_gen, e_from, e_to = edges
-    return (
-        store[1][:nk],
-        store[2][:nk],
-        s_lab[:ns],
-        s_tri[:ns],
-        s_key[:ns],
-        e_tri[:ne],
-        e_cell[:ne],
-        e_gen[:ne],
-        e_from[:ne],
-        e_to[:ne],
-        crossing,
-        code,
-    )
-
-
 @nb.njit(cache=True, nogil=True)
 def cut_part(
     p: np.ndarray,
@@ -1234,16 +1184,19 @@ def cut_in_parts(
     rhi: np.ndarray,
     ranges: Sequence[tuple[int, int]] | None = None,
 ) -> tuple[Any, ...]:
-    """:func:`cut_triangles` over consecutive triangle ``ranges`` covering the mesh
-    (default: :func:`part_ranges`) on the engine's threads, joined into exactly its
-    result, but for the surface arrays ``s_lab, s_tri, s_key``: lists of the parts' rows,
-    in order (the caller concatenates them)."""
+    """Split every triangle among the broken cells: :func:`cut_part` over consecutive
+    triangle ``ranges`` covering the mesh (default: :func:`part_ranges`) on the engine's
+    threads, joined into exactly what one part over all of them gives.
+
+    Returns ``(keys, kpos, s_lab, s_tri, s_key, e_tri, e_cell, e_gen, e_from, e_to,
+    crossing, status)``: the key table and positions; surface triangles (label: cell or
+    -1 = remainder; source triangle; three key IDs), as lists of the parts' rows in
+    order (the caller concatenates them); directed cap-boundary edges (already reversed:
+    the cap of cell ``e_cell`` towards generator ``e_gen``) with their source triangle;
+    per triangle whether it was split; status 0, or 1 on a buffer overflow."""
     if ranges is None:
         ranges = part_ranges(tris, labels, broken)
     args = (p, tris, labels, pn, pd, crow, rn, rd, cell_face_off, face_nb, lo, hi, broken)
-    if len(ranges) <= 1:
-        out = cut_triangles(*args, rlo, rhi)
-        return (out[0], out[1], [out[2]], [out[3]], [out[4]], *out[5:])
     crossing = np.zeros(len(tris), dtype=np.bool_)
     parts = run_parts(cut_part, [(*args, rlo, rhi, t0, t1, crossing) for t0, t1 in ranges])
     return _joined(parts, crossing, len(p))
