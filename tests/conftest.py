@@ -9,8 +9,9 @@ tests skipped for that reason. The tests on procedural shapes run either way.
 
 from __future__ import annotations
 
+import gc
 import os
-from collections.abc import Generator
+from collections.abc import Generator, Iterator
 from pathlib import Path
 
 import pytest
@@ -63,6 +64,15 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> Genera
             yellow=True,
             bold=True,
         )
+
+
+@pytest.fixture
+def unfrozen() -> Iterator[None]:
+    """No object in the collector's permanent generation, before and after the test
+    (what :func:`cleave.engine.freeze_heap` and a started service leave frozen)."""
+    gc.unfreeze()
+    yield
+    gc.unfreeze()
 
 
 # CI runs property tests on a fixed, reproducible set of examples; local runs explore.

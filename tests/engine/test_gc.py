@@ -3,19 +3,11 @@
 from __future__ import annotations
 
 import gc
-from collections.abc import Iterator
 
 import pytest
 
 from cleave.engine import freeze_heap
 from cleave.engine._gc import paused
-
-
-@pytest.fixture
-def unfrozen() -> Iterator[None]:
-    gc.unfreeze()
-    yield
-    gc.unfreeze()
 
 
 def test_paused_disables_the_collector_and_restores_it() -> None:
