@@ -961,3 +961,43 @@ def _region_polytope(
     if status == clipk.EMPTY:
         return 0, 0
     return nv, nf
+
+
+@nb.njit(cache=True, nogil=True)
+def shift_meshes(
+    pos: np.ndarray, ref: np.ndarray, tris: np.ndarray, toff: np.ndarray, voff: np.ndarray
+) -> None:
+    """In place: every vertex less ``ref``, and the triangles ``toff[m]..toff[m + 1]`` of
+    each mesh ``m`` moved to index its vertices, from ``voff[m]``."""
+    for i in range(pos.shape[0]):
+        for k in range(3):
+            pos[i, k] = pos[i, k] - ref[k]
+    for m in range(toff.shape[0] - 1):
+        for t in range(toff[m], toff[m + 1]):
+            for k in range(3):
+                tris[t, k] = tris[t, k] + voff[m]
+
+
+@nb.njit(cache=True, nogil=True)
+def in_planes_pairs(
+    products: np.ndarray, offsets: np.ndarray, groups: np.ndarray, eps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``(group, row)`` pairs with ``products[row, k] - offsets[k] <= eps`` for every
+    column ``k`` of the group (columns ``groups[g]..groups[g + 1]``), by group then row."""
+    rows = products.shape[0]
+    out_g = np.empty(rows + 16, dtype=np.int64)
+    out_r = np.empty(rows + 16, dtype=np.int64)
+    n = 0
+    for g in range(groups.shape[0] - 1):
+        for i in range(rows):
+            inside = True
+            for k in range(groups[g], groups[g + 1]):
+                if not products[i, k] - offsets[k] <= eps:
+                    inside = False
+                    break
+            if inside:
+                out_g = grow(out_g, n + 1)
+                out_r = grow(out_r, n + 1)
+                out_g[n], out_r[n] = g, i
+                n += 1
+    return out_g[:n].copy(), out_r[:n].copy()

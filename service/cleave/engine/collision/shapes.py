@@ -438,11 +438,20 @@ def _touched(hs: HullSet, reg: Regions, broken: NDArray[np.bool_]) -> NDArray[np
     b = np.flatnonzero(broken)
     if len(b) == 0:
         return np.zeros(hs.count, dtype=bool)
-    lo, hi = reg.lo[b], reg.hi[b]
-    hit = np.all(hs.hi[:, None, :] >= lo[None], axis=2) & np.all(
-        hs.lo[:, None, :] <= hi[None], axis=2
-    )
+    hit = _box_pairs(hs.lo, hs.hi, reg.lo[b], reg.hi[b])
     return np.asarray(hit.any(axis=1))
+
+
+def _box_pairs(
+    lo: FloatArray, hi: FloatArray, other_lo: FloatArray, other_hi: FloatArray
+) -> NDArray[np.bool_]:
+    """Whether box ``i`` of ``lo, hi`` meets box ``j`` of the others (boundaries
+    included), ``[i, j]``: one axis at a time (faster than ``np.all`` over the last)."""
+    out = np.ones((len(lo), len(other_lo)), dtype=np.bool_)
+    for k in range(3):
+        out &= hi[:, None, k] >= other_lo[None, :, k]
+        out &= lo[:, None, k] <= other_hi[None, :, k]
+    return out
 
 
 Shape = tuple[FloatArray, NDArray[np.int32], float]
@@ -563,15 +572,28 @@ def _work_units(weights: IntArray, simple: NDArray[np.bool_]) -> list[tuple[int,
 def _concat_meshes(parts: list[FragmentPart], ref: FloatArray) -> tuple[Any, ...]:
     """All fragments' vertices (relative to ``ref``), triangles (indexing them), source
     triangles, triangle offsets and vertex offsets, concatenated."""
-    nv = np.array([len(p.mesh.positions) for p in parts], dtype=np.int64)
-    voff = np.concatenate([[0], np.cumsum(nv)]).astype(np.int64)
-    toff = np.concatenate([[0], np.cumsum([p.mesh.triangle_count for p in parts])])
-    pos = np.ascontiguousarray(np.concatenate([p.mesh.positions for p in parts]) - ref)
-    tris = np.concatenate(
-        [np.asarray(p.mesh.triangles, dtype=np.int64) + voff[i] for i, p in enumerate(parts)]
-    )
-    src = np.concatenate([np.asarray(p.source_triangles, dtype=np.int64) for p in parts])
-    return pos, np.ascontiguousarray(tris), np.ascontiguousarray(src), toff.astype(np.int64), voff
+    voff = _offsets(np.array([len(p.mesh.positions) for p in parts], dtype=np.int64))
+    toff = _offsets(np.array([p.mesh.triangle_count for p in parts], dtype=np.int64))
+    pos = np.concatenate([p.mesh.positions for p in parts], dtype=np.float64)
+    tris = np.concatenate([p.mesh.triangles for p in parts], dtype=np.int64)
+    kern.shift_meshes(pos, ref, tris, toff, voff)
+    src = np.concatenate([p.source_triangles for p in parts], dtype=np.int64)
+    return pos, tris, src, toff, voff
+
+
+def _offsets(counts: IntArray) -> IntArray:
+    """CSR offsets of ``counts`` (a leading 0, then their running sums)."""
+    off = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=off[1:])
+    return off
+
+
+#: Extra points as ``(fragment, local slot, point)`` arrays.
+Corners = tuple[IntArray, IntArray, FloatArray]
+
+
+def _no_corners() -> Corners:
+    return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
 
 
 def _extra_points(
@@ -591,45 +613,66 @@ def _extra_points(
     owners = np.zeros(len(reg.kind), dtype=np.int64)
     for ids in fregs:
         owners[ids] += 1
-    rows: list[tuple[int, int, FloatArray]] = []
-    rows += _inner_corners(hs, reg, parts, owners)
-    rows += _split_corners(source, hs, reg, touched, parts, fregs, owners, direct)
-    rows.sort(key=lambda r: r[0])
-    counts = (
-        np.bincount([r[0] for r in rows], minlength=len(parts))
-        if rows
-        else np.zeros(len(parts), dtype=np.int64)
-    )
-    off = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    slot = np.array([r[1] for r in rows], dtype=np.int64)
-    pts = np.array([r[2] for r in rows], dtype=np.float64).reshape(-1, 3)
+    inner = _inner_corners(hs, reg, parts, owners)
+    split = _split_corners(source, hs, reg, touched, parts, fregs, owners, direct)
+    frag = np.concatenate([inner[0], split[0]])
+    order = np.argsort(frag, kind="stable")  # each part is by fragment already
+    off = _offsets(np.bincount(frag, minlength=len(parts)))
+    slot = np.concatenate([inner[1], split[1]])[order]
+    pts = np.concatenate([inner[2], split[2]])[order]
     return off, slot, np.ascontiguousarray(pts)
-
-
-def _in_planes(points: FloatArray, planes: FloatArray, eps: float) -> NDArray[np.bool_]:
-    return np.asarray(np.all(points @ planes[:, :3].T - planes[:, 3] <= eps, axis=1))
 
 
 def _inner_corners(
     hs: HullSet, reg: Regions, parts: list[FragmentPart], owners: IntArray
-) -> list[tuple[int, int, FloatArray]]:
+) -> Corners:
     """The hulls' corners inside the source, for the simple fragments whose cell holds
-    them (inside the fragment itself when its cell has other islands)."""
-    out: list[tuple[int, int, FloatArray]] = []
-    if len(hs.inner_points) == 0:
-        return out
-    for f, part in enumerate(parts):
-        if part.cell < 0 or part.merged:
-            continue
-        c = part.cell
-        planes = reg.planes[reg.plane_off[c] : reg.plane_off[c + 1]]
-        sel = np.flatnonzero(_in_planes(hs.inner_points, planes, hs.eps))
-        if len(sel) and owners[c] > 1:
-            mesh = part.mesh
-            keep = inside_surface(mesh.positions, mesh.triangles, hs.inner_points[sel] + hs.ref)
-            sel = sel[keep]
-        out += [(f, int(hs.inner_hull[i]), hs.inner_points[i]) for i in sel.tolist()]
-    return out
+    them (inside the fragment itself when its cell has other islands), by fragment then
+    corner."""
+    frags = np.flatnonzero([p.cell >= 0 and not p.merged for p in parts])
+    if len(hs.inner_points) == 0 or len(frags) == 0:
+        return _no_corners()
+    cells = np.array([parts[f].cell for f in frags.tolist()], dtype=np.int64)
+    group, point = _in_cells(hs, reg, cells)
+    keep = np.ones(len(group), dtype=np.bool_)
+    for g in np.unique(group[owners[cells[group]] > 1]).tolist():
+        sel = np.flatnonzero(group == g)
+        mesh = parts[int(frags[g])].mesh
+        inner = hs.inner_points[point[sel]] + hs.ref
+        keep[sel] = inside_surface(mesh.positions, mesh.triangles, inner)
+    group, point = group[keep], point[keep]
+    return frags[group], hs.inner_hull[point].astype(np.int64), hs.inner_points[point]
+
+
+#: At most about this many (inner point, plane) products at once in :func:`_in_cells`
+#: (the cells' planes are taken in runs of whole cells).
+PRODUCTS_AT_ONCE = 1 << 18
+
+
+def _in_cells(hs: HullSet, reg: Regions, cells: IntArray) -> tuple[IntArray, IntArray]:
+    """The ``(index into cells, inner point)`` pairs whose point is within ``eps`` of the
+    inner side of every plane of the cell, by cell then point. The point-plane products
+    are numpy's ``points @ planes[:, :3].T`` for runs of cells at once (each element
+    is the same as for one cell's planes alone), then ``- planes[:, 3] <= eps``."""
+    counts = reg.plane_off[cells + 1] - reg.plane_off[cells]
+    col_off = _offsets(counts)
+    rows = np.repeat(reg.plane_off[cells] - col_off[:-1], counts) + np.arange(col_off[-1])
+    planes = reg.planes[rows]
+    width = max(1, PRODUCTS_AT_ONCE // len(hs.inner_points))
+    groups: list[IntArray] = []
+    points: list[IntArray] = []
+    g0 = 0
+    while g0 < len(cells):
+        g1 = int(np.searchsorted(col_off, col_off[g0] + width, side="right")) - 1
+        g1 = min(max(g1, g0 + 1), len(cells))
+        run = planes[col_off[g0] : col_off[g1]]
+        products = hs.inner_points @ run[:, :3].T
+        bounds = np.ascontiguousarray(run[:, 3])
+        g, p = kern.in_planes_pairs(products, bounds, col_off[g0 : g1 + 1] - col_off[g0], hs.eps)
+        groups.append(g + g0)
+        points.append(p)
+        g0 = g1
+    return np.concatenate(groups), np.concatenate(points)
 
 
 def _split_corners(
@@ -641,28 +684,13 @@ def _split_corners(
     fregs: list[IntArray],
     owners: IntArray,
     direct: bool,
-) -> list[tuple[int, int, FloatArray]]:
+) -> Corners:
     """The corners of ``K`` inside the fragment for every slot of a fragment that is not
     within one cell (remainder parts, absorbed islands); none for the whole space when
-    its hulls are taken as they are (``direct``)."""
-    n_hulls = hs.count
-    slots: list[tuple[int, int, int, int]] = []
-    for f, part in enumerate(parts):
-        if part.cell >= 0 and not part.merged:
-            continue
-        ids = fregs[f]
-        kind = reg.kind[ids]
-        overlap = np.all(hs.hi[None] >= reg.lo[ids, None], axis=2) & np.all(
-            hs.lo[None] <= reg.hi[ids, None], axis=2
-        )
-        want = (kind == kern.OWN)[:, None] | ((kind == kern.SPLIT)[:, None] & touched[None])
-        whole = (kind == kern.WHOLE)[:, None] & ~touched[None] & (not direct)
-        want = (want | whole) & overlap
-        for rl, j in zip(*np.nonzero(want), strict=True):
-            slots.append((f, int(j), int(ids[rl]), int(rl * n_hulls + j)))
-    if not slots:
-        return []
-    table = np.asarray(slots, dtype=np.int64)
+    its hulls are taken as they are (``direct``). By fragment, then slot, then corner."""
+    table = _split_slots(hs, reg, touched, parts, fregs, direct)
+    if len(table) == 0:
+        return _no_corners()
     kv, koff = _slot_vertices(hs, reg, table)
     slot_of = np.repeat(np.arange(len(table)), np.diff(koff))
     inside = np.zeros(len(kv), dtype=bool)
@@ -674,7 +702,33 @@ def _split_corners(
         mesh = parts[f].mesh
         inside[sel] = inside_surface(mesh.positions, mesh.triangles, kv[sel] + hs.ref)
     idx = np.flatnonzero(inside)
-    return [(int(table[slot_of[i], 0]), int(table[slot_of[i], 3]), kv[i]) for i in idx.tolist()]
+    rows = table[slot_of[idx]]
+    return rows[:, 0].copy(), rows[:, 3].copy(), kv[idx]
+
+
+def _split_slots(
+    hs: HullSet,
+    reg: Regions,
+    touched: NDArray[np.bool_],
+    parts: list[FragmentPart],
+    fregs: list[IntArray],
+    direct: bool,
+) -> IntArray:
+    """The slots of the fragments not within one cell: rows ``(fragment, hull, region,
+    local slot)``, by fragment, then local region, then hull."""
+    n_hulls = hs.count
+    tables = [np.zeros((0, 4), dtype=np.int64)]
+    for f, part in enumerate(parts):
+        if part.cell >= 0 and not part.merged:
+            continue
+        ids = fregs[f]
+        kind = reg.kind[ids]
+        overlap = _box_pairs(reg.lo[ids], reg.hi[ids], hs.lo, hs.hi)
+        want = (kind == kern.OWN)[:, None] | ((kind == kern.SPLIT)[:, None] & touched[None])
+        whole = (kind == kern.WHOLE)[:, None] & ~touched[None] & (not direct)
+        rl, j = np.nonzero((want | whole) & overlap)
+        tables.append(np.column_stack([np.full(len(j), f), j, ids[rl], rl * n_hulls + j]))
+    return np.concatenate(tables).astype(np.int64)
 
 
 def _slot_vertices(hs: HullSet, reg: Regions, slots: IntArray) -> tuple[FloatArray, IntArray]:
