@@ -645,8 +645,10 @@ def _inner_corners(
 
 
 #: At most about this many (inner point, plane) products at once in :func:`_in_cells`
-#: (the cells' planes are taken in runs of whole cells).
-PRODUCTS_AT_ONCE = 1 << 18
+#: (the cells' planes are taken in runs of whole cells): small enough that OpenBLAS
+#: does not start its threads (it does above 65536 * 4 multiply-adds; they spin on after
+#: the product, taking the cores from the engine's threads).
+PRODUCTS_AT_ONCE = 1 << 15
 
 
 def _in_cells(hs: HullSet, reg: Regions, cells: IntArray) -> tuple[IntArray, IntArray]:
