@@ -593,6 +593,7 @@ Corners = tuple[IntArray, IntArray, FloatArray]
 
 
 def _no_corners() -> Corners:
+    """No extra points."""
     return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
 
 
@@ -646,8 +647,8 @@ def _inner_corners(
 
 #: At most about this many (inner point, plane) products at once in :func:`_in_cells`
 #: (the cells' planes are taken in runs of whole cells): small enough that OpenBLAS
-#: does not start its threads (it does above 65536 * 4 multiply-adds; they spin on after
-#: the product, taking the cores from the engine's threads).
+#: does not start its threads (it does above 65536 * 4 multiply-adds; they spin on for
+#: tens of ms after the product, taking a core from the engine's threads).
 PRODUCTS_AT_ONCE = 1 << 15
 
 
