@@ -198,3 +198,15 @@ def test_concurrent_fractures_give_the_bytes_of_sequential_ones(
     with ThreadPoolExecutor(3) as pool:
         concurrent = list(pool.map(one, range(6)))
     assert concurrent == sequential
+
+
+def test_a_process_with_the_engine_runs_blas_on_one_thread() -> None:
+    """numpy's OpenBLAS would start its own threads for a large product (and spin on
+    the cores the engine's threads need); importing the engine limits it to one."""
+    from threadpoolctl import threadpool_info
+
+    import cleave.engine  # noqa: F401
+
+    blas = [lib for lib in threadpool_info() if lib["user_api"] == "blas"]
+    assert blas, "numpy's BLAS is not seen"
+    assert all(lib["num_threads"] == 1 for lib in blas), blas

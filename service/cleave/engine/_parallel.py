@@ -12,6 +12,11 @@ number of cores; at most 8; ``1``: no extra threads), read by :mod:`cleave.env` 
 service's settings read it: a value that is not a whole number >= 0 is refused
 (:class:`~cleave.errors.SettingError`), never taken for another. The service passes its
 setting in with :func:`set_engine_threads`.
+
+BLAS (numpy's OpenBLAS) runs on one thread in a process that imports the engine
+(:func:`single_threaded_blas`): the engine splits its own work, and a product over
+OpenBLAS's size threshold would start BLAS's threads, which then spin for milliseconds,
+taking the cores the engine's threads need.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from cleave.env import env_setting
 
@@ -143,6 +149,11 @@ def split_weighted(
         cuts.append(max(cuts[-1], int(np.searchsorted(cum, total * i / k))))
     cuts.append(n)
     return [(cuts[i], cuts[i + 1]) for i in range(k) if cuts[i + 1] > cuts[i]]
+
+
+def single_threaded_blas() -> None:
+    """Limit every BLAS library this process has loaded to one thread (for good)."""
+    threadpool_limits(1, user_api="blas")
 
 
 def engine_ready() -> None:
