@@ -25,7 +25,8 @@ from cleave_geometry.canonical import content_id
 #: 4: the shapes' skin scales about centroids summed in one pass (other last bits).
 #: 5: a pattern loaded from its file knows its region planes as the generated one does.
 #: 6: one result ID (``res_``) for the engine and the service; fragment IDs follow it.
-ENGINE_VERSION = 6
+#: 7: a fragment within one cell keeps one shape up to 20 % excess (was 10 %).
+ENGINE_VERSION = 7
 
 Vec3 = tuple[float, float, float]
 

@@ -48,8 +48,11 @@ IntArray = NDArray[np.int64]
 #: Shapes below this fraction of their fragment's volume are dropped (slivers).
 MIN_SHAPE_FRACTION = 1e-7
 #: A fragment within one cell keeps a single shape when that shape exceeds it by at
-#: most this fraction of its volume; a more concave one is split by the hulls.
-SINGLE_SHAPE_EXCESS = 0.1
+#: most this fraction of its volume; a more concave one is split by the hulls. 0.2 (was
+#: 0.1 before engine version 7): on the bunny's 200 cells, over five impacts, 116
+#: fragments instead of 197 take the per-hull path (a fifth less CPU in the shapes), the
+#: median excess goes from ~7 % to ~9 % and the p90 (the split fragments') stays ~22 %.
+SINGLE_SHAPE_EXCESS = 0.2
 
 
 def _fibonacci(count: int) -> FloatArray:
