@@ -362,3 +362,47 @@ def test_bench_table_has_the_compact_column_only_with_its_figures() -> None:
     lines = fracture_table(report).splitlines()
     assert "| compact KB |" in lines[0] and lines[1].count("|") == lines[0].count("|")
     assert all("(25%)" in line for line in lines[2 : 2 + len(report["cases"])])
+
+
+def test_compact_metadata_has_float32_hulls_as_short_decimals() -> None:
+    """A compact result's FRAG JSON gives the hulls at the GLB's precision: each vertex
+    reads back as the float32 of the exact one, written as its shortest decimal."""
+    from tests.engine.test_procedural import shape
+
+    pm = shape("torus")
+    lo, hi = pm.bounds
+    centre = [float(x) for x in 0.5 * (lo + hi)]
+    request = FractureRequest(centre, None, None, float(np.linalg.norm(hi - lo)), 2)
+    fragment = fracture(pm, cleave_patterns.build("uniform-64"), request).fragments[0]
+    exact, short = fragment.metadata(), fragment.metadata(compact=True)
+    assert {k: v for k, v in short.items() if k != "hulls"} == {
+        k: v for k, v in exact.items() if k != "hulls"
+    }
+    assert len(short["hulls"]) == len(exact["hulls"]) == len(fragment.hulls) > 0
+    for e, s, hull in zip(exact["hulls"], short["hulls"], fragment.hulls, strict=True):
+        assert s["triangles"] == e["triangles"]
+        want = (hull.vertices - fragment.center_of_mass).astype(np.float32)
+        got = np.array(s["vertices"], dtype=np.float64)
+        assert np.array_equal(got.astype(np.float32), want)  # the same float32 values
+        # each is the float its float32's shortest decimal reads as
+        assert all(float(str(np.float32(x))) == x for x in got.reshape(-1).tolist())
+    text = [json.dumps([h["vertices"] for h in m["hulls"]]) for m in (exact, short)]
+    assert len(text[1]) < 0.7 * len(text[0])
+
+
+def test_bunny_compact_stream_is_at_most_40_percent() -> None:
+    """The fragment stream of a compact result (FRAG JSON with float32 hulls, compact
+    GLBs) against the standard stream's bytes, bunny, uniform-200, all cells."""
+    from cleave.api import frames
+    from cleave.api.backend import fragment_out
+
+    sizes = []
+    for compact in (False, True):
+        frags = _bunny(compact).fragments
+        sizes.append(
+            sum(
+                len(frames.fragment(o.meta, o.glb))
+                for o in (fragment_out(f, compact) for f in frags)
+            )
+        )
+    assert sizes[1] <= MAX_RATIO * sizes[0], f"compact stream is {sizes[1] / sizes[0]:.1%}"

@@ -158,7 +158,7 @@ def result_id(source: str, pattern_id: str, request: FractureRequest) -> str:
 def fragment_out(fragment: Any, compact: bool = False) -> FragmentOut:
     """An engine fragment as frame material: metadata and its own GLB (compact: see
     :mod:`cleave.engine.output.compact`)."""
-    meta = dict(fragment.metadata())
+    meta = dict(fragment.metadata(compact))
     meta["interior_material"] = int(fragment.interior_material)
     return FragmentOut.make(str(fragment.id), meta, bytes(fragment.to_glb(compact)))
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import orjson
 from numpy.typing import NDArray
 
 from cleave.engine._gc import paused
@@ -22,6 +23,14 @@ FloatArray = NDArray[np.float64]
 #: ``extras`` only the summary; the metadata adds the principal inertia
 #: (``inertia_diagonal``, ``inertia_orientation``).
 SCHEMA_VERSION = 2
+
+
+def _float32_text(a: FloatArray) -> list[Any]:
+    """``a`` rounded to float32, as nested lists of the floats its shortest float32
+    decimals read as (short JSON: ``0.012345679``, not ``0.012345679104328156``)."""
+    text = orjson.dumps(np.asarray(a, dtype=np.float32), option=orjson.OPT_SERIALIZE_NUMPY)
+    out: list[Any] = orjson.loads(text)
+    return out
 
 
 def _vec(a: FloatArray) -> list[float]:
@@ -71,10 +80,11 @@ class Fragment:
             "bonds": [{"fragment": fid, "area": float(a)} for fid, a in self.bonds],
         }
 
-    def metadata(self) -> dict[str, Any]:
+    def metadata(self, compact: bool = False) -> dict[str, Any]:
         """The fragment's JSON metadata (FRAG frames, the API): :meth:`extras` with the mass
         properties, velocities and the convex collision shapes (``hulls``: vertices relative
-        to the centre of mass, like the GLB node's mesh; outward triangles)."""
+        to the centre of mass, like the GLB node's mesh; outward triangles). ``compact``:
+        the hulls' vertices at float32 precision (the GLB's), as their shortest decimals."""
         com = self.center_of_mass
         principal = principal_inertia(self.inertia) or ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
         return {
@@ -87,7 +97,9 @@ class Fragment:
             "angular_velocity": _vec(self.angular_velocity),
             "hulls": [
                 {
-                    "vertices": (h.vertices - com).tolist(),
+                    "vertices": _float32_text(h.vertices - com)
+                    if compact
+                    else (h.vertices - com).tolist(),
                     "triangles": np.asarray(h.triangles, dtype=np.int64).tolist(),
                 }
                 for h in self.hulls
