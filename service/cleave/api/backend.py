@@ -238,11 +238,16 @@ def set_engine_threads(threads: int | None) -> None:
 
 def warm(mesh: PreparedMesh | None, pattern: Any) -> dict[str, Any]:
     """Compile and exercise the engine once on ``mesh``; what it reports about itself."""
+    from cleave.api.sample import FINE_SUBDIVISIONS, sample_obj
     from cleave.engine import ENGINE_VERSION, SCHEMA_VERSION
-    from cleave.engine.warmup import warm_kernels
+    from cleave.engine.warmup import parts_fracture, warm_kernels
+    from cleave.prep import prepare_mesh
 
     info: dict[str, Any] = {"version": f"{ENGINE_VERSION}.{SCHEMA_VERSION}"}
     warm_kernels()
+    info["warm_parts_fragments"] = parts_fracture(
+        prepare_mesh(sample_obj(FINE_SUBDIVISIONS), "fine.obj")
+    )
     if mesh is not None and pattern is not None:
         top = np.asarray(mesh.bounds, dtype=np.float64)
         impact = (float(top[:, 0].mean()), float(top[:, 1].mean()), float(top[1, 2]))

@@ -8,6 +8,8 @@ import numpy as np
 
 SAMPLE_NAME = "sample"
 SAMPLE_FILENAME = "sample-rock.obj"
+#: The warm-up's finer rock (20,480 triangles): enough for a triangle cut in parts.
+FINE_SUBDIVISIONS = 5
 
 
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:

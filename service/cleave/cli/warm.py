@@ -17,7 +17,7 @@ def warm(as_json: bool) -> None:
     A fresh checkout compiles for a few minutes; later runs load the cache in seconds.
     ``make setup`` runs it, so that neither ``make run`` nor the tests compile.
     """
-    from cleave.api.sample import SAMPLE_FILENAME, sample_obj
+    from cleave.api.sample import FINE_SUBDIVISIONS, SAMPLE_FILENAME, sample_obj
     from cleave.engine.warmup import compile_all
 
     t = time.perf_counter()
@@ -26,7 +26,7 @@ def warm(as_json: bool) -> None:
         click.echo(f"cleave warm [{time.perf_counter() - t:6.1f} s] {line}", err=True)
 
     say("compiling the kernels into numba's cache (a few minutes the first time)")
-    seconds = compile_all(sample_obj(), SAMPLE_FILENAME, say)
+    seconds = compile_all(sample_obj(), SAMPLE_FILENAME, say, sample_obj(FINE_SUBDIVISIONS))
     say("done")
     if as_json:
         emit_json(seconds)

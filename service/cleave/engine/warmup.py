@@ -16,6 +16,8 @@ import numpy as np
 
 from cleave.engine._manifold import Piece
 from cleave.engine._parallel import engine_ready
+from cleave.engine.collision import _collision_kernel as collision_kernel
+from cleave.engine.collision.shapes import separate_neighbours
 from cleave.engine.islands.merge import RawIsland, merge_tiny
 from cleave.engine.physics.bodies import collision_hull, mass_properties
 from cleave.engine.placement._align_kernel import squared_distances, triangle_distances
@@ -41,8 +43,15 @@ def _cube(x0: float) -> Piece:
 def warm_kernels() -> None:
     """Run what a fracture may not reach: a tiny-island merge, the exact hull of a
     small fragment, the one-mesh mass properties, the inward normal's search (the first
-    fracture passes a direction), point-in-mesh queries; and start the engine's threads."""
+    fracture passes a direction), point-in-mesh queries, the plane that parts two
+    islands' shapes, the in-planes test of a decomposition's inner corners; and start
+    the engine's threads."""
     a = _cube(0.0)
+    b = _cube(0.5)
+    shapes = [[(p.positions, p.triangles.astype(np.int32))] for p in (a, b)]
+    separate_neighbours(shapes, [(0, 1)], 64, 1e-9)
+    products = np.ascontiguousarray(a.positions @ a.positions[:4].T)
+    collision_kernel.in_planes_pairs(products, np.zeros(4), np.array([0, 4]), 1e-9)
     corners = np.ascontiguousarray(a.positions[a.triangles])
     squared_distances(corners.mean(axis=1), np.zeros(3))
     triangle_distances(np.zeros(3), corners)
@@ -67,9 +76,21 @@ def first_fracture(mesh: PreparedMesh, pattern: Pattern) -> int:
     return len(result.fragments)
 
 
-def compile_all(mesh_bytes: bytes, filename: str, say: Progress) -> dict[str, float]:
+def parts_fracture(mesh: PreparedMesh) -> int:
+    """Fracture ``mesh`` into 1000 cells from the top of its box, for the kernels of a
+    triangle cut in parts (its join) that a small mesh never reaches: ``mesh`` needs
+    some 20,000 triangles. The number of fragments."""
+    from cleave_patterns import build
+
+    return first_fracture(mesh, build("uniform-1000"))
+
+
+def compile_all(
+    mesh_bytes: bytes, filename: str, say: Progress, fine_bytes: bytes | None = None
+) -> dict[str, float]:
     """Generate a pattern, prepare ``mesh_bytes``, fracture it and run the rest, each step
-    announced through ``say`` and timed; the seconds each step took."""
+    announced through ``say`` and timed; the seconds each step took. ``fine_bytes``: a
+    mesh of some 20,000 triangles for :func:`parts_fracture`."""
     from cleave.prep import prepare_mesh
     from cleave_patterns import build
 
@@ -91,5 +112,16 @@ def compile_all(mesh_bytes: bytes, filename: str, say: Progress) -> dict[str, fl
     mesh = step("prepare", f"preparation: {filename}", lambda: prepare_mesh(mesh_bytes, filename))
     step("fracture", "engine: a first fracture (cut, islands, physics, shapes, GLB)",
          lambda: first_fracture(mesh, pattern))  # fmt: skip
-    step("rest", "engine: tiny-island merge, hull, mass", warm_kernels)
+    if fine_bytes is not None:
+        fine = step(
+            "prepare_fine",
+            "preparation: a finer mesh",
+            lambda: prepare_mesh(fine_bytes, "fine.obj"),
+        )
+        step(
+            "fracture_parts",
+            "engine: a fracture cut in parts (1000 cells)",
+            lambda: parts_fracture(fine),
+        )
+    step("rest", "engine: tiny-island merge, hull, mass, shapes' planes", warm_kernels)
     return seconds
