@@ -150,6 +150,29 @@ def test_pick_transform_maps_the_variant_frame_onto_the_reported_one() -> None:
         index.pick([np.nan, 0, 0])
 
 
+def test_pick_rotation_for_every_direction_including_opposite_and_huge() -> None:
+    """The rotation (plain floats) takes the variant's normal onto the direction and is
+    orthonormal with determinant 1: random normals and directions, the opposite of the
+    normal (also along x, where the half turn needs its other axis), a direction of
+    1e200 (no overflow); the zero direction is refused."""
+    rng = np.random.default_rng(7)
+    normals = rng.normal(size=(40, 3))
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    normals[0] = [1.0, 0.0, 0.0]
+    normals[1] = [0.0, 0.0, -1.0]
+    for normal in normals:
+        index = VariantIndex(np.zeros((1, 3)), normal[None], ["var_a"])
+        for direction in (*rng.normal(size=(5, 3)), -normal, -normal * 1e200, normal):
+            r = np.array(index.pick([0.1, 0.2, 0.3], direction).transform)[:3, :3]
+            scaled = direction / np.abs(direction).max()  # no overflow in the norm
+            want = scaled / np.linalg.norm(scaled)
+            assert np.allclose(r @ normal, want, atol=1e-12)
+            assert np.allclose(r.T @ r, np.eye(3), atol=1e-12)
+            assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)
+    with pytest.raises(FractureError, match="zero vector"):
+        index.pick([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+
 @pytest.mark.slow  # 16 fractures
 def test_cli_builds_16_variants_of_spot_and_picks_like_the_library(tmp_path: Path) -> None:
     out = tmp_path / "spot-variants"

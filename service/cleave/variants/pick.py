@@ -17,6 +17,8 @@ from numpy.typing import NDArray
 from cleave.errors import FractureError
 
 FloatArray = NDArray[np.float64]
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
 
 
 @dataclass(frozen=True)
@@ -94,15 +96,13 @@ class VariantIndex:
                 best, best_d = k, d
         site = self._site_tuples[best]
         normal = self._normal_tuples[best]
-        if direction is None:
-            rot = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-        else:
-            want = np.asarray(_vec3(direction, "direction"))
-            norm = float(np.linalg.norm(want))
+        rot: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        if direction is not None:
+            dx, dy, dz = _vec3(direction, "direction")
+            norm = math.hypot(dx, dy, dz)
             if norm == 0.0:
                 raise FractureError("direction must not be the zero vector")
-            r = _rotation_between(np.asarray(normal), want / norm)
-            rot = tuple(tuple(float(x) for x in row) for row in r)  # type: ignore[assignment]
+            rot = _rotation_between(normal, (dx / norm, dy / norm, dz / norm))
         t = [p[i] - sum(rot[i][j] * site[j] for j in range(3)) for i in range(3)]
         return SwapAnswer(
             index=best,
@@ -119,15 +119,30 @@ class VariantIndex:
         )
 
 
-def _rotation_between(a: FloatArray, b: FloatArray) -> FloatArray:
-    """The smallest rotation taking unit vector ``a`` to unit vector ``b``."""
-    v = np.cross(a, b)
-    c = float(np.dot(a, b))
-    if c < -1.0 + 1e-12:  # opposite: half a turn about any axis perpendicular to a
-        axis = np.cross(a, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(a, [0.0, 1.0, 0.0])
-        axis /= np.linalg.norm(axis)
-        return np.asarray(2.0 * np.outer(axis, axis) - np.eye(3))
-    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.asarray(np.eye(3) + vx + vx @ vx / (1.0 + c))
+def _rotation_between(a: Vec3, b: Vec3) -> Mat3:
+    """The smallest rotation taking unit vector ``a`` to unit vector ``b``: ``I + [v]x +
+    [v]x² / (1 + a·b)`` with ``v = a × b`` (plain floats, as it runs on every hit that
+    reports a direction); half a turn about an axis perpendicular to ``a`` when they are
+    opposite."""
+    ax, ay, az = a
+    bx, by, bz = b
+    c = ax * bx + ay * by + az * bz
+    if c < -1.0 + 1e-12:
+        ux, uy, uz = 0.0, az, -ay  # a × x̂, or a × ŷ when a is along x
+        if math.hypot(uy, uz) < 1e-6:
+            ux, uy, uz = -az, 0.0, ax
+        n = math.hypot(ux, uy, uz)
+        ux, uy, uz = ux / n, uy / n, uz / n
+        return (
+            (2.0 * ux * ux - 1.0, 2.0 * ux * uy, 2.0 * ux * uz),
+            (2.0 * uy * ux, 2.0 * uy * uy - 1.0, 2.0 * uy * uz),
+            (2.0 * uz * ux, 2.0 * uz * uy, 2.0 * uz * uz - 1.0),
+        )
+    vx, vy, vz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    k = 1.0 / (1.0 + c)
+    vv = vx * vx + vy * vy + vz * vz  # [v]x² = v vᵀ - |v|² I
+    return (
+        (1.0 + k * (vx * vx - vv), -vz + k * vx * vy, vy + k * vx * vz),
+        (vz + k * vy * vx, 1.0 + k * (vy * vy - vv), -vx + k * vy * vz),
+        (-vy + k * vz * vx, vx + k * vz * vy, 1.0 + k * (vz * vz - vv)),
+    )
