@@ -6,6 +6,7 @@ from __future__ import annotations
 from functools import partial
 from typing import Annotated, Any
 
+import orjson
 from fastapi import APIRouter, Depends, Path, Request, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, Field, ValidationError
@@ -129,6 +130,45 @@ class SwapAnswer(BaseModel):
 
 
 @router.post(
+    "/v1/meshes/{mesh_id}/swap",
+    operation_id="swapVariant",
+    summary="The best variant for an impact: nearest site, distance, frame transform",
+    response_model=SwapAnswer,
+    responses={
+        401: {"description": "API key required"},
+        404: {"description": "unknown mesh or set, or no variant set yet"},
+        415: {"description": "the body is not application/json"},
+    },
+    openapi_extra={
+        # Checked by the API-key middleware (before the body is read), like every POST.
+        "security": [{"HTTPBearer": []}, {"APIKeyHeader": []}],
+        "requestBody": {
+            "required": True,
+            "content": {"application/json": {"schema": SwapRequest.model_json_schema()}},
+        },
+    },
+)
+async def swap(mesh_id: MeshId, request: Request) -> Response:
+    # Called on every hit in a game: no dependency injection, a hand-read body and orjson
+    # keep the per-request overhead close to the cheapest route's (``cleave-bench swap``);
+    # it is the router's first route, so the fewest routes are tried before it.
+    core = get_core(request)
+    require_json(request)
+    try:
+        body = SwapRequest.model_validate_json(await request.body())
+    except ValidationError as exc:
+        raise RequestValidationError(
+            [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False)]
+        ) from None
+    mid = core.meshes.resolve(mesh_id)
+    sid, index = get_sets(request, core).index(mid, body.set)
+    answer = index.pick(body.impact, body.direction).to_json()
+    answer["set_id"] = sid
+    answer["href"] = f"/v1/variants/{answer['variant_id']}"
+    return Response(orjson.dumps(answer), media_type="application/json")
+
+
+@router.post(
     "/v1/meshes/{mesh_id}/variants",
     operation_id="buildVariants",
     summary="Build a set of swap variants (a job): fractures at sites spread over the mesh",
@@ -175,44 +215,6 @@ async def list_variants(mesh_id: MeshId, core: CoreDep, sets: SetsDep) -> dict[s
         "current": current,
         "sets": [sets.manifest(a.id) for a in sets.sets(mid)],
     }
-
-
-@router.post(
-    "/v1/meshes/{mesh_id}/swap",
-    operation_id="swapVariant",
-    summary="The best variant for an impact: nearest site, distance, frame transform",
-    response_model=SwapAnswer,
-    responses={
-        401: {"description": "API key required"},
-        404: {"description": "unknown mesh or set, or no variant set yet"},
-        415: {"description": "the body is not application/json"},
-    },
-    openapi_extra={
-        # Checked by the API-key middleware (before the body is read), like every POST.
-        "security": [{"HTTPBearer": []}, {"APIKeyHeader": []}],
-        "requestBody": {
-            "required": True,
-            "content": {"application/json": {"schema": SwapRequest.model_json_schema()}},
-        },
-    },
-)
-async def swap(mesh_id: MeshId, request: Request) -> Response:
-    # Called on every hit in a game: no dependency injection and a hand-read body keep the
-    # per-request overhead close to the cheapest route's (see ``cleave-bench swap``).
-    core = get_core(request)
-    require_json(request)
-    try:
-        body = SwapRequest.model_validate_json(await request.body())
-    except ValidationError as exc:
-        raise RequestValidationError(
-            [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False)]
-        ) from None
-    mid = core.meshes.resolve(mesh_id)
-    sid, index = get_sets(request, core).index(mid, body.set)
-    answer = index.pick(body.impact, body.direction).to_json()
-    answer["set_id"] = sid
-    answer["href"] = f"/v1/variants/{answer['variant_id']}"
-    return JSONResponse(answer)
 
 
 @router.get(
