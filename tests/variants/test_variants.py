@@ -265,3 +265,27 @@ def test_cli_builds_16_variants_of_the_bunny(tmp_path: Path) -> None:
     assert manifest["count"] == 16
     assert all((out / v["file"]).stat().st_size == v["bytes"] for v in manifest["variants"])
     assert all(v["fragments"] > 1 for v in manifest["variants"])
+
+
+@pytest.mark.parametrize("n", [1, 16, 33, 256])
+def test_nearest_site_in_numpy_and_in_plain_floats_agree_bit_for_bit(
+    n: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Large sets search in numpy, small ones in plain floats: the same index (ties: the
+    lowest) and the same distance, to the bit, on random sets with repeated sites."""
+    from cleave.variants import pick as pick_module
+
+    rng = np.random.default_rng(n)
+    sites = rng.normal(size=(n, 3))
+    sites[n // 2] = sites[0]  # a tie
+    normals = np.tile([0.0, 0.0, 1.0], (n, 1))
+    index = VariantIndex(sites, normals, [f"var_{i:032x}" for i in range(n)])
+    points = [*sites, *rng.normal(scale=3.0, size=(50, 3))]
+    answers = {}
+    for threshold in (0, 10**6):  # numpy always; plain floats always
+        monkeypatch.setattr(pick_module, "NUMPY_SITES", threshold)
+        answers[threshold] = [index.pick(p) for p in points]
+    for a, b, p in zip(answers[0], answers[10**6], points, strict=True):
+        assert (a.index, a.distance) == (b.index, b.distance)
+        k, d = _brute_force(sites.tolist(), list(p))
+        assert a.index == k and a.distance == pytest.approx(d, rel=1e-12)

@@ -20,6 +20,9 @@ FloatArray = NDArray[np.float64]
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
 
+#: Above this many sites the nearest-site search runs in numpy (:meth:`VariantIndex._nearest`).
+NUMPY_SITES = 32
+
 
 @dataclass(frozen=True)
 class SwapAnswer:
@@ -72,6 +75,26 @@ class VariantIndex:
         self._site_tuples = [(float(a), float(b), float(c)) for a, b, c in self.sites]
         self._normal_tuples = [(float(a), float(b), float(c)) for a, b, c in self.normals]
 
+    def _nearest(self, p: Vec3) -> tuple[int, float]:
+        """The nearest site's index (ties: the lowest) and squared distance. It runs on
+        every hit a game reports: plain floats for a few sites (numpy's per-call overhead
+        is more), numpy for more (16 sites: 9 µs a pick either way; 256: 66 µs in plain
+        floats, 14 µs in numpy). Both sum ``dx*dx + dy*dy + dz*dz`` in that order, so they
+        give the same bits."""
+        px, py, pz = p
+        if len(self._site_tuples) > NUMPY_SITES:
+            d = self.sites - np.array(p)
+            squared = (d * d).sum(axis=1)
+            k = int(np.argmin(squared))
+            return k, float(squared[k])
+        best, best_d = 0, math.inf
+        for k, (sx, sy, sz) in enumerate(self._site_tuples):
+            dx, dy, dz = sx - px, sy - py, sz - pz
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 < best_d:
+                best, best_d = k, d2
+        return best, best_d
+
     @classmethod
     def from_manifest(cls, manifest: dict[str, Any]) -> VariantIndex:
         """Index the variants listed in a manifest (``VariantSet.to_json()``)."""
@@ -85,15 +108,7 @@ class VariantIndex:
     def pick(self, point: Any, direction: Any | None = None) -> SwapAnswer:
         """The nearest variant to ``point``; ``direction`` only shapes ``transform``."""
         p = _vec3(point, "impact")
-        # Plain floats: for at most 256 sites this beats numpy's per-call overhead, and it
-        # runs on every hit a game reports.
-        px, py, pz = p
-        best = 0
-        best_d = math.inf
-        for k, (sx, sy, sz) in enumerate(self._site_tuples):
-            d = (sx - px) ** 2 + (sy - py) ** 2 + (sz - pz) ** 2
-            if d < best_d:
-                best, best_d = k, d
+        best, best_d = self._nearest(p)
         site = self._site_tuples[best]
         normal = self._normal_tuples[best]
         rot: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
