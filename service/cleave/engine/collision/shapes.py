@@ -354,7 +354,7 @@ def _skinned(
     if not flat:
         return [() for _ in kept]
     counts = np.array([len(v) for v in flat], dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    starts = _offsets(counts)[:-1]
     verts = np.concatenate(flat)
     mid = np.add.reduceat(verts, starts, axis=0) / counts[:, None]
     mid_rows = np.repeat(mid, counts, axis=0)
@@ -432,7 +432,8 @@ def _cut_piece(piece: Piece, plane: FloatArray, budget: int, eps: float) -> Piec
 
 
 def _boxes_overlap(lo: FloatArray, hi: FloatArray, box: FloatArray) -> NDArray[np.bool_]:
-    return np.asarray(np.all(hi >= box[0], axis=1) & np.all(lo <= box[1], axis=1))
+    """Whether each box of ``lo, hi`` meets ``box`` (``(2, 3)``; boundaries included)."""
+    return _box_pairs(lo, hi, box[None, 0], box[None, 1])[:, 0]
 
 
 def _touched(hs: HullSet, reg: Regions, broken: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -491,7 +492,7 @@ def _shapes(
     """Per fragment, its shapes (vertices relative to ``ref``, triangles, volume)."""
     pos, tris, src, toff, voff = _concat_meshes(parts, hs.ref)
     tcell = np.ascontiguousarray(np.concatenate([p.triangle_cells for p in parts]), dtype=np.int64)
-    freg_off = np.concatenate([[0], np.cumsum([len(r) for r in fregs])]).astype(np.int64)
+    freg_off = _offsets(np.array([len(r) for r in fregs], dtype=np.int64))
     freg = np.concatenate(fregs).astype(np.int64)
     simple = np.array([p.cell >= 0 and not p.merged for p in parts], dtype=np.bool_)
     extra = _extra_points(source, hs, reg, touched, parts, fregs, direct)
